@@ -1,0 +1,34 @@
+"""rne: robot manipulator dynamics by the recursive Newton-Euler algorithm."""
+
+from . import inertia, models
+from .dynamics import (
+    bias_torques,
+    coriolis_matrix,
+    energy,
+    forward_dynamics,
+    friction_torques,
+    gravity_torques,
+    mass_matrix,
+    rnea,
+)
+from .kinematics import fkine, jacobian
+from .model import Link, Model
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Link",
+    "Model",
+    "inertia",
+    "models",
+    "rnea",
+    "mass_matrix",
+    "bias_torques",
+    "gravity_torques",
+    "coriolis_matrix",
+    "friction_torques",
+    "forward_dynamics",
+    "energy",
+    "fkine",
+    "jacobian",
+]

@@ -1,0 +1,108 @@
+"""Argument checks and the batch layout shared by every algorithm.
+
+Public functions take joint arrays of shape ``(..., n)``.  Inside, a batch is
+flattened to ``N`` states and transposed so that joint ``i`` of all states is one
+contiguous row: joint arrays are ``(n, N)``, 3-vectors ``(3, N)``.
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from .model import Model
+
+
+def check_model(model):
+    if not isinstance(model, Model):
+        raise TypeError(f"model must be an rne.Model, got {type(model).__name__}")
+    return model
+
+
+def _numeric(name, value):
+    arr = np.asarray(value)
+    if arr.dtype == object or arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    return arr
+
+
+def _finite(name, arr):
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+def result_dtype(*arrays):
+    """float32 when every float input is float32 (ints don't count), else float64."""
+    floats = [a.dtype for a in arrays if a.dtype.kind == "f"]
+    if floats and all(d == np.float32 for d in floats):
+        return np.dtype(np.float32)
+    return np.dtype(np.float64)
+
+
+class Batch:
+    """Joint arrays of one call, checked, broadcast and laid out as ``(n, N)``.
+
+    Parameters
+    ----------
+    model : Model
+    **arrays : array_like, shape (..., n) or None
+        Named joint arrays; None stays None (meaning zero).
+    """
+
+    def __init__(self, model, **arrays):
+        n = check_model(model).n
+        given = {}
+        for name, value in arrays.items():
+            if value is None:
+                continue
+            arr = _numeric(name, value)
+            if arr.ndim == 0 or arr.shape[-1] != n:
+                raise ValueError(f"{name} must have shape (..., {n}) for this {n}-joint model, got {arr.shape}")
+            given[name] = _finite(name, arr)
+        try:
+            self.shape = np.broadcast_shapes(*(a.shape[:-1] for a in given.values()))
+        except ValueError:
+            shapes = ", ".join(f"{k}{v.shape}" for k, v in given.items())
+            raise ValueError(f"batch shapes do not broadcast: {shapes}") from None
+        self.dtype = result_dtype(*given.values())
+        self.n = n
+        self.size = int(np.prod(self.shape, dtype=np.int64))
+        self.rows = {name: None for name in arrays}
+        for name, arr in given.items():
+            arr = np.broadcast_to(arr, self.shape + (n,)).reshape(self.size, n)
+            self.rows[name] = np.ascontiguousarray(arr.T, dtype=self.dtype)
+
+    def __getitem__(self, name):
+        return self.rows[name]
+
+    def joints(self, x):
+        """``(n, N)`` -> ``(..., n)``."""
+        return x.T.reshape(self.shape + (self.n,))
+
+    def matrix(self, x):
+        """``(a, b, N)`` -> ``(..., a, b)``."""
+        return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:2])
+
+
+def gravity(model, value, dtype):
+    """The gravity vector of a call as a ``(3, 1)`` column (None: the model's)."""
+    g = model.gravity if value is None else _finite("gravity", _numeric("gravity", value)).astype(float)
+    if g.shape != (3,):
+        raise ValueError(f"gravity must be a 3-vector (x, y, z) [m/s^2], got shape {g.shape}")
+    return np.asarray(g, dtype=dtype)[:, None]
+
+
+def positive(name, value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return float(value)
+
+
+def choice(name, value, options):
+    if not isinstance(value, str) or value not in options:
+        raise ValueError(f"{name} must be one of {sorted(options)}, got {value!r}")
+    return value

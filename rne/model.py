@@ -1,0 +1,473 @@
+"""Links and the one model form every algorithm works on.
+
+A `Model` is a kinematic tree of ``n`` bodies, each joined to its parent by one
+revolute or prismatic joint.  Whatever the source (modified DH, standard DH,
+URDF), it is converted once, at construction, into this form:
+
+* body ``i`` carries a *joint frame* {i} that turns about (revolute) or slides
+  along (prismatic) its own z axis, as in Craig;
+* ``placement`` is the constant pose of {i} in its parent's joint frame at
+  ``q_i = 0``; the joint then applies ``Rz(q_i)`` or ``Tz(q_i)``;
+* mass, centre of mass and rotational inertia are stored in the joint frame;
+* ``frame`` is the constant pose, in {i}, of the frame the user named the link
+  by (the standard-DH link frame, the URDF link frame); `fkine` and `jacobian`
+  report that frame.
+
+No algorithm ever branches on the convention the model came from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import inertia as _inertia
+
+__all__ = ["Link", "Model"]
+
+
+@dataclass
+class Link:
+    """One row of a Denavit-Hartenberg table with the link's dynamic data.
+
+    A plain record: it stores what it is given (numbers, or sympy expressions for
+    `rne.symbolic`).  `Model.from_mdh` and `Model.from_dh` validate it.
+
+    Parameters
+    ----------
+    a, alpha, d, theta : float
+        DH parameters [m, rad].  In modified DH (Craig) row ``i`` holds
+        ``(alpha_{i-1}, a_{i-1}, d_i, theta_i)``; in standard DH it holds
+        ``(d_i, theta_i, a_i, alpha_i)``.  ``theta`` (revolute) or ``d``
+        (prismatic) is the constant offset added to the joint variable.
+    joint : {'R', 'P'}
+        Revolute or prismatic.
+    mass : float
+        Link mass [kg].
+    com : array_like, shape (3,)
+        Centre of mass in the link frame [m].
+    inertia : array_like, shape (3, 3), optional
+        Rotational inertia about the centre of mass in link-frame axes
+        (Craig's ``^{C_i}I_i``) [kg m^2].  ``None`` is zero.
+    armature : float
+        Motor rotor inertia on the motor side [kg m^2].
+    gear_ratio : float
+        Motor-to-joint gear ratio; the joint sees ``gear_ratio**2 * armature``.
+    viscous : float
+        Joint-side viscous friction coefficient [N m s/rad or N s/m].
+    coulomb : float or (float, float)
+        Joint-side Coulomb friction magnitude [N m or N]; a pair gives the
+        magnitudes for ``qd > 0`` and for ``qd < 0``.
+    qlim : (float, float), optional
+        Joint limits [rad or m]; kept for the user, not enforced.
+    name : str, optional
+        Link name.
+    """
+
+    a: Any = 0.0
+    alpha: Any = 0.0
+    d: Any = 0.0
+    theta: Any = 0.0
+    joint: str = "R"
+    mass: Any = 0.0
+    com: Any = (0.0, 0.0, 0.0)
+    inertia: Any = None
+    armature: Any = 0.0
+    gear_ratio: Any = 1.0
+    viscous: Any = 0.0
+    coulomb: Any = 0.0
+    qlim: Any = None
+    name: str | None = None
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _pose(R=np.eye(3), p=(0.0, 0.0, 0.0)):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def _screw_x(a, alpha):
+    """``Tx(a) Rx(alpha)``: the x-screw of a DH row (the two factors commute)."""
+    return _pose(_rot_x(alpha), (a, 0.0, 0.0))
+
+
+def _screw_z(d, theta):
+    """``Rz(theta) Tz(d)``: the z-screw of a DH row (the two factors commute)."""
+    return _pose(_rot_z(theta), (0.0, 0.0, d))
+
+
+def _real(name, value):
+    if isinstance(value, (bool, np.bool_)) or not np.isscalar(value) or not np.isreal(value):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    value = float(value)
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def _vector(name, value, shape):
+    arr = np.asarray(value)
+    if arr.dtype == object or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be a real array of shape {shape}, got {value!r}")
+    arr = arr.astype(float)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return arr
+
+
+_JOINTS = {"R": False, "P": True}
+
+
+def _readonly(arr):
+    arr = np.array(arr, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A kinematic tree of rigid bodies with revolute and prismatic joints.
+
+    Build one with `from_mdh`, `from_dh`, `from_urdf` or `from_pinocchio`; the
+    constructor itself takes the normal form directly (see the module docstring)
+    and validates it.  Models are immutable; `replace` returns a modified copy.
+
+    Attributes
+    ----------
+    parent : ndarray of int, shape (n,)
+        Parent body of each body, ``-1`` for the base; ``parent[i] < i``.
+    prismatic : ndarray of bool, shape (n,)
+        True for a prismatic joint, False for a revolute one.
+    placement : ndarray, shape (n, 4, 4)
+        Pose of joint frame {i} in its parent's joint frame at ``q_i = 0``.
+    frame : ndarray, shape (n, 4, 4)
+        Pose of the user's link frame in joint frame {i}.
+    mass : ndarray, shape (n,)
+        Body masses [kg].
+    com : ndarray, shape (n, 3)
+        Centres of mass in the joint frames [m].
+    inertia : ndarray, shape (n, 3, 3)
+        Rotational inertias about the centres of mass, joint-frame axes [kg m^2].
+    armature : ndarray, shape (n,)
+        Motor-side rotor inertias [kg m^2]; the joint sees ``gear_ratio**2 * armature``.
+    gear_ratio : ndarray, shape (n,)
+    viscous : ndarray, shape (n,)
+        Joint-side viscous coefficients [N m s/rad or N s/m].
+    coulomb : ndarray, shape (n, 2)
+        Joint-side Coulomb magnitudes for ``qd > 0`` and ``qd < 0`` [N m or N].
+    qlim : ndarray, shape (n, 2)
+        Joint limits [rad or m], ``(-inf, inf)`` when unknown.
+    gravity : ndarray, shape (3,)
+        Gravity acceleration in the base frame [m/s^2].
+    joint_names, link_names : tuple of str
+    name : str or None
+    """
+
+    parent: Any
+    prismatic: Any
+    placement: Any
+    frame: Any
+    mass: Any
+    com: Any
+    inertia: Any
+    armature: Any = None
+    gear_ratio: Any = None
+    viscous: Any = None
+    coulomb: Any = None
+    qlim: Any = None
+    gravity: Any = (0.0, 0.0, -9.81)
+    joint_names: Any = None
+    link_names: Any = None
+    name: str | None = None
+    check_inertia: bool = field(default=True, repr=False)
+    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        parent = np.asarray(self.parent)
+        n = parent.shape[0] if parent.ndim == 1 else 0
+        if n == 0:
+            raise ValueError("a model needs at least one joint (got an empty link list)")
+        if not np.issubdtype(parent.dtype, np.integer):
+            raise TypeError("parent must be an integer array")
+        for i, p in enumerate(parent):
+            if not -1 <= p < i:
+                raise ValueError(f"parent[{i}] = {p}: parents must precede their children")
+        parent = parent.astype(np.intp)
+        parent.flags.writeable = False
+        set_("parent", parent)
+        prismatic = np.asarray(self.prismatic, dtype=bool).reshape(-1)
+        if prismatic.shape != (n,):
+            raise ValueError(f"prismatic must have shape ({n},)")
+        prismatic.flags.writeable = False
+        set_("prismatic", prismatic)
+
+        def per_joint(key, default, shape=()):
+            value = getattr(self, key)
+            value = default if value is None else value
+            arr = np.broadcast_to(np.asarray(value, dtype=float), (n, *shape))
+            if not np.all(np.isfinite(arr)):
+                if key != "qlim":
+                    raise ValueError(f"{key} contains NaN or inf")
+            set_(key, _readonly(arr))
+
+        for key, shape in (("placement", (4, 4)), ("frame", (4, 4)), ("com", (3,)), ("inertia", (3, 3))):
+            arr = np.asarray(getattr(self, key), dtype=float)
+            if arr.shape != (n, *shape):
+                raise ValueError(f"{key} must have shape {(n, *shape)}, got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{key} contains NaN or inf")
+            set_(key, _readonly(arr))
+        per_joint("mass", 0.0)
+        per_joint("armature", 0.0)
+        per_joint("gear_ratio", 1.0)
+        per_joint("viscous", 0.0)
+        coulomb = np.asarray(0.0 if self.coulomb is None else self.coulomb, dtype=float)
+        if coulomb.ndim == 1 and coulomb.shape == (n,):
+            coulomb = np.stack([coulomb, coulomb], axis=-1)
+        set_("coulomb", coulomb)
+        per_joint("coulomb", 0.0, (2,))
+        per_joint("qlim", (-np.inf, np.inf), (2,))
+        for i in range(n):
+            if self.mass[i] < 0:
+                raise ValueError(f"link {i + 1}: mass must be >= 0, got {self.mass[i]}")
+            for key in ("armature", "viscous"):
+                if getattr(self, key)[i] < 0:
+                    raise ValueError(f"link {i + 1}: {key} must be >= 0")
+            if np.any(self.coulomb[i] < 0):
+                raise ValueError(f"link {i + 1}: coulomb magnitudes must be >= 0")
+            for key in ("placement", "frame"):
+                R = getattr(self, key)[i, :3, :3]
+                if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+                    raise ValueError(f"{key}[{i}] does not hold a rotation matrix")
+            if self.check_inertia:
+                _inertia.check(self.inertia[i], name=f"link {i + 1} inertia")
+            elif np.max(np.abs(self.inertia[i] - self.inertia[i].T)) > 1e-9 * max(
+                np.trace(np.abs(self.inertia[i])), 1e-300
+            ):
+                raise ValueError(f"link {i + 1} inertia is not symmetric")
+        g = _vector("gravity", self.gravity, (3,))
+        set_("gravity", _readonly(g))
+        names = self.joint_names
+        names = tuple(f"q{i + 1}" for i in range(n)) if names is None else tuple(names)
+        if len(names) != n:
+            raise ValueError(f"joint_names must have {n} entries, got {len(names)}")
+        set_("joint_names", names)
+        links = self.link_names
+        links = tuple(f"link{i + 1}" for i in range(n)) if links is None else tuple(links)
+        if len(links) != n:
+            raise ValueError(f"link_names must have {n} entries, got {len(links)}")
+        set_("link_names", links)
+
+    # ------------------------------------------------------------------ builders
+    @classmethod
+    def from_mdh(cls, links: Sequence[Link], gravity=(0.0, 0.0, -9.81), name=None, check_inertia=True):
+        """Build a serial chain from Craig's modified DH rows.
+
+        Parameters
+        ----------
+        links : sequence of Link
+            Row ``i`` holds ``(alpha_{i-1}, a_{i-1}, d_i, theta_i)``; the link's
+            dynamic data are in frame {i}, which is the joint frame.
+        gravity : array_like, shape (3,)
+            Gravity acceleration in frame {0} [m/s^2].
+        name : str, optional
+        check_inertia : bool
+            Reject inertias that no mass distribution has (default).  Pass False
+            for published data that violate the triangle inequality.
+        """
+        return cls._from_rows(links, True, gravity, name, check_inertia)
+
+    @classmethod
+    def from_dh(cls, links: Sequence[Link], gravity=(0.0, 0.0, -9.81), name=None, check_inertia=True):
+        """Build a serial chain from standard (distal) DH rows.
+
+        Parameters
+        ----------
+        links : sequence of Link
+            Row ``i`` holds ``(d_i, theta_i, a_i, alpha_i)``: frame {i} is
+            ``Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` in frame {i-1} and joint
+            ``i`` moves about ``z_{i-1}``.  The link's dynamic data are in frame {i}.
+        gravity, name, check_inertia
+            As in `from_mdh`.
+        """
+        return cls._from_rows(links, False, gravity, name, check_inertia)
+
+    @classmethod
+    def _from_rows(cls, links, modified, gravity, name, check_inertia):
+        if isinstance(links, Link):
+            links = [links]
+        links = list(links)
+        if not links:
+            raise ValueError("links must hold at least one Link (got an empty list)")
+        placement, frame, com, inertia, cols = [], [], [], [], {k: [] for k in (
+            "prismatic", "mass", "armature", "gear_ratio", "viscous", "coulomb", "qlim")}
+        before = np.eye(4)  # the previous link frame in the previous joint frame
+        for i, link in enumerate(links, start=1):
+            if not isinstance(link, Link):
+                raise TypeError(f"links[{i - 1}] must be an rne.Link, got {type(link).__name__}")
+            kind = str(link.joint).upper()
+            if kind not in _JOINTS:
+                raise ValueError(f"link {i}: joint must be 'R' (revolute) or 'P' (prismatic), got {link.joint!r}")
+            a, alpha, d, theta = (_real(f"link {i}: {k}", getattr(link, k)) for k in ("a", "alpha", "d", "theta"))
+            x, z = _screw_x(a, alpha), _screw_z(d, theta)
+            # modified DH: x-screw then z-screw into the joint frame; standard DH:
+            # z-screw into the joint frame, x-screw out to the link frame.
+            to_joint, to_link = (x @ z, np.eye(4)) if modified else (z, x)
+            placement.append(before @ to_joint)
+            frame.append(to_link)
+            before = to_link
+            mass = _real(f"link {i}: mass", link.mass)
+            c = _vector(f"link {i}: com", link.com, (3,))
+            I = np.zeros((3, 3)) if link.inertia is None else _vector(f"link {i}: inertia", link.inertia, (3, 3))
+            R, p = to_link[:3, :3], to_link[:3, 3]
+            com.append(R @ c + p)
+            inertia.append(R @ I @ R.T)
+            coulomb = np.asarray(link.coulomb, dtype=float)
+            coulomb = np.broadcast_to(coulomb, (2,)) if coulomb.shape in ((), (1,), (2,)) else None
+            if coulomb is None:
+                raise ValueError(f"link {i}: coulomb must be a number or a pair (qd > 0, qd < 0)")
+            qlim = (-np.inf, np.inf) if link.qlim is None else _vector(f"link {i}: qlim", link.qlim, (2,))
+            cols["prismatic"].append(_JOINTS[kind])
+            cols["mass"].append(mass)
+            cols["coulomb"].append(np.abs(coulomb))
+            cols["qlim"].append(qlim)
+            for k in ("armature", "gear_ratio", "viscous"):
+                cols[k].append(_real(f"link {i}: {k}", getattr(link, k)))
+        n = len(links)
+        return cls(
+            parent=np.arange(n) - 1,
+            placement=np.array(placement),
+            frame=np.array(frame),
+            com=np.array(com),
+            inertia=np.array(inertia),
+            gravity=gravity,
+            link_names=[link.name or f"link{i}" for i, link in enumerate(links, start=1)],
+            name=name,
+            check_inertia=check_inertia,
+            **cols,
+        )
+
+    @classmethod
+    def from_urdf(cls, path, **kwargs):
+        """Build a model from a URDF file (needs the ``robots`` extra)."""
+        from .urdf import from_urdf
+
+        return from_urdf(path, **kwargs)
+
+    @classmethod
+    def from_pinocchio(cls, pin_model, **kwargs):
+        """Build a model from a ``pinocchio.Model`` (needs the ``robots`` extra)."""
+        from .urdf import from_pinocchio
+
+        return from_pinocchio(pin_model, **kwargs)
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def n(self) -> int:
+        """Number of joints (degrees of freedom)."""
+        return self.parent.shape[0]
+
+    @property
+    def armature_inertia(self):
+        """Joint-side armature ``gear_ratio**2 * armature``, shape (n,) [kg m^2 or kg]."""
+        return self.gear_ratio**2 * self.armature
+
+    def replace(self, **changes) -> "Model":
+        """A copy with some fields changed.
+
+        Parameters
+        ----------
+        **changes
+            Any constructor field: ``gravity=(0, 0, 0)``, ``name=...``, or a
+            per-joint quantity given as one value for all joints or a sequence of
+            ``n`` values, e.g. ``viscous=[5, 5, 5]``, ``coulomb=0.1``,
+            ``armature=...``, ``gear_ratio=...``, ``mass=...``, ``qlim=...``.
+            ``com`` and ``inertia`` are in the joint frames (see `Model`).
+        """
+        fields = {f.name for f in dataclasses.fields(self) if f.init}
+        unknown = set(changes) - fields
+        if unknown:
+            raise TypeError(f"replace() got unknown fields {sorted(unknown)}; known: {sorted(fields)}")
+        return dataclasses.replace(self, **changes)
+
+    def link_index(self, link) -> int:
+        """Body index of ``link``: None (the last), 0..n (0 = base) or a link name.
+
+        Returns ``-1`` for the base frame {0}, else the body index ``0..n-1``.
+        """
+        if link is None:
+            return self.n - 1
+        if isinstance(link, str):
+            if link in self.link_names:
+                return self.link_names.index(link)
+            raise ValueError(f"link {link!r} is not in this model; links: {self.link_names}")
+        if isinstance(link, (bool, np.bool_)) or not isinstance(link, (int, np.integer)):
+            raise TypeError(f"link must be None, a frame number 0..{self.n} or a link name, got {link!r}")
+        if not 0 <= link <= self.n:
+            raise ValueError(f"link must be in 0..{self.n} (0 is the base frame), got {link}")
+        return int(link) - 1
+
+    def ancestors(self, i) -> tuple:
+        """Bodies from the root down to body ``i`` (inclusive)."""
+        chain = []
+        while i >= 0:
+            chain.append(int(i))
+            i = self.parent[i]
+        return tuple(reversed(chain))
+
+    def constants(self, dtype):
+        """The model's arrays cast to ``dtype`` (cached; used by the algorithms)."""
+        dtype = np.dtype(dtype)
+        consts = self._cache.get(dtype)
+        if consts is None:
+            consts = _Constants(self, dtype)
+            self._cache[dtype] = consts
+        return consts
+
+    def __repr__(self):
+        kinds = "".join("P" if p else "R" for p in self.prismatic)
+        return f"Model(name={self.name!r}, n={self.n}, joints={kinds!r}, gravity={self.gravity.tolist()})"
+
+
+class _Constants:
+    """Per-dtype arrays the algorithms read, decided once per model."""
+
+    def __init__(self, m: Model, dtype):
+        cast = lambda a: np.ascontiguousarray(a, dtype=dtype)  # noqa: E731
+        self.dtype = dtype
+        self.R = cast(m.placement[:, :3, :3])
+        self.p = cast(m.placement[:, :3, 3])
+        self.axis = cast(m.placement[:, :3, 2])  # joint axis z_i in the parent frame
+        self.mass = cast(m.mass)
+        self.com = cast(m.com)
+        self.mcom = cast(m.mass[:, None] * m.com)
+        self.inertia = cast(m.inertia)
+        # rotational inertia about the joint-frame origin
+        c = m.com
+        self.inertia_o = cast(m.inertia + m.mass[:, None, None] * (
+            np.einsum("ij,ij->i", c, c)[:, None, None] * np.eye(3) - np.einsum("ij,ik->ijk", c, c)))
+        self.armature = cast(m.armature_inertia)
+        self.viscous = cast(m.viscous)
+        self.coulomb = cast(m.coulomb)
+        self.has_friction = bool(np.any(m.viscous) or np.any(m.coulomb))
+        self.has_armature = bool(np.any(self.armature))
+        self.has_inertia = [bool(np.any(I)) for I in m.inertia]
+        self.revolute = ~m.prismatic
+        self.children = [tuple(int(j) for j in np.flatnonzero(m.parent == i)) for i in range(m.n)]
+        self.identity_R = [bool(np.array_equal(R, np.eye(3))) for R in m.placement[:, :3, :3]]

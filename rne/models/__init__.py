@@ -1,0 +1,11 @@
+"""Built-in scenes: the robots of SCENES.md as functions returning Models.
+
+``craig3``, ``planar2_steel``, ``planar3``, ``two_link`` (Craig's chapter 6),
+``puma560`` (Corke's table), and ``load(name)`` for the URDF robots shipped by
+example-robot-data (``available()`` lists them).
+"""
+
+from .craig import craig3, planar2_steel, planar3, two_link
+from .puma560 import puma560
+
+__all__ = ["craig3", "planar2_steel", "planar3", "two_link", "puma560"]
