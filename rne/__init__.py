@@ -11,6 +11,7 @@ from .dynamics import (
     mass_matrix,
     rnea,
 )
+from .integrate import Trajectory, simulate, update
 from .kinematics import fkine, jacobian
 from .model import Link, Model
 
@@ -31,4 +32,7 @@ __all__ = [
     "energy",
     "fkine",
     "jacobian",
+    "update",
+    "simulate",
+    "Trajectory",
 ]

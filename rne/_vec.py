@@ -43,7 +43,9 @@ class JointRotation:
         """``R v``: child-frame components to parent-frame components."""
         if self.cs is not None:
             c, s = self.cs
-            v = np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], np.broadcast_to(v[2], c.shape)])
+            out = np.empty((3, c.shape[0]), c.dtype)
+            out[0], out[1], out[2] = c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]
+            v = out
         return v if self.identity else self.R0 @ v
 
     def apply_t(self, v):
@@ -52,7 +54,9 @@ class JointRotation:
             v = self.R0.T @ v
         if self.cs is not None:
             c, s = self.cs
-            v = np.array([c * v[0] + s * v[1], c * v[1] - s * v[0], np.broadcast_to(v[2], c.shape)])
+            out = np.empty((3, c.shape[0]), c.dtype)
+            out[0], out[1], out[2] = c * v[0] + s * v[1], c * v[1] - s * v[0], v[2]
+            v = out
         return v
 
     def congruence(self, S):

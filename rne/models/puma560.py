@@ -39,6 +39,11 @@ def puma560(friction=True):
     ----------
     friction : bool
         Include the viscous and Coulomb friction (default), or none.
+
+    Notes
+    -----
+    The named poses are attributes: ``puma560.qn`` (nominal) and ``puma560.qz``
+    (zero), in rad.
     """
     links = []
     for i, (d, a, alpha, m, r, Ixx, Iyy, Izz, Jm, G, B, tcp, tcn, lim) in enumerate(_ROWS, start=1):
@@ -50,3 +55,7 @@ def puma560(friction=True):
             qlim=np.radians(lim), name=f"link{i}",
         ))
     return Model.from_dh(links, gravity=(0.0, 0.0, -9.81), name="puma560", check_inertia=False)
+
+
+puma560.qn = QN
+puma560.qz = QZ

@@ -1,0 +1,220 @@
+"""Newton-Euler, CRBA and friends: closed forms, identities, batching, bad input."""
+
+import numpy as np
+import pytest
+
+import rne
+from conftest import random_links, rel_err
+from rne import inertia
+
+
+def craig_6_60(l1, l2, m1, m2, g, q, qd, qdd):
+    """Craig's eq. 6.60: the planar 2R with point masses at the distal ends."""
+    c1, c2, s2, c12 = np.cos(q[0]), np.cos(q[1]), np.sin(q[1]), np.cos(q[0] + q[1])
+    tau1 = (m2 * l2**2 * (qdd[0] + qdd[1]) + m2 * l1 * l2 * c2 * (2 * qdd[0] + qdd[1])
+            + (m1 + m2) * l1**2 * qdd[0] - m2 * l1 * l2 * s2 * qd[1] ** 2
+            - 2 * m2 * l1 * l2 * s2 * qd[0] * qd[1] + m2 * l2 * g * c12 + (m1 + m2) * l1 * g * c1)
+    tau2 = (m2 * l1 * l2 * c2 * qdd[0] + m2 * l1 * l2 * s2 * qd[0] ** 2 + m2 * l2 * g * c12
+            + m2 * l2**2 * (qdd[0] + qdd[1]))
+    return np.array([tau1, tau2])
+
+
+def test_craig_6_60_closed_form(rng):
+    worst = 0.0
+    for _ in range(50):
+        l1, l2, m1, m2 = rng.uniform(0.1, 2.0, 4)
+        g = rng.uniform(0, 20)
+        q, qd, qdd = rng.uniform(-3, 3, (3, 2))
+        tau = rne.rnea(rne.models.two_link(l1, l2, m1, m2, g), q, qd, qdd)
+        worst = max(worst, rel_err(tau, craig_6_60(l1, l2, m1, m2, g, q, qd, qdd)))
+    assert worst < 1e-12
+
+
+def planar_torques(L, m, Izz, g, q, qd, qdd):
+    """Independent inverse dynamics of a planar nR arm with mid-link centres of mass.
+
+    d'Alembert: tau = sum_k Jc_k^T m_k (cdd_k + g y) + Izz_k phidd_k over the links
+    beyond each joint, with the centre-of-mass accelerations written out.
+    """
+    phi, phid, phidd = np.cumsum(q), np.cumsum(qd), np.cumsum(qdd)
+    e = lambda a: np.array([np.cos(a), np.sin(a)])  # noqa: E731
+    n_ = lambda a: np.array([-np.sin(a), np.cos(a)])  # noqa: E731
+    n = len(L)
+    joints = [sum((L[j] * e(phi[j]) for j in range(i)), np.zeros(2)) for i in range(n)]
+    tau = np.zeros(n)
+    for k in range(n):
+        c = joints[k] + L[k] / 2 * e(phi[k])
+        cdd = sum((L[j] * (phidd[j] * n_(phi[j]) - phid[j] ** 2 * e(phi[j])) for j in range(k)), np.zeros(2))
+        cdd = cdd + L[k] / 2 * (phidd[k] * n_(phi[k]) - phid[k] ** 2 * e(phi[k]))
+        F = m[k] * (cdd + np.array([0, g]))
+        for i in range(k + 1):
+            r = c - joints[i]
+            tau[i] += r[0] * F[1] - r[1] * F[0] + Izz[k] * phidd[k]
+    return tau
+
+
+def test_matlab_6b_against_dalembert():
+    """MATLAB exercise 6B: RNE torques and gravity load of planar3."""
+    m = rne.models.planar3()
+    q, qd, qdd = np.radians([10, 20, 30]), np.array([1.0, 2, 3]), np.array([0.5, 1, 1.5])
+    args = ((4.0, 3.0, 2.0), (20.0, 15.0, 10.0), (0.5, 0.2, 0.1), 9.81)
+    tau = rne.rnea(m, q, qd, qdd)
+    np.testing.assert_allclose(tau, planar_torques(*args, q, qd, qdd), rtol=1e-12)
+    np.testing.assert_allclose(rne.gravity_torques(m, q), planar_torques(*args, q, 0 * qd, 0 * qdd), rtol=1e-12)
+
+
+def arms(rng):
+    """puma560 and random DH / modified-DH arms with prismatic joints and friction."""
+    out = [rne.models.puma560(), rne.models.craig3(viscous=2.0)]
+    for n, conv in ((4, "dh"), (6, "mdh"), (7, "dh")):
+        links = random_links(rng, n, friction=True)
+        out.append((rne.Model.from_dh if conv == "dh" else rne.Model.from_mdh)(links, gravity=rng.normal(size=3)))
+    return out
+
+
+def random_state(rng, n):
+    return rng.normal(size=n), rng.normal(size=n) * 2, rng.normal(size=n) * 3
+
+
+def test_identities(rng):
+    for model in arms(rng):
+        n = model.n
+        assert model.prismatic.any() or model.name in ("puma560", "craig3")
+        q, qd, qdd = random_state(rng, n)
+        M = rne.mass_matrix(model, q)
+        # columns of M are the torques of unit accelerations with no velocity or gravity
+        cols = np.array([rne.rnea(model.replace(gravity=(0, 0, 0)), q, np.zeros(n), e) for e in np.eye(n)]).T
+        assert rel_err(M, cols) < 1e-12
+        assert rel_err(M, M.T) == 0
+        assert np.linalg.eigvalsh(M)[0] > 0
+        tau = rne.rnea(model, q, qd, qdd)
+        h = rne.bias_torques(model, q, qd)
+        assert rel_err(M @ qdd + h, tau) < 1e-12
+        np.testing.assert_allclose(h, rne.rnea(model, q, qd, np.zeros(n)), rtol=1e-13, atol=1e-13)
+        assert rel_err(rne.forward_dynamics(model, q, qd, tau), qdd) < 1e-10
+        g = rne.gravity_torques(model, q)
+        F = rne.friction_torques(model, qd)
+        C = rne.coriolis_matrix(model, q, qd)
+        assert rel_err(C @ qd + g + F, h) < 1e-12
+        # dM/dt - 2C is skew-symmetric (central differences along qd)
+        eps = 1e-6
+        Mdot = (rne.mass_matrix(model, q + eps * qd) - rne.mass_matrix(model, q - eps * qd)) / (2 * eps)
+        S = Mdot - 2 * C
+        assert np.max(np.abs(S + S.T)) < 1e-7 * np.max(np.abs(M))
+
+
+def test_energy_rate_is_power(rng):
+    """dE/dt = qd . (tau - F(qd)) for the total energy kinetic + potential."""
+    for model in arms(rng):
+        q, qd, qdd = random_state(rng, model.n)
+        tau = rne.rnea(model, q, qd, qdd)
+        eps = 1e-6
+        E = [sum(rne.energy(model, q + s * eps * qd + 0.5 * (s * eps) ** 2 * qdd, qd + s * eps * qdd)) for s in (1, -1)]
+        dE = (E[0] - E[1]) / (2 * eps)
+        power = qd @ (tau - rne.friction_torques(model, qd))
+        assert abs(dE - power) < 1e-6 * max(1.0, abs(power))
+
+
+def test_dh_and_mdh_descriptions_agree(rng):
+    """The same arm as standard DH and as the modified DH rows Craig would write."""
+    sdh = random_links(rng, 6)
+    mdh = []
+    prev_a, prev_alpha = 0.0, 0.0
+    for L in sdh:
+        # standard frame {i} = modified frame {i} . Tx(a_i) Rx(alpha_i): move the data
+        ca, sa = np.cos(L.alpha), np.sin(L.alpha)
+        Rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+        com = Rx @ np.asarray(L.com) + np.array([L.a, 0, 0])
+        mdh.append(rne.Link(alpha=prev_alpha, a=prev_a, d=L.d, theta=L.theta, joint=L.joint, mass=L.mass,
+                            com=com, inertia=inertia.rotate(L.inertia, Rx), armature=L.armature,
+                            gear_ratio=L.gear_ratio))
+        prev_a, prev_alpha = L.a, L.alpha
+    A, B = rne.Model.from_dh(sdh), rne.Model.from_mdh(mdh)
+    q, qd, qdd = random_state(rng, 6)
+    assert rel_err(rne.rnea(A, q, qd, qdd), rne.rnea(B, q, qd, qdd)) < 1e-12
+    assert rel_err(rne.mass_matrix(A, q), rne.mass_matrix(B, q)) < 1e-12
+    # standard frame {i} and modified frame {i+1} share joint i+1's axis, d_{i+1} apart along it
+    for i in range(1, 6):
+        TA, TB = rne.fkine(A, q, link=i), rne.fkine(B, q, link=i + 1)
+        d = sdh[i].d + (q[i] if sdh[i].joint == "P" else 0.0)
+        np.testing.assert_allclose(TA[:3, 2], TB[:3, 2], atol=1e-12)
+        np.testing.assert_allclose(TB[:3, 3] - TA[:3, 3], d * TA[:3, 2], atol=1e-12)
+
+
+def test_puma560_gravity_load_at_qn():
+    """Corke's gravload(qn) for this table: (0, 31.6399, 6.0351, 0, 0.0283, 0) N m."""
+    m = rne.models.puma560()
+    g = rne.gravity_torques(m, rne.models.puma560.qn)
+    np.testing.assert_allclose(g, [0, 31.6399, 6.0351, 0, 0.0283, 0], atol=1e-4)
+
+
+def test_friction_opposes_motion(rng):
+    m = rne.models.puma560()
+    for _ in range(20):
+        qd = rng.normal(size=6)
+        F = rne.friction_torques(m, qd)
+        assert np.all(qd * F >= 0)
+    F = rne.friction_torques(m, np.array([1e-9, -1e-9, 0, 0, 0, 0]))
+    G1 = 62.6111
+    np.testing.assert_allclose(F[:2], [G1 * 0.395 + 1.48e-3 * G1**2 * 1e-9, -(107.815 * 0.071 + 0.817e-3 * 107.815**2 * 1e-9)])
+    assert F[2] == 0
+
+
+def test_forward_dynamics_singular_mass_matrix_is_a_clear_error():
+    massless = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    with pytest.raises(ValueError, match="singular"):
+        rne.forward_dynamics(massless, [0, 0], [0, 0], [1, 1])
+
+
+# ------------------------------------------------------------------ batching
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_batch_equals_loop(rng, dtype):
+    model = rne.Model.from_dh(random_links(rng, 5, friction=True))
+    q, qd, qdd = (rng.normal(size=(4, 5, 5)).astype(dtype) for _ in range(3))
+    tol = 1e-12 if dtype == np.float64 else 2e-4
+    for f, args in [
+        (rne.rnea, (q, qd, qdd)), (rne.mass_matrix, (q,)), (rne.bias_torques, (q, qd)),
+        (rne.gravity_torques, (q,)), (rne.coriolis_matrix, (q, qd)), (rne.friction_torques, (qd,)),
+        (rne.forward_dynamics, (q, qd, qdd)), (rne.fkine, (q,)), (rne.jacobian, (q,)),
+    ]:
+        out = f(model, *args)
+        assert out.dtype == dtype, f.__name__
+        loop = np.array([[f(model, *(a[i, j].astype(np.float64) for a in args)) for j in range(5)] for i in range(4)])
+        assert out.shape == loop.shape, f.__name__
+        assert rel_err(out, loop) < tol, f.__name__
+    K, P = rne.energy(model, q, qd)
+    assert K.shape == P.shape == (4, 5) and K.dtype == dtype
+
+
+def test_broadcasting_and_one_state():
+    m = rne.models.craig3()
+    q = np.zeros((7, 3))
+    tau = rne.rnea(m, q, [0, 0, 0], [1, 0, 0])
+    assert tau.shape == (7, 3)
+    assert rne.rnea(m, [0, 0, 0], [0, 0, 0], [0, 0, 0]).shape == (3,)
+    assert rne.mass_matrix(m, [0, 0, 0]).shape == (3, 3)
+    assert rne.energy(m, [0, 0, 0], [0, 0, 0])[0].shape == ()
+
+
+def test_inputs_are_not_modified():
+    m = rne.models.craig3()
+    q = np.array([0.1, 0.2, 0.3])
+    qd = q.copy()
+    rne.forward_dynamics(m, q, qd, q)
+    np.testing.assert_array_equal(q, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(qd, q)
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (lambda m: rne.rnea(m, [0, 0], [0, 0, 0], [0, 0, 0]), ValueError, r"q must have shape \(\.\.\., 3\)"),
+    (lambda m: rne.rnea(m, [0, 0, 0], [0, np.nan, 0], [0, 0, 0]), ValueError, "qd contains NaN"),
+    (lambda m: rne.rnea(m, [0, 0, 0], [0, 0, 0], ["a", "b", "c"]), TypeError, "qdd must be a real"),
+    (lambda m: rne.rnea(m, np.zeros((2, 3)), np.zeros((4, 3)), [0, 0, 0]), ValueError, "broadcast"),
+    (lambda m: rne.rnea(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], gravity=(0, 9.8)), ValueError, "gravity must be a 3-vector"),
+    (lambda m: rne.mass_matrix(m, 0.0), ValueError, "q must have shape"),
+    (lambda m: rne.forward_dynamics(m, [0, 0, 0], [0, 0, 0], [0, 0, np.inf]), ValueError, "tau contains"),
+    (lambda m: rne.rnea("craig3", [0, 0, 0], [0, 0, 0], [0, 0, 0]), TypeError, "rne.Model"),
+])
+def test_bad_inputs(call, error, match):
+    with pytest.raises(error, match=match):
+        call(rne.models.craig3())
