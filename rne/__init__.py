@@ -1,6 +1,7 @@
 """rne: robot manipulator dynamics by the recursive Newton-Euler algorithm."""
 
 from . import inertia, models
+from .cartesian import cartesian_dynamics
 from .dynamics import (
     bias_torques,
     coriolis_matrix,
@@ -32,6 +33,7 @@ __all__ = [
     "energy",
     "fkine",
     "jacobian",
+    "cartesian_dynamics",
     "update",
     "simulate",
     "Trajectory",

@@ -17,7 +17,7 @@ import numpy as np
 
 from ._checks import Batch, gravity as _gravity
 from ._vec import cross, dot
-from .kinematics import joint_transforms, world_frames
+from .kinematics import frame_velocities, joint_transforms, point_jacobians, world_frames
 
 __all__ = [
     "rnea",
@@ -305,43 +305,16 @@ def coriolis_matrix(model, q, qd):
     q, qd = b["q"], b["qd"]
     n, N = q.shape
     R, o = world_frames(model, k, q)
-    z = [Ri[:, 2] for Ri in R]
-    rev = k.revolute
-    # angular velocity and origin velocity of every joint frame
-    w, od = [None] * n, [None] * n
-    for i in range(n):
-        lam = model.parent[i]
-        wl = w[lam] if lam >= 0 else np.zeros((3, N), q.dtype)
-        odl = od[lam] if lam >= 0 else np.zeros((3, N), q.dtype)
-        ol = o[lam] if lam >= 0 else np.zeros((3, 1), q.dtype)
-        od[i] = odl + cross(wl, o[i] - ol) + (0 if rev[i] else z[i] * qd[i])
-        w[i] = wl + (z[i] * qd[i] if rev[i] else 0)
+    w, od = frame_velocities(model, k, qd, R, o)
     C = np.zeros((n, n, N), q.dtype)
-    for kb in range(n):
-        anc = model.ancestors(kb)
-        c = o[kb] + np.einsum("abN,b->aN", R[kb], k.com[kb])
-        cd = od[kb] + cross(w[kb], c - o[kb])
-        Jv = np.zeros((3, n, N), q.dtype)
-        Jw = np.zeros((3, n, N), q.dtype)
-        Jvd = np.zeros((3, n, N), q.dtype)
-        Jwd = np.zeros((3, n, N), q.dtype)
-        for a in anc:
-            wz = cross(w[a], z[a])
-            if rev[a]:
-                Jv[:, a] = cross(z[a], c - o[a])
-                Jw[:, a] = z[a]
-                Jvd[:, a] = cross(wz, c - o[a]) + cross(z[a], cd - od[a])
-                Jwd[:, a] = wz
-            else:
-                Jv[:, a] = z[a]
-                Jvd[:, a] = wz
-        C += k.mass[kb] * np.einsum("aiN,ajN->ijN", Jv, Jvd)
-        if k.has_inertia[kb]:
-            Iw = np.einsum("abN,bc,dcN->adN", R[kb], k.inertia[kb], R[kb])  # R I R^T
-            A = np.einsum("abN,bjN->ajN", Iw, Jwd)
+    for i in range(n):
+        c = o[i] + np.einsum("abN,b->aN", R[i], k.com[i])
+        Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, i, c)
+        C += k.mass[i] * np.einsum("aiN,ajN->ijN", Jv, Jvd)
+        if k.has_inertia[i]:
+            Iw = np.einsum("abN,bc,dcN->adN", R[i], k.inertia[i], R[i])  # R I R^T
             IJ = np.einsum("abN,bjN->ajN", Iw, Jw)
-            wx = w[kb]
-            A += np.array([wx[1] * IJ[2] - wx[2] * IJ[1], wx[2] * IJ[0] - wx[0] * IJ[2], wx[0] * IJ[1] - wx[1] * IJ[0]])
+            A = np.einsum("abN,bjN->ajN", Iw, Jwd) + cross(w[i][:, None], IJ)
             C += np.einsum("aiN,ajN->ijN", Jw, A)
     return b.matrix(C)
 

@@ -67,6 +67,73 @@ def world_frames(model, k, q):
     return R, o
 
 
+def frame_velocities(model, k, qd, R, o):
+    """Angular velocity and origin velocity of every joint frame, base coordinates.
+
+    Parameters
+    ----------
+    qd : ndarray, shape (n, N)
+    R, o : the joint frames of `world_frames`
+
+    Returns
+    -------
+    w, od : list of ndarray, shape (3, N)
+        ``^0w_i`` [rad/s] and ``d/dt ^0P_i`` [m/s].
+    """
+    n, N = qd.shape
+    w, od = [], []
+    for i in range(n):
+        lam = model.parent[i]
+        if lam < 0:
+            wl, odl, ol = (np.zeros((3, 1), qd.dtype),) * 3
+        else:
+            wl, odl, ol = w[lam], od[lam], o[lam]
+        z = R[i][:, 2]
+        w.append(wl + z * qd[i] if k.revolute[i] else wl + np.zeros((3, N), qd.dtype))
+        od.append(odl + cross(wl, o[i] - ol) + (0 if k.revolute[i] else z * qd[i]))
+    return w, od
+
+
+def point_jacobians(model, R, o, w, od, body, p):
+    """Jacobians of a point fixed to ``body`` and their time derivatives.
+
+    Parameters
+    ----------
+    R, o : the joint frames of `world_frames`
+    w, od : the frame velocities of `frame_velocities`, or None (then the
+        derivatives are not computed and come back as None)
+    body : int
+    p : ndarray, shape (3, N)
+        The point in base coordinates [m].
+
+    Returns
+    -------
+    Jv, Jw, Jvd, Jwd : ndarray, shape (3, n, N)
+        ``v_p = Jv qd``, ``w = Jw qd`` (base coordinates) and ``dJ/dt``; the
+        columns of joints that do not move ``body`` are zero.
+    """
+    n, N = len(R), p.shape[1]
+    rates = w is not None
+    Jv, Jw = np.zeros((3, n, N), p.dtype), np.zeros((3, n, N), p.dtype)
+    Jvd, Jwd = (np.zeros((3, n, N), p.dtype), np.zeros((3, n, N), p.dtype)) if rates else (None, None)
+    if rates:
+        pd = od[body] + cross(w[body], p - o[body])
+    for a in model.ancestors(body):
+        z = R[a][:, 2]
+        if model.prismatic[a]:
+            Jv[:, a] = z
+        else:
+            Jv[:, a], Jw[:, a] = cross(z, p - o[a]), z
+        if rates:
+            wz = cross(w[a], z)                     # dz/dt: z is fixed in body a
+            if model.prismatic[a]:
+                Jvd[:, a] = wz
+            else:
+                Jvd[:, a] = cross(wz, p - o[a]) + cross(z, pd - od[a])
+                Jwd[:, a] = wz
+    return Jv, Jw, Jvd, Jwd
+
+
 def _link_pose(model, k, q, i):
     """Link frame ``i`` (-1: base): its rotation ``(3, 3, N)`` and origin ``(3, N)``,
     then the joint frames of `world_frames`."""
@@ -133,13 +200,7 @@ def jacobian(model, q, link=None, frame="base"):
     J = np.zeros((6, model.n, b.size), b.dtype)
     if i >= 0:
         Rl, ol, R, o = _link_pose(model, k, q, i)
-        for j in model.ancestors(i):
-            z = R[j][:, 2]
-            if model.prismatic[j]:
-                J[:3, j] = z
-            else:
-                J[:3, j] = cross(z, ol - o[j])
-                J[3:, j] = z
+        J[:3], J[3:], _, _ = point_jacobians(model, R, o, None, None, i, ol)
         if frame == "tool":
             J[:3] = np.einsum("baN,bjN->ajN", Rl, J[:3])
             J[3:] = np.einsum("baN,bjN->ajN", Rl, J[3:])

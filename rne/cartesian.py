@@ -1,0 +1,171 @@
+"""Cartesian-space (operational-space) dynamics, Craig sec. 6.9.
+
+For an end-effector point with Jacobian ``J`` (rows chosen by ``axes``)::
+
+    F = Mx(q) xdd + Vx(q, qd) + Gx(q)                        (Craig 6.99)
+    Mx = (J M^-1 J^T)^-1          = J^-T M J^-1 for square J  (6.100)
+    Vx = Jbar^T V - Mx Jdot qd    = J^-T (V - M J^-1 Jdot qd)  (6.101)
+    Gx = Jbar^T G                 = J^-T G
+
+with ``Jbar = M^-1 J^T Mx`` (Khatib's dynamically consistent inverse), so arms
+with more joints than chosen axes work too.  ``V`` holds the Coriolis and
+centrifugal torques and friction, ``G`` gravity, and ``xdd = J qdd + Jdot qd``
+is the rate of change of ``xd = J qd`` written in ``frame``, as in the book.
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from ._checks import Batch, _finite, _numeric, gravity as _gravity
+from ._vec import cross
+from .dynamics import _friction, _mass_matrix, newton_euler
+from .kinematics import frame_velocities, point_jacobians, world_frames
+
+__all__ = ["cartesian_dynamics", "parse_axes"]
+
+_ROWS = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
+
+
+def parse_axes(axes, n):
+    """Row indices of the Cartesian coordinates named by ``axes``.
+
+    ``axes`` is a string of ``x, y, z`` (translation) and ``rx, ry, rz``
+    (rotation) tokens, e.g. ``"xy"`` for a planar 2R, ``"xyrz"`` for a planar
+    3R, ``"xyz"`` for position only; None means all six (arms with 6 or more
+    joints).
+    """
+    if axes is None:
+        if n < 6:
+            raise ValueError(f"axes must be given for a {n}-joint arm, e.g. 'xy' or 'xyrz' (at most {n} of x, y, z, rx, ry, rz)")
+        return list(range(6))
+    if not isinstance(axes, str) or not re.fullmatch(r"(r?[xyz])+", axes):
+        raise ValueError(f"axes must be a string of x, y, z, rx, ry, rz, e.g. 'xyrz'; got {axes!r}")
+    rows = [_ROWS[t] for t in re.findall(r"r?[xyz]", axes)]
+    if len(set(rows)) != len(rows) or len(rows) > n:
+        raise ValueError(f"axes {axes!r} must name distinct coordinates, at most {n} for this arm")
+    return rows
+
+
+def _tool(tool, dtype):
+    if tool is None:
+        return np.eye(4, dtype=dtype)
+    T = _finite("tool", _numeric("tool", tool)).astype(dtype)
+    if T.shape == (3,):
+        out = np.eye(4, dtype=dtype)
+        out[:3, 3] = T
+        return out
+    if T.shape != (4, 4) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
+        raise ValueError(f"tool must be a point (3,) or a pose (4, 4) in the link frame, got shape {T.shape}")
+    return T
+
+
+def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=None, damping=None, max_cond=1e8):
+    """Cartesian-space mass matrix, velocity and gravity terms (Craig 6.99-6.101).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : array_like, shape (..., n)
+        Joint positions [rad or m] and velocities [rad/s or m/s].
+    frame : 'base', 'tool', int or str
+        The frame the Cartesian quantities are written in: the base frame
+        {0}, the tool frame, or any link frame (a frame number ``0..n`` or a link
+        name; Craig ex. 6.10 writes them in frame {2}).
+    axes : str, optional
+        Which Cartesian rows (see `parse_axes`): ``'xy'`` for a planar 2R,
+        ``'xyrz'`` for a planar 3R; default all six.
+    link : None, int or str
+        The link carrying the tool (default the last).
+    tool : array_like, shape (3,) or (4, 4), optional
+        The tool point (or pose) in that link's frame [m], e.g. ``(l2, 0, 0)``
+        for the tip of Craig's two-link arm; default the link frame's origin.
+    damping : float, optional
+        Damped least squares: ``Mx = (J M^-1 J^T + damping^2 I)^-1``, finite
+        at and near singular configurations.
+    max_cond : float
+        Without damping, a Jacobian whose condition number exceeds this raises.
+
+    Returns
+    -------
+    Mx : ndarray, shape (..., m, m)
+        [kg, kg m, kg m^2 by row]
+    Vx : ndarray, shape (..., m)
+        Velocity terms (Coriolis, centrifugal, friction) [N or N m].
+    Gx : ndarray, shape (..., m)
+        Gravity terms [N or N m].
+
+    Raises
+    ------
+    ValueError
+        Near a singular configuration (condition number above ``max_cond``),
+        with the condition number and the hint to pass ``damping``.
+    """
+    b = Batch(model, q=q, qd=qd)
+    k = model.constants(b.dtype)
+    q, qd = b["q"], b["qd"]
+    n, N = q.shape
+    rows = parse_axes(axes, n)
+    body = model.link_index(link)
+    if body < 0:
+        raise ValueError("link must be a moving link (1..n), not the base frame")
+    if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):
+        raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
+    # the tool point, its orientation and the frame the result is written in
+    R, o = world_frames(model, k, q)
+    w, od = frame_velocities(model, k, qd, R, o)
+    T = model.frame[body].astype(b.dtype) @ _tool(tool, b.dtype)
+    Rt = np.einsum("abN,bc->acN", R[body], T[:3, :3])
+    p = o[body] + np.einsum("abN,b->aN", R[body], T[:3, 3])
+    Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, body, p)
+    J, Jd = np.concatenate([Jv, Jw]), np.concatenate([Jvd, Jwd])
+    if frame == "base":
+        Rf, wf = None, None
+    elif frame == "tool":
+        Rf, wf = Rt, w[body]
+    else:
+        i = model.link_index(frame) if not isinstance(frame, str) or frame in model.link_names else None
+        if i is None:
+            raise ValueError(f"frame must be 'base', 'tool', a frame number 0..{n} or a link name; got {frame!r}")
+        if i < 0:
+            Rf, wf = None, None
+        else:
+            Rf = np.einsum("abN,bc->acN", R[i], model.frame[i, :3, :3].astype(b.dtype))
+            wf = w[i]
+    if Rf is not None:
+        # J in a moving frame: kJ = R^T 0J and d/dt(kJ) = R^T (0Jdot - [w_k] 0J)
+        Jd = Jd - np.concatenate([cross(wf[:, None], J[:3]), cross(wf[:, None], J[3:])])
+        J = np.concatenate([np.einsum("baN,bjN->ajN", Rf, J[:3]), np.einsum("baN,bjN->ajN", Rf, J[3:])])
+        Jd = np.concatenate([np.einsum("baN,bjN->ajN", Rf, Jd[:3]), np.einsum("baN,bjN->ajN", Rf, Jd[3:])])
+    J, Jd = J[rows], Jd[rows]
+    Jqd = np.einsum("ajN,jN->aN", Jd, qd)
+    # joint-space terms
+    M = _mass_matrix(model, k, q)
+    G = newton_euler(model, k, q, None, None, _gravity(model, None, b.dtype))
+    V = newton_euler(model, k, q, qd, None, None)
+    if k.has_friction:
+        V = V + _friction(k, qd)
+    Jb, Mb = np.moveaxis(J, -1, 0), np.moveaxis(M, -1, 0)
+    m = len(rows)
+    if damping is None:
+        s = np.linalg.svd(Jb, compute_uv=False)
+        cond = s[:, 0] / np.maximum(s[:, -1], np.finfo(b.dtype).tiny)
+        if np.any(cond > max_cond):
+            bad = int(np.argmax(cond))
+            raise ValueError(
+                f"the Jacobian is singular or nearly so at state {bad} (condition number {cond[bad]:.3g} > "
+                f"max_cond = {max_cond:.3g}); Cartesian dynamics are undefined there. Pass damping=... for the "
+                "damped least-squares form, or choose fewer axes"
+            )
+    MinvJt = np.linalg.solve(Mb, np.swapaxes(Jb, 1, 2))                       # M^-1 J^T, (N, n, m)
+    A = Jb @ MinvJt                                                           # J M^-1 J^T
+    if damping:
+        A = A + damping**2 * np.eye(m, dtype=b.dtype)
+    Mx = np.linalg.inv(A)
+    JbarT = Mx @ np.swapaxes(MinvJt, 1, 2)                                    # Jbar^T = Mx J M^-1
+    Vx = np.einsum("Nan,nN->Na", JbarT, V) - np.einsum("Nab,bN->Na", Mx, Jqd)
+    Gx = np.einsum("Nan,nN->Na", JbarT, G)
+    shape = b.shape
+    return Mx.reshape(shape + (m, m)), Vx.reshape(shape + (m,)), Gx.reshape(shape + (m,))
