@@ -13,7 +13,7 @@ from .dynamics import (
     rnea,
 )
 from .integrate import Trajectory, simulate, update
-from .kinematics import fkine, jacobian
+from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
 
 __version__ = "0.1.0"
@@ -33,6 +33,8 @@ __all__ = [
     "energy",
     "fkine",
     "jacobian",
+    "jacobian_dot",
+    "link_kinematics",
     "cartesian_dynamics",
     "update",
     "simulate",

@@ -19,10 +19,9 @@ import re
 
 import numpy as np
 
-from ._checks import Batch, _finite, _numeric, gravity as _gravity
-from ._vec import cross
+from ._checks import Batch, gravity as _gravity
 from .dynamics import _friction, _mass_matrix, newton_euler
-from .kinematics import frame_velocities, point_jacobians, world_frames
+from .kinematics import tool_jacobians
 
 __all__ = ["cartesian_dynamics", "parse_axes"]
 
@@ -47,19 +46,6 @@ def parse_axes(axes, n):
     if len(set(rows)) != len(rows) or len(rows) > n:
         raise ValueError(f"axes {axes!r} must name distinct coordinates, at most {n} for this arm")
     return rows
-
-
-def _tool(tool, dtype):
-    if tool is None:
-        return np.eye(4, dtype=dtype)
-    T = _finite("tool", _numeric("tool", tool)).astype(dtype)
-    if T.shape == (3,):
-        out = np.eye(4, dtype=dtype)
-        out[:3, 3] = T
-        return out
-    if T.shape != (4, 4) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
-        raise ValueError(f"tool must be a point (3,) or a pose (4, 4) in the link frame, got shape {T.shape}")
-    return T
 
 
 def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=None, damping=None, max_cond=1e8):
@@ -113,32 +99,7 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
         raise ValueError("link must be a moving link (1..n), not the base frame")
     if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
-    # the tool point, its orientation and the frame the result is written in
-    R, o = world_frames(model, k, q)
-    w, od = frame_velocities(model, k, qd, R, o)
-    T = model.frame[body].astype(b.dtype) @ _tool(tool, b.dtype)
-    Rt = np.einsum("abN,bc->acN", R[body], T[:3, :3])
-    p = o[body] + np.einsum("abN,b->aN", R[body], T[:3, 3])
-    Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, body, p)
-    J, Jd = np.concatenate([Jv, Jw]), np.concatenate([Jvd, Jwd])
-    if frame == "base":
-        Rf, wf = None, None
-    elif frame == "tool":
-        Rf, wf = Rt, w[body]
-    else:
-        i = model.link_index(frame) if not isinstance(frame, str) or frame in model.link_names else None
-        if i is None:
-            raise ValueError(f"frame must be 'base', 'tool', a frame number 0..{n} or a link name; got {frame!r}")
-        if i < 0:
-            Rf, wf = None, None
-        else:
-            Rf = np.einsum("abN,bc->acN", R[i], model.frame[i, :3, :3].astype(b.dtype))
-            wf = w[i]
-    if Rf is not None:
-        # J in a moving frame: kJ = R^T 0J and d/dt(kJ) = R^T (0Jdot - [w_k] 0J)
-        Jd = Jd - np.concatenate([cross(wf[:, None], J[:3]), cross(wf[:, None], J[3:])])
-        J = np.concatenate([np.einsum("baN,bjN->ajN", Rf, J[:3]), np.einsum("baN,bjN->ajN", Rf, J[3:])])
-        Jd = np.concatenate([np.einsum("baN,bjN->ajN", Rf, Jd[:3]), np.einsum("baN,bjN->ajN", Rf, Jd[3:])])
+    J, Jd = tool_jacobians(model, k, q, qd, link, tool, frame)
     J, Jd = J[rows], Jd[rows]
     Jqd = np.einsum("ajN,jN->aN", Jd, qd)
     # joint-space terms

@@ -13,7 +13,7 @@ import numpy as np
 from ._checks import Batch, choice
 from ._vec import JointRotation, cross
 
-__all__ = ["fkine", "jacobian"]
+__all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics"]
 
 
 def joint_transforms(k, q):
@@ -134,21 +134,98 @@ def point_jacobians(model, R, o, w, od, body, p):
     return Jv, Jw, Jvd, Jwd
 
 
-def _link_pose(model, k, q, i):
-    """Link frame ``i`` (-1: base): its rotation ``(3, 3, N)`` and origin ``(3, N)``,
-    then the joint frames of `world_frames`."""
+def tool_pose(tool, dtype):
+    """A tool given as None, a point ``(3,)`` or a pose ``(4, 4)`` -> ``(4, 4)``."""
+    if tool is None:
+        return np.eye(4, dtype=dtype)
+    T = np.asarray(tool)
+    if T.dtype == object or T.dtype.kind not in "iuf" or not np.all(np.isfinite(T)):
+        raise ValueError("tool must be a finite point (3,) or pose (4, 4) in the link frame")
+    T = T.astype(dtype)
+    if T.shape == (3,):
+        out = np.eye(4, dtype=dtype)
+        out[:3, 3] = T
+        return out
+    if T.shape != (4, 4) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
+        raise ValueError(f"tool must be a point (3,) or a pose (4, 4) in the link frame, got shape {T.shape}")
+    return T
+
+
+def _link_pose(model, k, q, i, tool=None):
+    """Link frame ``i`` (-1: base) times ``tool``: rotation ``(3, 3, N)``, origin
+    ``(3, N)``, then the joint frames of `world_frames`."""
     R, o = world_frames(model, k, q)
+    T = tool_pose(tool, q.dtype)
     if i < 0:
         N = q.shape[1]
-        return np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N)), np.zeros((3, N), q.dtype), R, o
-    F = model.frame[i].astype(q.dtype)
-    Rl = np.einsum("abN,bc->acN", R[i], F[:3, :3])
-    ol = o[i] + np.einsum("abN,b->aN", R[i], F[:3, 3])
+        Rb = np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N))
+    else:
+        T = model.frame[i].astype(q.dtype) @ T
+        Rb, o_i = R[i], o[i]
+    Rl = np.einsum("abN,bc->acN", Rb, T[:3, :3])
+    ol = np.einsum("abN,b->aN", Rb, T[:3, 3]) + (o_i if i >= 0 else 0)
     return Rl, ol, R, o
 
 
-def fkine(model, q, link=None):
-    """Pose of a link frame in the base frame.
+def check_frame(model, frame):
+    """Validate a ``frame`` argument: 'base', 'tool', a frame number or a link name."""
+    if frame in ("base", "tool"):
+        return frame
+    if isinstance(frame, str) and frame not in model.link_names:
+        raise ValueError(f"frame must be 'base', 'tool', a frame number 0..{model.n} or a link name; got {frame!r}")
+    model.link_index(frame)
+    return frame
+
+
+def _frame_rotation(model, frame, Rl, R, w_tool=None, w=None):
+    """Rotation (and angular velocity) of the frame results are written in."""
+    if frame == "base":
+        return None, None
+    if frame == "tool":
+        return Rl, w_tool
+    i = model.link_index(frame)
+    if i < 0:
+        return None, None
+    Ri = np.einsum("abN,bc->acN", R[i], model.frame[i, :3, :3].astype(R[i].dtype))
+    return Ri, (w[i] if w is not None else None)
+
+
+def tool_jacobians(model, k, q, qd, link, tool, frame):
+    """Jacobian of a tool on ``link`` and its time derivative, written in ``frame``.
+
+    In a moving frame {f} the derivative is that of the components,
+    ``d/dt (fR^T J) = fR^T (dJ/dt - [w_f] J)`` (Craig's convention in 6.101).
+
+    Returns
+    -------
+    J, Jd : ndarray, shape (6, n, N)
+        Rows ``(v, w)``; ``Jd`` is None when ``qd`` is None.
+    """
+    body = model.link_index(link)
+    check_frame(model, frame)
+    N = q.shape[1]
+    J = np.zeros((6, model.n, N), q.dtype)
+    Jd = None if qd is None else np.zeros_like(J)
+    if body < 0:
+        return J, Jd
+    Rl, ol, R, o = _link_pose(model, k, q, body, tool)
+    w, od = frame_velocities(model, k, qd, R, o) if qd is not None else (None, None)
+    Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, body, ol)
+    J = np.concatenate([Jv, Jw])
+    Rf, wf = _frame_rotation(model, frame, Rl, R, None if w is None else w[body], w)
+    if qd is not None:
+        Jd = np.concatenate([Jvd, Jwd])
+        if Rf is not None:
+            Jd = Jd - np.concatenate([cross(wf[:, None], Jv), cross(wf[:, None], Jw)])
+    if Rf is not None:
+        rot = lambda X: np.concatenate([np.einsum("baN,bjN->ajN", Rf, X[:3]), np.einsum("baN,bjN->ajN", Rf, X[3:])])  # noqa: E731
+        J = rot(J)
+        Jd = None if Jd is None else rot(Jd)
+    return J, Jd
+
+
+def fkine(model, q, link=None, tool=None):
+    """Pose of a link frame (or of a tool on it) in the base frame.
 
     Parameters
     ----------
@@ -157,23 +234,25 @@ def fkine(model, q, link=None):
         Joint positions [rad or m].
     link : None, int or str
         Which frame (see the module docstring); default the last link.
+    tool : array_like, shape (3,) or (4, 4), optional
+        A point [m] or pose in that link frame; default the frame itself.
 
     Returns
     -------
     T : ndarray, shape (..., 4, 4)
-        Homogeneous transform ``^0_iT``.
+        Homogeneous transform ``^0_iT`` (times the tool pose).
     """
     b = Batch(model, q=q)
     i = model.link_index(link)
     k = model.constants(b.dtype)
-    pose = _link_pose(model, k, b["q"], i)
+    Rl, ol, _, _ = _link_pose(model, k, b["q"], i, tool)
     T = np.zeros((4, 4, b.size), b.dtype)
-    T[:3, :3], T[:3, 3], T[3, 3] = pose[0], pose[1], 1
+    T[:3, :3], T[:3, 3], T[3, 3] = Rl, ol, 1
     return b.matrix(T)
 
 
-def jacobian(model, q, link=None, frame="base"):
-    """Geometric Jacobian of a link frame's origin.
+def jacobian(model, q, link=None, frame="base", tool=None):
+    """Geometric Jacobian of a link frame's origin (or of a tool point).
 
     Parameters
     ----------
@@ -182,26 +261,87 @@ def jacobian(model, q, link=None, frame="base"):
         Joint positions [rad or m].
     link : None, int or str
         Which frame (see the module docstring); default the last link.
-    frame : {'base', 'tool'}
-        Express the rows in the base frame, or in the link frame itself.
+    frame : 'base', 'tool', int or str
+        Write the rows in the base frame, in the link (tool) frame itself, or in
+        any link frame (a frame number ``0..n`` or a link name).
+    tool : array_like, shape (3,) or (4, 4), optional
+        A point [m] or pose in the link frame; default the link frame's origin.
 
     Returns
     -------
     J : ndarray, shape (..., 6, n)
-        Rows ``(v, w)``: ``[v; w] = J qd`` with ``v`` the velocity of the frame's
-        origin [m/s] and ``w`` its angular velocity [rad/s].  Columns of joints
+        Rows ``(v, w)``: ``[v; w] = J qd`` with ``v`` the velocity of the point
+        [m/s] and ``w`` the link's angular velocity [rad/s].  Columns of joints
         that do not move the link are zero.
     """
     b = Batch(model, q=q)
-    choice("frame", frame, {"base", "tool"})
+    return b.matrix(tool_jacobians(model, model.constants(b.dtype), b["q"], None, link, tool, frame)[0])
+
+
+def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
+    """Time derivative of `jacobian` along the motion ``qd``.
+
+    ``xdd = J qdd + Jdot qd`` is the acceleration of the point and the angular
+    acceleration of the link, written in ``frame`` (for a moving frame, the
+    rate of change of the components, as in Craig's eq. 6.101).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : array_like, shape (..., n)
+    link, frame, tool
+        As in `jacobian`.
+
+    Returns
+    -------
+    Jdot : ndarray, shape (..., 6, n)
+    """
+    b = Batch(model, q=q, qd=qd)
+    return b.matrix(tool_jacobians(model, model.constants(b.dtype), b["q"], b["qd"], link, tool, frame)[1])
+
+
+def link_kinematics(model, q, qd, qdd, link=None, point=None):
+    """Velocities and accelerations of a link, written in its own frame.
+
+    The quantities of Newton-Euler's outward iteration (Craig eqs. 6.45-6.48),
+    without the fictitious gravity acceleration (Craig ex. 6.12).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd, qdd : array_like, shape (..., n)
+    link : None, int or str
+        Which link (default the last).
+    point : 'com', None or array_like of shape (3,)
+        The point whose linear velocity and acceleration are returned: the
+        link's centre of mass, the frame origin (None), or a point in the frame [m].
+
+    Returns
+    -------
+    w, wd : ndarray, shape (..., 3)
+        Angular velocity [rad/s] and acceleration [rad/s^2] of the link.
+    v, vd : ndarray, shape (..., 3)
+        Linear velocity [m/s] and acceleration [m/s^2] of the point.
+    """
+    b = Batch(model, q=q, qd=qd, qdd=qdd)
     i = model.link_index(link)
+    if i < 0:
+        raise ValueError("link must be a moving link (1..n), not the base frame")
     k = model.constants(b.dtype)
-    q = b["q"]
-    J = np.zeros((6, model.n, b.size), b.dtype)
-    if i >= 0:
-        Rl, ol, R, o = _link_pose(model, k, q, i)
-        J[:3], J[3:], _, _ = point_jacobians(model, R, o, None, None, i, ol)
-        if frame == "tool":
-            J[:3] = np.einsum("baN,bjN->ajN", Rl, J[:3])
-            J[3:] = np.einsum("baN,bjN->ajN", Rl, J[3:])
-    return b.matrix(J)
+    if isinstance(point, str):
+        if point != "com":
+            raise ValueError(f"point must be 'com', None or a 3-vector, got {point!r}")
+        # the centre of mass is stored in the joint frame; move it to the link frame
+        F = model.frame[i]
+        point = F[:3, :3].T @ (model.com[i] - F[:3, 3])
+    J, Jd = tool_jacobians(model, k, b["q"], b["qd"], link, point, "tool")
+    qd, qdd = b["qd"], b["qdd"]
+    xd = np.einsum("ajN,jN->aN", J, qd)
+    xdd = np.einsum("ajN,jN->aN", J, qdd) + np.einsum("ajN,jN->aN", Jd, qd)
+    # Jd in the moving tool frame is the derivative of components; the true
+    # accelerations written in that frame add w x (.) back
+    w = xd[3:]
+    wd = xdd[3:] + cross(w, xd[3:])
+    vd = xdd[:3] + cross(w, xd[:3])
+    pack = lambda x: x.T.reshape(b.shape + (3,))  # noqa: E731
+    return pack(w), pack(wd), pack(xd[:3]), pack(vd)

@@ -76,3 +76,47 @@ def test_bad_link_and_frame():
         rne.jacobian(m, [0, 0, 0], frame="world")
     with pytest.raises(TypeError, match="link"):
         rne.jacobian(m, [0, 0, 0], link=1.5)
+
+
+def test_link_kinematics_one_link_arm_craig_6_12():
+    """theta(t) = b t + c t^2: wd = 2c about Z1; the centre of mass at r along X1
+    accelerates by (-thetadot^2 r, 2 c r, 0) in frame {1}."""
+    r, bb, c, t = 0.4, 0.7, 0.3, 1.5
+    m = rne.Model.from_mdh([rne.Link(mass=1.0, com=(r, 0, 0))])
+    q, qd, qdd = [bb * t + c * t**2], [bb + 2 * c * t], [2 * c]
+    w, wd, v, vd = rne.link_kinematics(m, q, qd, qdd, point="com")
+    np.testing.assert_allclose(w, [0, 0, qd[0]])
+    np.testing.assert_allclose(wd, [0, 0, 2 * c])
+    np.testing.assert_allclose(v, [0, r * qd[0], 0], atol=1e-15)
+    np.testing.assert_allclose(vd, [-qd[0] ** 2 * r, 2 * c * r, 0], atol=1e-15)
+
+
+def test_link_kinematics_matches_jacobians(rng):
+    m = rne.Model.from_dh(random_links(rng, 5))
+    q, qd, qdd = rng.normal(size=(3, 5))
+    for link in (2, 5):
+        w, wd, v, vd = rne.link_kinematics(m, q, qd, qdd, link=link)
+        J, Jd = rne.jacobian(m, q, link=link), rne.jacobian_dot(m, q, qd, link=link)
+        R = rne.fkine(m, q, link=link)[:3, :3]
+        a = J @ qdd + Jd @ qd  # base-frame accelerations of the origin
+        np.testing.assert_allclose(R @ w, J[3:] @ qd, atol=1e-12)
+        np.testing.assert_allclose(R @ vd, a[:3], atol=1e-12)
+        np.testing.assert_allclose(R @ wd, a[3:], atol=1e-12)
+        # Jdot is the derivative of J along the motion
+        h = 1e-6
+        fd = (rne.jacobian(m, q + h * qd, link=link) - rne.jacobian(m, q - h * qd, link=link)) / (2 * h)
+        np.testing.assert_allclose(Jd, fd, atol=1e-8)
+        fdt = (rne.jacobian(m, q + h * qd, link=link, frame="tool") - rne.jacobian(m, q - h * qd, link=link, frame="tool")) / (2 * h)
+        np.testing.assert_allclose(rne.jacobian_dot(m, q, qd, link=link, frame="tool"), fdt, atol=1e-8)
+
+
+def test_tool_point():
+    m = rne.models.two_link(0.7, 0.4)
+    q = np.array([0.3, 0.4])
+    T = rne.fkine(m, q, tool=(0.4, 0, 0))
+    np.testing.assert_allclose(T[:2, 3], [0.7 * np.cos(0.3) + 0.4 * np.cos(0.7), 0.7 * np.sin(0.3) + 0.4 * np.sin(0.7)])
+    J = rne.jacobian(m, q, tool=(0.4, 0, 0))
+    np.testing.assert_allclose(J[:2], [[-0.7 * np.sin(0.3) - 0.4 * np.sin(0.7), -0.4 * np.sin(0.7)],
+                                       [0.7 * np.cos(0.3) + 0.4 * np.cos(0.7), 0.4 * np.cos(0.7)]], atol=1e-15)
+    with pytest.raises(ValueError, match="tool"):
+        rne.fkine(m, q, tool=(1, 2))
