@@ -236,7 +236,7 @@ def crba(model, k, q):
         shift = (mc[i] * dot(pp, pp) + 2 * dot(pp, Rh)) * np.eye(3, dtype=dt)[:, :, None]
         shift -= mc[i] * pp[:, None] * pp[None] + pp[:, None] * Rh[None] + Rh[:, None] * pp[None]
         Io[lam] += R.congruence(Io[i]) + shift
-    M = np.empty((n, n, N), dt)
+    M = np.zeros((n, n, N), dt)                    # entries of unrelated branches stay 0
     zero = np.zeros(N, dt)
     for i in range(n):
         hi = h[i]
