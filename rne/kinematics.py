@@ -2,7 +2,7 @@
 
 `fkine` and `jacobian` take a ``link``: None (the last body), a frame number
 ``0..n`` in Craig's numbering (0 is the base frame {0}, ``i`` the frame of link
-``i``), or a link name.  Frames are the user's link frames: the modified-DH
+``i``), a link name, or the name of one of ``model.frames``.  Frames are the user's link frames: the modified-DH
 frame {i}, the standard-DH frame {i}, or the URDF link frame.
 """
 
@@ -67,14 +67,14 @@ def world_frames(model, k, q):
     return R, o
 
 
-def _link_pose(model, k, q, i):
-    """Link frame ``i`` (-1: base): its rotation ``(3, 3, N)`` and origin ``(3, N)``,
-    then the joint frames of `world_frames`."""
+def _link_pose(model, k, q, i, F):
+    """Frame with pose ``F`` in joint frame ``i`` (-1: base): its rotation
+    ``(3, 3, N)`` and origin ``(3, N)``, then the joint frames of `world_frames`."""
     R, o = world_frames(model, k, q)
+    F = np.asarray(F).astype(q.dtype)
     if i < 0:
         N = q.shape[1]
-        return np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N)), np.zeros((3, N), q.dtype), R, o
-    F = model.frame[i].astype(q.dtype)
+        return (np.broadcast_to(F[:3, :3, None], (3, 3, N)), np.broadcast_to(F[:3, 3, None], (3, N)).copy(), R, o)
     Rl = np.einsum("abN,bc->acN", R[i], F[:3, :3])
     ol = o[i] + np.einsum("abN,b->aN", R[i], F[:3, 3])
     return Rl, ol, R, o
@@ -97,9 +97,9 @@ def fkine(model, q, link=None):
         Homogeneous transform ``^0_iT``.
     """
     b = Batch(model, q=q)
-    i = model.link_index(link)
+    i, F = model.link_frame(link)
     k = model.constants(b.dtype)
-    pose = _link_pose(model, k, b["q"], i)
+    pose = _link_pose(model, k, b["q"], i, F)
     T = np.zeros((4, 4, b.size), b.dtype)
     T[:3, :3], T[:3, 3], T[3, 3] = pose[0], pose[1], 1
     return b.matrix(T)
@@ -127,12 +127,12 @@ def jacobian(model, q, link=None, frame="base"):
     """
     b = Batch(model, q=q)
     choice("frame", frame, {"base", "tool"})
-    i = model.link_index(link)
+    i, F = model.link_frame(link)
     k = model.constants(b.dtype)
     q = b["q"]
     J = np.zeros((6, model.n, b.size), b.dtype)
     if i >= 0:
-        Rl, ol, R, o = _link_pose(model, k, q, i)
+        Rl, ol, R, o = _link_pose(model, k, q, i, F)
         for j in model.ancestors(i):
             z = R[j][:, 2]
             if model.prismatic[j]:

@@ -175,6 +175,10 @@ class Model:
     gravity : ndarray, shape (3,)
         Gravity acceleration in the base frame [m/s^2].
     joint_names, link_names : tuple of str
+    frames : dict of str to (int, ndarray of shape (4, 4))
+        Further named frames (URDF links merged by fixed joints, the base link,
+        tool frames): name -> (body, pose in joint frame {body}); body ``-1``
+        is the base frame.  `fkine` and `jacobian` accept these names too.
     name : str or None
     """
 
@@ -193,6 +197,7 @@ class Model:
     gravity: Any = (0.0, 0.0, -9.81)
     joint_names: Any = None
     link_names: Any = None
+    frames: Any = None
     name: str | None = None
     check_inertia: bool = field(default=True, repr=False)
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
@@ -273,6 +278,20 @@ class Model:
         if len(links) != n:
             raise ValueError(f"link_names must have {n} entries, got {len(links)}")
         set_("link_names", links)
+        frames = {}
+        for key, value in (self.frames or {}).items():
+            try:
+                body, pose = value
+            except (TypeError, ValueError):
+                raise ValueError(f"frames[{key!r}] must be a pair (body, 4x4 pose)") from None
+            if isinstance(body, (bool, np.bool_)) or not isinstance(body, (int, np.integer)) or not -1 <= body < n:
+                raise ValueError(f"frames[{key!r}]: body must be an int in -1..{n - 1}, got {body!r}")
+            pose = _vector(f"frames[{key!r}] pose", pose, (4, 4))
+            R = pose[:3, :3]
+            if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+                raise ValueError(f"frames[{key!r}] pose does not hold a rotation matrix")
+            frames[str(key)] = (int(body), _readonly(pose))
+        set_("frames", frames)
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -422,6 +441,57 @@ class Model:
         if not 0 <= link <= self.n:
             raise ValueError(f"link must be in 0..{self.n} (0 is the base frame), got {link}")
         return int(link) - 1
+
+    def link_frame(self, link):
+        """Body and pose of a named frame: a link (see `link_index`) or a `frames` entry.
+
+        Returns
+        -------
+        body : int
+            ``-1`` for the base, else the body index.
+        pose : ndarray, shape (4, 4)
+            Pose of the frame in joint frame {body} (in the base frame for ``-1``).
+        """
+        if isinstance(link, str) and link not in self.link_names and link in self.frames:
+            return self.frames[link]
+        try:
+            i = self.link_index(link)
+        except ValueError:
+            if isinstance(link, str) and self.frames:
+                raise ValueError(
+                    f"link {link!r} is not in this model; links: {self.link_names}, "
+                    f"other frames: {tuple(self.frames)}") from None
+            raise
+        return i, (np.eye(4) if i < 0 else self.frame[i])
+
+    def reduced(self, lock=None, tip=None, drop=False) -> "Model":
+        """A model with fewer joints: some locked, or only the chain to a tip.
+
+        A locked joint is frozen at its value and its body is welded to its
+        parent: masses, first moments and inertias are combined exactly, as in
+        Pinocchio's ``buildReducedModel``; its frames stay reachable by name.
+
+        Parameters
+        ----------
+        lock : dict or sequence, optional
+            Joints to lock (names or 0-based indices), as ``{joint: value}`` [rad
+            or m] or a sequence (locked at 0).
+        tip : str or int or sequence, optional
+            Keep only the joints on the path from the base to this link (or to
+            each of these links); all others are locked, at their ``lock``
+            value or 0.
+        drop : bool
+            Discard, rather than weld, the bodies that the kept joints no longer
+            reach through the tip chains (the subtree beyond the tip and side
+            branches): e.g. the first 3 joints of an arm without its wrist mass.
+
+        Returns
+        -------
+        Model
+        """
+        from .reduce import reduced
+
+        return reduced(self, lock=lock, tip=tip, drop=drop)
 
     def ancestors(self, i) -> tuple:
         """Bodies from the root down to body ``i`` (inclusive)."""

@@ -1,0 +1,143 @@
+"""Reduced models: lock joints (weld bodies to their parents), keep a tip chain.
+
+The implementation of `Model.reduced`.  A locked body is welded to its parent
+in the configuration given: its mass properties are added to the parent's
+(parallel-axis theorem, Craig eq. 6.25), its children and named frames are
+re-attached to the parent with the locked joint's transform folded in.  This is
+what Pinocchio's ``buildReducedModel`` does with spatial inertias.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["reduced", "combine_inertia"]
+
+
+def _shift(m, d):
+    """``m (|d|^2 E - d d^T)``: inertia of a point mass ``m`` at ``d`` [kg m^2]."""
+    return m * (d @ d * np.eye(3) - np.outer(d, d))
+
+
+def combine_inertia(m1, c1, I1, m2, c2, I2):
+    """Mass, centre of mass and inertia about it of two bodies welded together.
+
+    Parameters
+    ----------
+    m1, m2 : float
+        Masses [kg].
+    c1, c2 : ndarray, shape (3,)
+        Centres of mass in one common frame [m].
+    I1, I2 : ndarray, shape (3, 3)
+        Inertias about the respective centres of mass, common axes [kg m^2].
+
+    Returns
+    -------
+    m : float
+    c : ndarray, shape (3,)
+    I : ndarray, shape (3, 3)
+        About ``c``.
+    """
+    m = m1 + m2
+    if m == 0:
+        return 0.0, np.zeros(3), I1 + I2
+    c = (m1 * c1 + m2 * c2) / m
+    return m, c, I1 + _shift(m1, c1 - c) + I2 + _shift(m2, c2 - c)
+
+
+def _joint_index(model, key):
+    if isinstance(key, str):
+        if key not in model.joint_names:
+            raise ValueError(f"lock: joint {key!r} is not in this model; joints: {model.joint_names}")
+        return model.joint_names.index(key)
+    if isinstance(key, (bool, np.bool_)) or not isinstance(key, (int, np.integer)):
+        raise TypeError(f"lock: joints are names or 0-based indices, got {key!r}")
+    if not 0 <= key < model.n:
+        raise ValueError(f"lock: joint index must be in 0..{model.n - 1}, got {key}")
+    return int(key)
+
+
+def reduced(model, lock=None, tip=None, drop=False):
+    """See `Model.reduced`."""
+    n = model.n
+    if lock is None:
+        lock = {}
+    elif not isinstance(lock, dict):
+        if isinstance(lock, (str, int, np.integer)):
+            lock = [lock]
+        lock = {key: 0.0 for key in lock}
+    value = np.zeros(n)
+    locked = np.zeros(n, bool)
+    for key, v in lock.items():
+        i = _joint_index(model, key)
+        v = np.asarray(v, dtype=float)
+        if v.shape != () or not np.isfinite(v):
+            raise ValueError(f"lock: the value of joint {model.joint_names[i]!r} must be a finite number, got {v!r}")
+        locked[i], value[i] = True, float(v)
+    on_path = np.ones(n, bool)
+    if tip is not None:
+        tips = [tip] if isinstance(tip, (str, int, np.integer)) else list(tip)
+        on_path[:] = False
+        for t in tips:
+            body = model.link_frame(t)[0]
+            on_path[list(model.ancestors(body))] = True
+        locked |= ~on_path
+    elif drop:
+        raise ValueError("drop=True needs a tip: it discards the bodies off the tip chains")
+    dropped = ~on_path if drop else np.zeros(n, bool)
+    if np.all(locked):
+        raise ValueError("reduced(): every joint would be locked; keep at least one")
+
+    parent = list(model.parent)
+    placement = [P.copy() for P in model.placement]
+    mass, com, inertia = list(model.mass), [c.copy() for c in model.com], [I.copy() for I in model.inertia]
+    frames = dict(model.frames)
+    for i in range(n):
+        frames.setdefault(model.link_names[i], (i, model.frame[i]))
+    for j in range(n - 1, -1, -1):
+        if not locked[j]:
+            continue
+        lam = parent[j]
+        if dropped[j]:
+            frames = {k: v for k, v in frames.items() if v[0] != j}
+            continue
+        T = placement[j].copy()
+        if model.prismatic[j]:
+            T[:3, 3] += T[:3, 2] * value[j]
+        else:
+            c, s = np.cos(value[j]), np.sin(value[j])
+            T[:3, :2] = T[:3, :2] @ np.array([[c, -s], [s, c]])
+        R, p = T[:3, :3], T[:3, 3]
+        for c in range(j + 1, n):
+            if parent[c] == j:
+                parent[c], placement[c] = lam, T @ placement[c]
+        frames = {k: ((lam, T @ pose) if b == j else (b, pose)) for k, (b, pose) in frames.items()}
+        if lam >= 0:
+            mass[lam], com[lam], inertia[lam] = combine_inertia(
+                mass[lam], com[lam], inertia[lam], mass[j], R @ com[j] + p, R @ inertia[j] @ R.T)
+    keep = np.flatnonzero(~locked)
+    new = {-1: -1, **{int(j): k for k, j in enumerate(keep)}}
+    names = [model.link_names[j] for j in keep]
+    frames = {k: (new[b], pose) for k, (b, pose) in frames.items()
+              if k not in names and (b in new)}
+    pick = lambda a: np.asarray(a)[keep]  # noqa: E731
+    return type(model)(
+        parent=np.array([new[parent[j]] for j in keep]),
+        prismatic=pick(model.prismatic),
+        placement=pick(placement),
+        frame=pick(model.frame),
+        mass=pick(mass),
+        com=pick(com),
+        inertia=pick(inertia),
+        armature=pick(model.armature),
+        gear_ratio=pick(model.gear_ratio),
+        viscous=pick(model.viscous),
+        coulomb=pick(model.coulomb),
+        qlim=pick(model.qlim),
+        gravity=model.gravity,
+        joint_names=[model.joint_names[j] for j in keep],
+        link_names=names,
+        frames=frames,
+        name=model.name,
+        check_inertia=model.check_inertia,
+    )

@@ -1,0 +1,277 @@
+"""Models from URDF files and from Pinocchio models (needs the ``robots`` extra).
+
+Pinocchio parses the URDF (`pinocchio.buildModelFromUrdf`); the core of `rne`
+never imports it.  The conversion into the one model form (`rne.model`):
+
+* Pinocchio joint ``j`` (1-based) becomes body ``j - 1``; the joint order and
+  ``joint_names`` are Pinocchio's.  ``link_names`` are the URDF child links.
+* Fixed joints are merged into the parent body by Pinocchio's parser (it adds
+  the child's spatial inertia to the parent's).  The merged links, the base link
+  and every other Pinocchio frame stay reachable by name in ``Model.frames``.
+* A joint about or along an axis ``a`` other than ``z`` gets a constant rotation
+  ``A`` (``A e_z = a``) folded into its placement: joint frame {i} is
+  Pinocchio's joint frame turned by ``A``, inertia and centre of mass are
+  expressed in it, and ``frame[i] = A^{-1}`` so that `fkine` returns the URDF
+  link frame, Pinocchio's ``data.oMi[j]``, exactly.
+* Revolute, continuous (Pinocchio's ``(cos, sin)`` pair becomes one angle) and
+  prismatic joints, aligned or not.  Floating, planar, spherical and other
+  multi-DOF joints are rejected with a ValueError: the base is fixed.
+* ``<dynamics damping friction>`` become ``viscous`` and ``coulomb``,
+  ``<limit lower upper>`` becomes ``qlim`` (continuous joints: unlimited), and
+  ``pin_model.armature`` the armature.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import numpy as np
+
+from . import inertia as _inertia
+from .model import Model
+
+__all__ = ["from_urdf", "from_pinocchio", "axis_rotation", "check_physical"]
+
+_EXTRA = "pip install rne[robots]"
+
+
+def _pin():
+    try:
+        import pinocchio
+    except ImportError as err:  # pragma: no cover - depends on the environment
+        raise ModuleNotFoundError(
+            f"URDF import needs Pinocchio (the 'robots' extra): {_EXTRA}"
+        ) from err
+    return pinocchio
+
+
+def axis_rotation(axis):
+    """The rotation ``A`` taking ``e_z`` to the unit vector ``axis``.
+
+    The smallest such rotation (about ``e_z x axis``); ``Rx(pi)`` for ``-e_z``.
+    Exact (integer entries) for the coordinate axes.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Joint axis; normalised here.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
+    a = np.asarray(axis, dtype=float)
+    norm = np.linalg.norm(a)
+    if a.shape != (3,) or not np.isfinite(norm) or norm == 0:
+        raise ValueError(f"joint axis must be a nonzero 3-vector, got {axis!r}")
+    a = a / norm
+    c = a[2]
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0, 0, a[0]], [0, 0, a[1]], [-a[0], -a[1], 0]])  # [e_z x a]_x
+    return np.eye(3) + K + K @ K / (1 + c)
+
+
+# shortname -> (prismatic, continuous, axis or None for "read .axis")
+_KINDS = {
+    "JointModelRX": (False, False, (1, 0, 0)),
+    "JointModelRY": (False, False, (0, 1, 0)),
+    "JointModelRZ": (False, False, (0, 0, 1)),
+    "JointModelRevoluteUnaligned": (False, False, None),
+    "JointModelRUBX": (False, True, (1, 0, 0)),
+    "JointModelRUBY": (False, True, (0, 1, 0)),
+    "JointModelRUBZ": (False, True, (0, 0, 1)),
+    "JointModelRevoluteUnboundedUnaligned": (False, True, None),
+    "JointModelPX": (True, False, (1, 0, 0)),
+    "JointModelPY": (True, False, (0, 1, 0)),
+    "JointModelPZ": (True, False, (0, 0, 1)),
+    "JointModelPrismaticUnaligned": (True, False, None),
+}
+
+
+def _homogeneous(R, p=(0.0, 0.0, 0.0)):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, p
+    return T
+
+
+def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", warn=True):
+    """Build a model from a fixed-base ``pinocchio.Model``.
+
+    Parameters
+    ----------
+    pin_model : pinocchio.Model
+        Every joint must have one degree of freedom (revolute, continuous or
+        prismatic, any axis).
+    gravity : array_like, shape (3,), optional
+        Gravity in the base frame [m/s^2]; default ``pin_model.gravity``.
+    name : str, optional
+        Default ``pin_model.name``.
+    check_inertia : {'warn', True, False}
+        What to do with a rotational inertia that no mass distribution has
+        (URDF data often violate the triangle inequality by round-off or worse):
+        warn and keep it (default), raise (True), or keep it silently (False).
+    warn : bool
+        Run `check_physical` and warn about links that make ``M`` singular.
+
+    Returns
+    -------
+    Model
+    """
+    pin = _pin()
+    if not isinstance(pin_model, pin.Model):
+        raise TypeError(f"pin_model must be a pinocchio.Model, got {type(pin_model).__name__}")
+    if check_inertia not in ("warn", True, False):
+        raise ValueError(f"check_inertia must be 'warn', True or False, got {check_inertia!r}")
+    n = pin_model.njoints - 1
+    if n < 1:
+        raise ValueError(f"pin_model {pin_model.name!r} has no joints (nothing moves)")
+    rot = [np.eye(3)]  # A per Pinocchio joint, the universe included
+    cols = {k: [] for k in ("parent", "prismatic", "placement", "frame", "mass", "com", "inertia", "qlim")}
+    lower, upper = pin_model.lowerPositionLimit, pin_model.upperPositionLimit
+    for j in range(1, n + 1):
+        joint = pin_model.joints[j]
+        kind = _KINDS.get(joint.shortname())
+        if kind is None or joint.nv != 1:
+            base = " (a floating base: load the URDF without a root joint for a fixed base)" \
+                if joint.shortname() == "JointModelFreeFlyer" else ""
+            raise ValueError(
+                f"joint {pin_model.names[j]!r} is a {joint.shortname()}{base}; "
+                "only revolute, continuous and prismatic joints are supported"
+            )
+        prismatic, continuous, axis = kind
+        A = axis_rotation(joint.extract().axis if axis is None else axis)
+        rot.append(A)
+        lam = pin_model.parents[j]
+        P = pin_model.jointPlacements[j].homogeneous
+        cols["parent"].append(lam - 1)
+        cols["prismatic"].append(prismatic)
+        cols["placement"].append(_homogeneous(rot[lam].T) @ P @ _homogeneous(A))
+        cols["frame"].append(_homogeneous(A.T))
+        Y = pin_model.inertias[j]
+        cols["mass"].append(Y.mass)
+        cols["com"].append(A.T @ Y.lever)
+        cols["inertia"].append(A.T @ Y.inertia @ A)
+        iq = joint.idx_q
+        cols["qlim"].append((-np.inf, np.inf) if continuous else (lower[iq], upper[iq]))
+    idx_v = [pin_model.joints[j].idx_v for j in range(1, n + 1)]
+    link_names, frames = [], {}
+    for j in range(1, n + 1):  # the URDF child link of each joint: the BODY frame after it
+        jf = pin_model.getFrameId(pin_model.names[j], pin.FrameType.JOINT)
+        child = [f.name for f in pin_model.frames if f.type == pin.FrameType.BODY and f.parentFrame == jf]
+        link_names.append(child[0] if child else pin_model.names[j])
+    for f in pin_model.frames:
+        if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or f.name in link_names or f.name in frames:
+            continue
+        j = f.parentJoint
+        frames[f.name] = (j - 1, _homogeneous(rot[j].T) @ f.placement.homogeneous)
+    inertia = np.array(cols.pop("inertia"))
+    strict = check_inertia is True
+    if check_inertia == "warn":
+        bad = [link_names[i] for i in range(n) if not _inertia.is_physical(inertia[i], rtol=1e-6)]
+        if bad:
+            warnings.warn(
+                f"{pin_model.name}: non-physical rotational inertia (triangle inequality or "
+                f"definiteness violated) kept as given for links {bad}",
+                stacklevel=2,
+            )
+    friction = np.asarray(pin_model.friction, dtype=float)[idx_v]
+    model = Model(
+        **cols,
+        inertia=inertia,
+        armature=np.asarray(pin_model.armature, dtype=float)[idx_v],
+        viscous=np.asarray(pin_model.damping, dtype=float)[idx_v],
+        coulomb=np.stack([friction, friction], axis=-1),
+        gravity=np.array(pin_model.gravity.linear) if gravity is None else gravity,
+        joint_names=[pin_model.names[j] for j in range(1, n + 1)],
+        link_names=link_names,
+        frames=frames,
+        name=pin_model.name if name is None else name,
+        check_inertia=strict,
+    )
+    if warn:
+        check_physical(model, stacklevel=3)
+    return model
+
+
+def from_urdf(path, gravity=None, name=None, check_inertia="warn", warn=True):
+    """Build a fixed-base model from a URDF file, parsed by Pinocchio.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The URDF file.  Meshes are not read.  The root link is fixed to the base
+        frame, also for a robot meant to float (humanoids, quadrupeds).
+    gravity, name, check_inertia, warn
+        As in `from_pinocchio`.
+
+    Returns
+    -------
+    Model
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a file.
+    ValueError
+        If the URDF does not parse or has a joint other than revolute,
+        continuous, prismatic or fixed.
+    """
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"URDF file not found: {path!r}")
+    pin = _pin()
+    try:
+        pin_model = pin.buildModelFromUrdf(path)
+    except (ValueError, RuntimeError) as err:
+        raise ValueError(f"could not parse the URDF {path!r}: {err}") from None
+    return from_pinocchio(pin_model, gravity=gravity, name=name, check_inertia=check_inertia, warn=warn)
+
+
+def check_physical(model, rtol=1e-10, stacklevel=2):
+    """Warn about joints whose inertial data make the mass matrix singular.
+
+    Joint ``i`` contributes ``M_ii = 0`` when everything it moves (its subtree)
+    is massless, or, for a revolute joint, when that subtree has no inertia about
+    the joint axis (a point mass on the axis, a leaf link with zero inertia).
+    ``M_ii`` is evaluated at a fixed pseudo-random configuration within the
+    joint limits, armature excluded; an armature makes ``M`` regular and
+    silences the warning for that joint.
+
+    Parameters
+    ----------
+    model : Model
+    rtol : float
+        ``M_ii <= rtol * max_k M_kk`` counts as zero.
+
+    Returns
+    -------
+    list of str
+        The joint names reported (empty when ``M`` is regular).
+    """
+    from .dynamics import crba
+
+    lo, hi = np.clip(model.qlim[:, 0], -np.pi, np.pi), np.clip(model.qlim[:, 1], -np.pi, np.pi)
+    q = lo + (hi - lo) * np.random.default_rng(0).random(model.n)
+    d = np.diagonal(crba(model, model.constants(np.float64), q[:, None])[:, :, 0]).copy()
+    d += model.armature_inertia
+    scale = max(np.max(np.abs(d)), np.finfo(float).tiny)
+    sub = model.mass.copy()
+    for i in range(model.n - 1, -1, -1):
+        if model.parent[i] >= 0:
+            sub[model.parent[i]] += sub[i]
+    bad, lines = [], []
+    for i in np.flatnonzero(d <= rtol * scale):
+        why = "everything it moves is massless" if sub[i] == 0 else "no inertia about its axis"
+        bad.append(model.joint_names[i])
+        lines.append(f"joint {model.joint_names[i]!r} (link {model.link_names[i]!r}): {why}")
+    if bad:
+        warnings.warn(
+            f"{model.name or 'model'}: the mass matrix is singular; " + "; ".join(lines)
+            + ". Give these links mass/inertia or an armature, or lock the joints (Model.reduced).",
+            stacklevel=stacklevel,
+        )
+    return bad
