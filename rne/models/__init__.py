@@ -7,5 +7,6 @@ example-robot-data (``available()`` lists them).
 
 from .craig import craig3, planar2_steel, planar3, two_link
 from .puma560 import puma560
+from .robots import available, load
 
-__all__ = ["craig3", "planar2_steel", "planar3", "two_link", "puma560"]
+__all__ = ["craig3", "planar2_steel", "planar3", "two_link", "puma560", "load", "available"]
