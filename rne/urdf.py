@@ -73,20 +73,12 @@ def axis_rotation(axis):
     return np.eye(3) + K + K @ K / (1 + c)
 
 
-# shortname -> (prismatic, continuous, axis or None for "read .axis")
+# shortname -> (prismatic, continuous)
 _KINDS = {
-    "JointModelRX": (False, False, (1, 0, 0)),
-    "JointModelRY": (False, False, (0, 1, 0)),
-    "JointModelRZ": (False, False, (0, 0, 1)),
-    "JointModelRevoluteUnaligned": (False, False, None),
-    "JointModelRUBX": (False, True, (1, 0, 0)),
-    "JointModelRUBY": (False, True, (0, 1, 0)),
-    "JointModelRUBZ": (False, True, (0, 0, 1)),
-    "JointModelRevoluteUnboundedUnaligned": (False, True, None),
-    "JointModelPX": (True, False, (1, 0, 0)),
-    "JointModelPY": (True, False, (0, 1, 0)),
-    "JointModelPZ": (True, False, (0, 0, 1)),
-    "JointModelPrismaticUnaligned": (True, False, None),
+    **dict.fromkeys(["JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"], (False, False)),
+    **dict.fromkeys(["JointModelRUBX", "JointModelRUBY", "JointModelRUBZ",
+                     "JointModelRevoluteUnboundedUnaligned"], (False, True)),
+    **dict.fromkeys(["JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"], (True, False)),
 }
 
 
@@ -130,6 +122,7 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
     rot = [np.eye(3)]  # A per Pinocchio joint, the universe included
     cols = {k: [] for k in ("parent", "prismatic", "placement", "frame", "mass", "com", "inertia", "qlim")}
     lower, upper = pin_model.lowerPositionLimit, pin_model.upperPositionLimit
+    q0 = pin.neutral(pin_model)
     for j in range(1, n + 1):
         joint = pin_model.joints[j]
         kind = _KINDS.get(joint.shortname())
@@ -140,8 +133,11 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
                 f"joint {pin_model.names[j]!r} is a {joint.shortname()}{base}; "
                 "only revolute, continuous and prismatic joints are supported"
             )
-        prismatic, continuous, axis = kind
-        A = axis_rotation(joint.extract().axis if axis is None else axis)
+        prismatic, continuous = kind
+        jdata = joint.createData()
+        joint.calc(jdata, q0)
+        S = np.asarray(jdata.S).ravel()  # motion subspace (linear; angular) in the joint frame
+        A = axis_rotation(S[:3] if prismatic else S[3:])
         rot.append(A)
         lam = pin_model.parents[j]
         P = pin_model.jointPlacements[j].homogeneous
