@@ -2,8 +2,9 @@
 
 `fkine` and `jacobian` take a ``link``: None (the last body), a frame number
 ``0..n`` in Craig's numbering (0 is the base frame {0}, ``i`` the frame of link
-``i``), a link name, or the name of one of ``model.frames``.  Frames are the user's link frames: the modified-DH
-frame {i}, the standard-DH frame {i}, or the URDF link frame.
+``i``), a link name, or the name of one of ``model.frames``.  Frames are the
+user's link frames: the modified-DH frame {i}, the standard-DH frame {i}, or the
+URDF link frame.
 """
 
 from __future__ import annotations
@@ -67,10 +68,12 @@ def world_frames(model, k, q):
     return R, o
 
 
-def _link_pose(model, k, q, i, F):
-    """Frame with pose ``F`` in joint frame ``i`` (-1: base): its rotation
-    ``(3, 3, N)`` and origin ``(3, N)``, then the joint frames of `world_frames`."""
+def _link_pose(model, k, q, i, F=None):
+    """Frame with pose ``F`` in joint frame ``i`` (-1: base; default the link
+    frame ``i``): its rotation ``(3, 3, N)`` and origin ``(3, N)``, then the
+    joint frames of `world_frames`."""
     R, o = world_frames(model, k, q)
+    F = (np.eye(4) if i < 0 else model.frame[i]) if F is None else F
     F = np.asarray(F).astype(q.dtype)
     if i < 0:
         N = q.shape[1]

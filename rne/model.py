@@ -384,14 +384,21 @@ class Model:
 
     @classmethod
     def from_urdf(cls, path, **kwargs):
-        """Build a model from a URDF file (needs the ``robots`` extra)."""
+        """Build a fixed-base model from a URDF file (needs the ``robots`` extra).
+
+        Pinocchio parses the file; fixed joints are merged.  Keywords
+        ``gravity``, ``name``, ``check_inertia``, ``warn``: see `rne.urdf.from_urdf`.
+        """
         from .urdf import from_urdf
 
         return from_urdf(path, **kwargs)
 
     @classmethod
     def from_pinocchio(cls, pin_model, **kwargs):
-        """Build a model from a ``pinocchio.Model`` (needs the ``robots`` extra)."""
+        """Build a model from a fixed-base ``pinocchio.Model`` (needs the ``robots`` extra).
+
+        See `rne.urdf.from_pinocchio` for the conversion and the keywords.
+        """
         from .urdf import from_pinocchio
 
         return from_pinocchio(pin_model, **kwargs)
@@ -458,9 +465,11 @@ class Model:
             i = self.link_index(link)
         except ValueError:
             if isinstance(link, str) and self.frames:
+                some = ", ".join(repr(f) for f in list(self.frames)[:12])
                 raise ValueError(
-                    f"link {link!r} is not in this model; links: {self.link_names}, "
-                    f"other frames: {tuple(self.frames)}") from None
+                    f"link {link!r} is not in this model; links: {self.link_names}; "
+                    f"{len(self.frames)} other frames in model.frames: {some}"
+                    + (", ..." if len(self.frames) > 12 else "")) from None
             raise
         return i, (np.eye(4) if i < 0 else self.frame[i])
 
@@ -478,12 +487,13 @@ class Model:
             or m] or a sequence (locked at 0).
         tip : str or int or sequence, optional
             Keep only the joints on the path from the base to this link (or to
-            each of these links); all others are locked, at their ``lock``
-            value or 0.
+            each of these links): a link or frame name, or a frame number
+            ``1..n`` as in `rne.fkine`.  All other joints are locked, at their
+            ``lock`` value or 0.
         drop : bool
-            Discard, rather than weld, the bodies that the kept joints no longer
-            reach through the tip chains (the subtree beyond the tip and side
-            branches): e.g. the first 3 joints of an arm without its wrist mass.
+            With ``tip``: discard, rather than weld, the bodies off the paths
+            from the base to the tips (the subtree beyond a tip, side branches),
+            e.g. the first 3 joints of an arm without the mass of its wrist.
 
         Returns
         -------
