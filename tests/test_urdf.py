@@ -587,3 +587,20 @@ def test_floating_joint_is_rejected(tmp_path):
     pm = pin.buildModelFromUrdf(str(_tiny(tmp_path, _inertial(1.0, (0, 0, 0), np.eye(3)))), pin.JointModelFreeFlyer())
     with pytest.raises(ValueError, match="floating base"):
         rne.Model.from_pinocchio(pm)
+
+
+def test_reduced_equals_full_model_with_locked_joints_at_rest():
+    """Locking = the full model with those joints held still at their values."""
+    full = rne.models.puma560()
+    red = full.reduced(lock={"q2": 0.4, 4: -0.3}, tip=5)  # q2, q5 locked; q6 lies beyond the tip
+    assert red.joint_names == ("q1", "q3", "q4")
+    rng = np.random.default_rng(0)
+    q, qd, qdd = rng.uniform(-1, 1, (3, 3))
+    kept = [0, 2, 3]
+    Q, QD, QDD = np.zeros(6), np.zeros(6), np.zeros(6)
+    Q[[1, 4]] = 0.4, -0.3
+    Q[kept], QD[kept], QDD[kept] = q, qd, qdd
+    assert rel(rne.rnea(red, q, qd, qdd), rne.rnea(full, Q, QD, QDD)[kept]) < TOL
+    assert rel(rne.mass_matrix(red, q), rne.mass_matrix(full, Q)[np.ix_(kept, kept)]) < TOL
+    for link in ("link2", "link5", "link6", 3):
+        assert rel(rne.fkine(red, q, link), rne.fkine(full, Q, link if link != 3 else 4)) < TOL
