@@ -94,7 +94,7 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
     q, qd = b["q"], b["qd"]
     n, N = q.shape
     rows = parse_axes(axes, n)
-    body = model.link_index(link)
+    body = model.link_frame(link)[0]
     if body < 0:
         raise ValueError("link must be a moving link (1..n), not the base frame")
     if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):

@@ -2,8 +2,9 @@
 
 `fkine` and `jacobian` take a ``link``: None (the last body), a frame number
 ``0..n`` in Craig's numbering (0 is the base frame {0}, ``i`` the frame of link
-``i``), or a link name.  Frames are the user's link frames: the modified-DH
-frame {i}, the standard-DH frame {i}, or the URDF link frame.
+``i``), a link name, or the name of one of ``model.frames``.  Frames are the
+user's link frames: the modified-DH frame {i}, the standard-DH frame {i}, or the
+URDF link frame.
 """
 
 from __future__ import annotations
@@ -151,29 +152,31 @@ def tool_pose(tool, dtype):
     return T
 
 
-def _link_pose(model, k, q, i, tool=None):
-    """Link frame ``i`` (-1: base) times ``tool``: rotation ``(3, 3, N)``, origin
-    ``(3, N)``, then the joint frames of `world_frames`."""
+def _link_pose(model, k, q, link, tool=None):
+    """A named frame (see `Model.link_frame`) times ``tool``: its body, rotation
+    ``(3, 3, N)``, origin ``(3, N)``, then the joint frames of `world_frames`."""
+    i, F = model.link_frame(link)
     R, o = world_frames(model, k, q)
-    T = tool_pose(tool, q.dtype)
+    T = F.astype(q.dtype) @ tool_pose(tool, q.dtype)
     if i < 0:
         N = q.shape[1]
         Rb = np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N))
     else:
-        T = model.frame[i].astype(q.dtype) @ T
         Rb, o_i = R[i], o[i]
     Rl = np.einsum("abN,bc->acN", Rb, T[:3, :3])
     ol = np.einsum("abN,b->aN", Rb, T[:3, 3]) + (o_i if i >= 0 else 0)
-    return Rl, ol, R, o
+    return i, Rl, ol, R, o
 
 
 def check_frame(model, frame):
     """Validate a ``frame`` argument: 'base', 'tool', a frame number or a link name."""
     if frame in ("base", "tool"):
         return frame
-    if isinstance(frame, str) and frame not in model.link_names:
-        raise ValueError(f"frame must be 'base', 'tool', a frame number 0..{model.n} or a link name; got {frame!r}")
-    model.link_index(frame)
+    try:
+        model.link_frame(frame)
+    except ValueError:
+        raise ValueError(f"frame must be 'base', 'tool', a frame number 0..{model.n} or a link/frame name; "
+                         f"got {frame!r}") from None
     return frame
 
 
@@ -183,10 +186,13 @@ def _frame_rotation(model, frame, Rl, R, w_tool=None, w=None):
         return None, None
     if frame == "tool":
         return Rl, w_tool
-    i = model.link_index(frame)
+    i, F = model.link_frame(frame)
     if i < 0:
-        return None, None
-    Ri = np.einsum("abN,bc->acN", R[i], model.frame[i, :3, :3].astype(R[i].dtype))
+        if np.array_equal(F[:3, :3], np.eye(3)):
+            return None, None
+        N = R[0].shape[-1]
+        return np.broadcast_to(F[:3, :3, None].astype(R[0].dtype), (3, 3, N)), np.zeros((3, N), R[0].dtype)
+    Ri = np.einsum("abN,bc->acN", R[i], F[:3, :3].astype(R[i].dtype))
     return Ri, (w[i] if w is not None else None)
 
 
@@ -201,14 +207,13 @@ def tool_jacobians(model, k, q, qd, link, tool, frame):
     J, Jd : ndarray, shape (6, n, N)
         Rows ``(v, w)``; ``Jd`` is None when ``qd`` is None.
     """
-    body = model.link_index(link)
     check_frame(model, frame)
     N = q.shape[1]
     J = np.zeros((6, model.n, N), q.dtype)
     Jd = None if qd is None else np.zeros_like(J)
+    body, Rl, ol, R, o = _link_pose(model, k, q, link, tool)
     if body < 0:
         return J, Jd
-    Rl, ol, R, o = _link_pose(model, k, q, body, tool)
     w, od = frame_velocities(model, k, qd, R, o) if qd is not None else (None, None)
     Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, body, ol)
     J = np.concatenate([Jv, Jw])
@@ -243,9 +248,8 @@ def fkine(model, q, link=None, tool=None):
         Homogeneous transform ``^0_iT`` (times the tool pose).
     """
     b = Batch(model, q=q)
-    i = model.link_index(link)
     k = model.constants(b.dtype)
-    Rl, ol, _, _ = _link_pose(model, k, b["q"], i, tool)
+    _, Rl, ol, _, _ = _link_pose(model, k, b["q"], link, tool)
     T = np.zeros((4, 4, b.size), b.dtype)
     T[:3, :3], T[:3, 3], T[3, 3] = Rl, ol, 1
     return b.matrix(T)
@@ -324,15 +328,14 @@ def link_kinematics(model, q, qd, qdd, link=None, point=None):
         Linear velocity [m/s] and acceleration [m/s^2] of the point.
     """
     b = Batch(model, q=q, qd=qd, qdd=qdd)
-    i = model.link_index(link)
+    i, F = model.link_frame(link)
     if i < 0:
         raise ValueError("link must be a moving link (1..n), not the base frame")
     k = model.constants(b.dtype)
     if isinstance(point, str):
         if point != "com":
             raise ValueError(f"point must be 'com', None or a 3-vector, got {point!r}")
-        # the centre of mass is stored in the joint frame; move it to the link frame
-        F = model.frame[i]
+        # the centre of mass is stored in the joint frame; move it to the frame
         point = F[:3, :3].T @ (model.com[i] - F[:3, 3])
     J, Jd = tool_jacobians(model, k, b["q"], b["qd"], link, point, "tool")
     qd, qdd = b["qd"], b["qdd"]
