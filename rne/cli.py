@@ -7,71 +7,15 @@ import sys
 
 import numpy as np
 
-from . import models
-from .integrate import simulate
+from . import exercises, models
+from .exercises import CRAIG3_TESTS, programming_exercise, verdicts
+from .integrate import ADAPTIVE, METHODS, simulate
 
 __all__ = ["main", "demo"]
 
-HANGING = np.radians([-90.0, 0.0, 0.0])
-
-#: The Programming Exercise's three tests:
-#: (name, theta0 [deg], viscous [N m s/rad], simulated time [s]).
-#: Test (c) runs until the damped swing has died out (its slowest mode decays
-#: with a time constant of about 2.5 s).
-CRAIG3_TESTS = (
-    ("a", (-90.0, 0.0, 0.0), 0.0, 5.0),
-    ("b", (30.0, 30.0, 10.0), 0.0, 5.0),
-    ("c", (30.0, 30.0, 10.0), 5.0, 20.0),
-)
-
-
-def run_craig3_tests(dt=1e-3, every=0.1, method="euler", scale=1.0):
-    """Simulate tests (a), (b), (c) of Craig's Programming Exercise 6 on craig3.
-
-    Parameters
-    ----------
-    dt : float
-        Integration step [s] (the exercise: 1 ms).
-    every : float
-        Printing / recording interval [s] (the exercise: 0.1 s).
-    method : str
-        Fixed-step method of `rne.update` (the exercise: Euler).
-    scale : float
-        Factor on each test's simulated time.
-
-    Returns
-    -------
-    dict
-        Test name -> `Trajectory` sampled every ``every`` seconds.
-    """
-    out = {}
-    for name, theta0, viscous, duration in CRAIG3_TESTS:
-        model = models.craig3(viscous=viscous)
-        out[name] = simulate(model, np.radians(theta0), np.zeros(3), duration * scale, dt=dt, method=method, every=every)
-    return out
-
-
-def verdicts(runs):
-    """One line per test: at rest / energy drift / decay to rest."""
-    a, b, c = runs["a"], runs["b"], runs["c"]
-    moved = np.max(np.abs(a.q - a.q[0]))
-    lines = [f"(a) {'at rest' if moved < 1e-9 else 'MOVED'}: largest joint excursion {moved:.1e} rad"]
-    E = b.total_energy
-    drift = E[-1] - E[0]
-    lines.append(
-        f"(b) energy drift of the {b.method} integrator: {drift:+.4f} J over {b.t[-1]:g} s "
-        f"({drift / abs(E[0]) * 100:+.2f}% of E0 = {E[0]:.3f} J; no friction, so the exact motion keeps E constant)"
-    )
-    err = np.degrees(np.max(np.abs(c.q[-1, :2] - HANGING[:2])))
-    speed = np.max(np.abs(c.qd[-1]))
-    ok = err < 0.1 and speed < 1e-3
-    lines.append(
-        f"(c) {'decays to the hanging rest' if ok else 'NOT at rest yet'}: after {c.t[-1]:g} s, "
-        f"|(theta1, theta2) - (-90, 0)| = {err:.1e} deg, |thetadot| = {speed:.1e} rad/s "
-        f"(theta3 = {np.degrees(c.q[-1, 2]):.2f} deg: link 3's centre of mass is on its axis, so any theta3 is at rest)"
-    )
-    return lines
-
+#: Scenes `rne simulate` knows besides the robots of ``rne.models.available()``.
+SCENES = {"craig3": models.craig3, "planar2_steel": models.planar2_steel, "planar3": models.planar3,
+          "two_link": models.two_link, "puma560": models.puma560}
 
 def plot_craig3(runs, path):
     """Joint angles of the three tests and the energy of (b) and (c), to ``path``."""
@@ -105,7 +49,7 @@ def demo(plot="craig3_demo.png", out=sys.stdout, scale=1.0):
     Prints the state every 0.1 s (Euler, 1 ms steps), a verdict per test, and
     writes a plot to ``plot`` (None or '' for none).
     """
-    runs = run_craig3_tests(scale=scale)
+    runs = programming_exercise(scale=scale)
     for (name, theta0, viscous, _), run in zip(CRAIG3_TESTS, runs.values()):
         print(f"\ncraig3 test ({name}): theta0 = {theta0} deg, thetadot0 = 0, tau = 0, "
               f"viscous = {viscous} N m s/rad; Euler, dt = 1 ms", file=out)
@@ -122,14 +66,79 @@ def demo(plot="craig3_demo.png", out=sys.stdout, scale=1.0):
     return runs
 
 
+def _floats(text, name, n):
+    try:
+        values = np.array([float(v) for v in text.split(",")]) if text else np.zeros(n)
+    except ValueError:
+        raise SystemExit(f"rne simulate: {name} must be {n} comma-separated numbers, got {text!r}") from None
+    if values.shape != (n,):
+        raise SystemExit(f"rne simulate: {name} must have {n} values for this scene, got {values.size}")
+    return values
+
+
+def simulate_scene(args, out=sys.stdout):
+    """``rne simulate``: run a scene, write a CSV trajectory and a plot."""
+    if args.scene in SCENES:
+        model = SCENES[args.scene]()
+    else:
+        try:
+            model = models.load(args.scene)
+        except (ValueError, ModuleNotFoundError) as exc:
+            raise SystemExit(f"rne simulate: {exc}") from None
+    n = model.n
+    q0 = _floats(args.q0, "--q0", n)
+    q0 = np.where(model.prismatic, q0, np.radians(q0))
+    qd0, tau = _floats(args.qd0, "--qd0", n), _floats(args.tau, "--tau", n)
+    traj = simulate(model, q0, qd0, args.duration, torque=tau, dt=args.dt, method=args.method, every=args.every)
+    header = ["t"] + [f"{k}_{j}" for k in ("q", "qd", "qdd", "tau") for j in model.joint_names]
+    table = np.column_stack([traj.t, traj.q, traj.qd, traj.qdd, traj.tau])
+    np.savetxt(args.csv, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    print(f"{model.name}: {n} joints, {args.duration:g} s with {args.method} (dt = {args.dt:g} s); "
+          f"{len(traj.t)} samples written to {args.csv} (SI units, angles in rad)", file=out)
+    if args.plot:
+        try:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from . import plot
+        except ImportError:
+            print("matplotlib is not installed: no plot written (pip install 'rne[plot]')", file=out)
+            return traj
+        fig = plot.trajectory(traj, ("q", "qd", "tau"), title=f"{model.name}: {args.method}, dt = {args.dt:g} s")
+        fig.savefig(args.plot, dpi=100)
+        print(f"plot written to {args.plot}", file=out)
+    return traj
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="rne", description="Robot manipulator dynamics by recursive Newton-Euler.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="Craig's Programming Exercise 6 on the three-link arm: tests (a), (b), (c)")
     p.add_argument("--plot", default="craig3_demo.png", help="PNG file to write ('' for none)")
+    p = sub.add_parser("exercise", help="print the answer of one of Craig's chapter 6 exercises")
+    p.add_argument("name", choices=list(exercises.EXERCISES), metavar="NAME",
+                   help="one of " + ", ".join(exercises.EXERCISES))
+    p = sub.add_parser("simulate", help="simulate a scene and write its trajectory (CSV) and a plot")
+    p.add_argument("scene", help=f"one of {', '.join(SCENES)} or a robot of rne.models.available()")
+    p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1)")
+    p.add_argument("--dt", type=float, default=1e-3, help="integration step [s] (default 0.001)")
+    p.add_argument("--method", default="rk4", choices=sorted(METHODS) + list(ADAPTIVE))
+    p.add_argument("--every", type=float, default=None, help="recording interval [s] (default every step)")
+    p.add_argument("--q0", default="", help="initial joint positions, comma-separated [deg, or m for prismatic]; write --q0=-60,90,30 when the first is negative")
+    p.add_argument("--qd0", default="", help="initial joint velocities, comma-separated [rad/s or m/s]")
+    p.add_argument("--tau", default="", help="constant joint torques, comma-separated [N m or N]")
+    p.add_argument("--csv", default="trajectory.csv", help="CSV file to write (default trajectory.csv)")
+    p.add_argument("--plot", default="trajectory.png", help="PNG file to write ('' for none)")
     args = parser.parse_args(argv)
     if args.command == "demo":
         demo(args.plot)
+    elif args.command == "exercise":
+        print("\n".join(exercises.report(args.name)))
+    elif args.command == "simulate":
+        try:
+            simulate_scene(args)
+        except (ValueError, TypeError) as exc:
+            parser.exit(2, f"rne simulate: {exc}\n")
     return 0
 
 

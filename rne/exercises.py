@@ -115,7 +115,7 @@ def matlab_6a(gravity=True, theta0_deg=(10.0, 90.0), xdot=(0.0, 0.5), duration=1
     ResolvedRate
     """
     model = models.planar2_steel(gravity=gravity)
-    tip = (1.0 * 0 + 0.5, 0.0, 0.0)  # the end of link 2 (L2 = 0.5 m) in frame {2}
+    tip = (0.5, 0.0, 0.0)  # the end of link 2 (L2 = 0.5 m) in frame {2}
     Xd = np.asarray(xdot, float)
     steps = int(round(duration / step))
     theta = np.radians(theta0_deg)
@@ -237,12 +237,15 @@ def _report_6_7():
 
 
 def _report_6_11():
-    Im, Ilink, eta = 0.01, 1.0, 100.0
-    model = models.craig3  # noqa: F841 - the armature enters rne models as Link(armature=, gear_ratio=)
+    from .model import Link, Model
+
+    Im, Izz, eta = 0.01, 1.0, 100.0
+    arm = Model.from_mdh([Link(mass=1.0, inertia=np.diag([0.5, 0.5, Izz]), armature=Im, gear_ratio=eta)])
+    at_joint = mass_matrix(arm, [0.0])[0, 0]
     return ["6.11: a link of inertia I about its axis driven through a gear ratio eta by a rotor Im:",
             "seen from the motor shaft the total inertia is Im + I / eta^2; at the joint it is I + eta^2 Im",
-            f"for I = {Ilink} kg m^2, Im = {Im} kg m^2, eta = {eta:g}: {Im + Ilink / eta**2:.4f} kg m^2 at the motor, "
-            f"{Ilink + eta**2 * Im:.1f} kg m^2 at the joint"]
+            f"for I = {Izz} kg m^2, Im = {Im} kg m^2, eta = {eta:g}: rne's M = {at_joint:.1f} kg m^2 at the joint, "
+            f"M / eta^2 = {at_joint / eta**2:.4f} kg m^2 at the motor"]
 
 
 #: Exercise name -> function returning the lines of its answer.
