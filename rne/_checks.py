@@ -21,7 +21,10 @@ def check_model(model):
 
 
 def _numeric(name, value):
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{name} must be a real numeric array: {exc}") from None
     if arr.dtype == object or arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
     return arr
@@ -47,8 +50,8 @@ class Batch:
     Parameters
     ----------
     model : Model
-    **arrays : array_like, shape (..., n) or None
-        Named joint arrays; None stays None (meaning zero).
+    **arrays : array_like, shape (..., n)
+        Named joint arrays.
     """
 
     def __init__(self, model, **arrays):
@@ -56,7 +59,7 @@ class Batch:
         given = {}
         for name, value in arrays.items():
             if value is None:
-                continue
+                raise TypeError(f"{name} must be an array of shape (..., {n}), got None")
             arr = _numeric(name, value)
             if arr.ndim == 0 or arr.shape[-1] != n:
                 raise ValueError(f"{name} must have shape (..., {n}) for this {n}-joint model, got {arr.shape}")
@@ -69,7 +72,7 @@ class Batch:
         self.dtype = result_dtype(*given.values())
         self.n = n
         self.size = int(np.prod(self.shape, dtype=np.int64))
-        self.rows = {name: None for name in arrays}
+        self.rows = {}
         for name, arr in given.items():
             arr = np.broadcast_to(arr, self.shape + (n,)).reshape(self.size, n)
             self.rows[name] = np.ascontiguousarray(arr.T, dtype=self.dtype)

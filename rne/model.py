@@ -204,6 +204,14 @@ class Model:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+
+        def floats(key, value):
+            try:
+                arr = np.asarray(value, dtype=float)
+            except (ValueError, TypeError):
+                raise TypeError(f"{key} must be real numbers, got {value!r}") from None
+            return arr
+
         parent = np.asarray(self.parent)
         n = parent.shape[0] if parent.ndim == 1 else 0
         if n == 0:
@@ -216,7 +224,10 @@ class Model:
         parent = parent.astype(np.intp)
         parent.flags.writeable = False
         set_("parent", parent)
-        prismatic = np.asarray(self.prismatic, dtype=bool).reshape(-1)
+        prismatic = np.asarray(self.prismatic)
+        if prismatic.dtype.kind not in "bi":
+            raise TypeError(f"prismatic must be booleans, got {self.prismatic!r}")
+        prismatic = prismatic.astype(bool).reshape(-1)
         if prismatic.shape != (n,):
             raise ValueError(f"prismatic must have shape ({n},)")
         prismatic.flags.writeable = False
@@ -225,14 +236,18 @@ class Model:
         def per_joint(key, default, shape=()):
             value = getattr(self, key)
             value = default if value is None else value
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (n, *shape))
+            try:
+                arr = np.broadcast_to(floats(key, value), (n, *shape))
+            except ValueError:
+                raise ValueError(f"{key} must be one value or {n} values of shape {shape}, "
+                                 f"got shape {np.shape(value)}") from None
             if not np.all(np.isfinite(arr)):
                 if key != "qlim":
                     raise ValueError(f"{key} contains NaN or inf")
             set_(key, _readonly(arr))
 
         for key, shape in (("placement", (4, 4)), ("frame", (4, 4)), ("com", (3,)), ("inertia", (3, 3))):
-            arr = np.asarray(getattr(self, key), dtype=float)
+            arr = floats(key, getattr(self, key))
             if arr.shape != (n, *shape):
                 raise ValueError(f"{key} must have shape {(n, *shape)}, got {arr.shape}")
             if not np.all(np.isfinite(arr)):
@@ -242,7 +257,7 @@ class Model:
         per_joint("armature", 0.0)
         per_joint("gear_ratio", 1.0)
         per_joint("viscous", 0.0)
-        coulomb = np.asarray(0.0 if self.coulomb is None else self.coulomb, dtype=float)
+        coulomb = floats("coulomb", 0.0 if self.coulomb is None else self.coulomb)
         if coulomb.ndim == 1 and coulomb.shape == (n,):
             coulomb = np.stack([coulomb, coulomb], axis=-1)
         set_("coulomb", coulomb)
