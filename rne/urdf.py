@@ -271,3 +271,29 @@ def check_physical(model, rtol=1e-10, stacklevel=2):
             stacklevel=stacklevel,
         )
     return bad
+
+
+def pinocchio_configuration(pin_model, q):
+    """rne joint positions -> Pinocchio's configuration vector.
+
+    rne has one angle per continuous joint; Pinocchio stores ``(cos q, sin q)``.
+
+    Parameters
+    ----------
+    pin_model : pinocchio.Model
+        The model rne's model was built from (same joint order).
+    q : array_like, shape (n,)
+        Joint positions [rad or m].
+
+    Returns
+    -------
+    ndarray, shape (nq,)
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape != (pin_model.nv,):
+        raise ValueError(f"q must have shape ({pin_model.nv},), got {q.shape}")
+    out = []
+    for j in range(1, pin_model.njoints):
+        idx = pin_model.joints[j].idx_v
+        out += [np.cos(q[idx]), np.sin(q[idx])] if pin_model.joints[j].nq == 2 else [q[idx]]
+    return np.array(out)
