@@ -149,7 +149,7 @@ def _motion_split(expr, motion):
     return out
 
 
-def _tidy(expr, motion, small=80):
+def _tidy(expr, motion, small=30):
     """Book-like form: group by motion monomials and simplify each coefficient.
 
     Small coefficients go through `sp.trigsimp` (which finds ``c12`` in
@@ -171,14 +171,33 @@ def _linear_trig(expr):
     return sp.expand(TR8(sp.expand(expr)))
 
 
-def _tidy_ratio(num, den, motion):
-    """Simplify ``num / den``: linearise the trig products, cancel, then tidy.
+def _tidy_ratio(num, den, motion, small=60):
+    """Simplify ``num / den`` (Cartesian forms) coefficient by coefficient.
 
-    Much cheaper than `sp.trigsimp` on the quotient (Cartesian forms).
+    Trig products are rewritten as sums and the quotient cancelled, which is
+    fast and removes hidden common factors; small coefficients also try
+    `sp.trigsimp` and keep the shorter result.  Denominators are written in
+    single angles (``1 - cos(2 q2) -> 2 s2^2``).
     """
-    den = sp.factor_terms(sp.trigsimp(den))
-    parts = _motion_split(num, motion)
-    return sum((sp.factor_terms(sp.trigsimp(sp.cancel(c / den))) * k for k, c in parts.items()), sp.S.Zero)
+    lden = _linear_trig(den)
+    total = sp.S.Zero
+    for key, c in _motion_split(num, motion).items():
+        r = sp.cancel(_linear_trig(c) / lden)
+        n, d = sp.fraction(r)
+        r = sp.factor_terms(n) / _single_angles(d)
+        if sp.count_ops(c) < small:
+            r = min(r, sp.factor_terms(sp.trigsimp(sp.cancel(c / den))), key=sp.count_ops)
+        total += r * key
+    return total
+
+
+def _single_angles(expr):
+    """``expr`` with multiple angles expanded and ``cos^2 -> 1 - sin^2``, if that factors it."""
+    e = sp.expand(sp.expand_trig(expr))
+    e = e.xreplace({cs: 1 - sp.sin(cs.base.args[0]) ** 2 for cs in e.atoms(sp.Pow)
+                    if cs.base.func is sp.cos and cs.exp == 2})
+    e = sp.factor(sp.expand(e))
+    return expr if e.is_Add else e
 
 
 def _canonical(expr):
