@@ -651,19 +651,21 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
     qd = sp.symbols(f"qd1:{n + 1}", real=True)
     qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
     bodies, tool = _bodies(links, convention, q)
+    zero, none = (0,) * n, sp.zeros(3, 1)
     if method == "newton_euler":
-        rigid = _newton_euler(bodies, q, qd, qdd, gravity, expand=simplify)
-    else:
-        rigid = _lagrange(bodies, q, qd, qdd, gravity)
-    # Craig's split: tau is linear in qdd; G is what remains at rest
-    at_rest = {v: 0 for v in (*qd, *qdd)}
-    M = rigid.jacobian(sp.Matrix(qdd))
-    G = rigid.xreplace(at_rest)
-    V = rigid.xreplace({v: 0 for v in qdd}) - G
-    if simplify:
-        V = V.applyfunc(sp.expand)
-    if method == "newton_euler":        # Lagrange has the rotors in its kinetic energy
+        # Walker and Orin's split: one pass per column of M (qd = 0, no gravity),
+        # one for V (qdd = 0, no gravity), one for G (at rest)
+        ne = lambda qd_, qdd_, g_: _newton_euler(bodies, q, qd_, qdd_, g_, expand=simplify)  # noqa: E731
+        M = sp.Matrix.hstack(*[ne(zero, [int(i == j) for i in range(n)], none) for j in range(n)])
         M = M + sp.diag(*[b.armature for b in bodies])
+        V, G = ne(qd, zero, none), ne(zero, zero, gravity)
+    else:
+        # Craig's split of the Euler-Lagrange torques: tau is linear in qdd;
+        # G is what remains at rest (the rotors are in the kinetic energy)
+        rigid = _lagrange(bodies, q, qd, qdd, gravity)
+        M = rigid.jacobian(sp.Matrix(qdd))
+        G = rigid.xreplace({v: 0 for v in (*qd, *qdd)})
+        V = (rigid.xreplace({v: 0 for v in qdd}) - G).applyfunc(sp.expand)
     F = sp.Matrix([_friction(b, v) for b, v in zip(bodies, qd)])
     if simplify:
         motion = set(qd) | set(qdd) | gravity.free_symbols
