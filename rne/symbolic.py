@@ -46,7 +46,8 @@ from sympy.simplify.fu import TR8
 
 from .model import Link
 
-__all__ = ["g", "derive", "Dynamics", "Cartesian", "compare", "Comparison", "abbreviate", "is_zero"]
+__all__ = ["g", "derive", "Dynamics", "Cartesian", "compare", "Comparison", "abbreviate", "is_zero",
+           "box", "cylinder"]
 
 _CONVENTIONS = ("mdh", "dh")
 _METHODS = ("newton_euler", "lagrange")
@@ -107,14 +108,11 @@ def _rz(t):
     return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
-def _cross(a, b):
-    return a.cross(b)
-
-
 def box(mass, lx, ly, lz):
-    """Inertia of a homogeneous rectangular solid about its centre (symbols allowed).
+    """Inertia of a homogeneous rectangular solid about its centre, edges along x, y, z.
 
-    ``diag(m (ly^2+lz^2)/12, m (lx^2+lz^2)/12, m (lx^2+ly^2)/12)``, Craig eq. 6.?/ex. 6.2.
+    ``diag(m (ly^2+lz^2)/12, m (lx^2+lz^2)/12, m (lx^2+ly^2)/12)`` (Craig
+    Example 6.1 shifted to the centre; ex. 6.2, 6.3).  Symbols allowed.
     """
     m = mass / sp.Integer(12)
     return sp.diag(m * (ly**2 + lz**2), m * (lx**2 + lz**2), m * (lx**2 + ly**2))
@@ -153,12 +151,13 @@ def _tidy(expr, motion, small=30):
     """Book-like form: group by motion monomials and simplify each coefficient.
 
     Small coefficients go through `sp.trigsimp` (which finds ``c12`` in
-    ``c1 c2 - s1 s2``); larger ones, where trigsimp is slow and seldom shorter,
-    have their trig products rewritten as sums (``2 s3 c3 -> sin(2 q3)``).
+    ``c1 c2 - s1 s2``); larger ones and those with Float numbers, where
+    trigsimp is slow and seldom shorter, have their trig products rewritten as
+    sums (``2 s3 c3 -> sin(2 q3)``).
     """
     total = sp.S.Zero
     for key, coeff in _motion_split(expr, motion).items():
-        if sp.count_ops(coeff) < small:
+        if sp.count_ops(coeff) < small and not coeff.has(sp.Float):
             c = sp.trigsimp(sp.factor_terms(coeff))
         else:
             c = _linear_trig(coeff)
@@ -204,8 +203,10 @@ def _canonical(expr):
     """A canonical polynomial form of a trigonometric polynomial.
 
     Sines and cosines are expanded to single angles, replaced by symbols and
-    reduced modulo ``c^2 + s^2 - 1``; the result is zero exactly when ``expr``
-    is identically zero (for polynomial dependence on sines and cosines).
+    reduced modulo ``c^2 + s^2 - 1`` (these relations are their own Groebner
+    basis, so the remainder is unique); the result is zero exactly when
+    ``expr`` is identically zero, for polynomial dependence on sines and
+    cosines, up to round-off in Float coefficients.
     """
     e = sp.expand(sp.expand_trig(sp.expand(expr)))
     trig = {a for a in e.atoms(sp.sin, sp.cos) if a.args[0].is_Symbol}
@@ -222,7 +223,22 @@ def _canonical(expr):
         _, r = sp.reduced(sp.expand(num), rels, *gens, order="lex")
     except sp.PolynomialError:
         return sp.simplify(e)
-    return sp.expand(r) / den
+    return _drop_roundoff(sp.expand(r)) / den
+
+
+def _drop_roundoff(e, tol=1e-10):
+    """Drop the terms of an expanded sum whose Float coefficient is below ``tol``.
+
+    Float data (``theta=0.3``) leave round-off residues like ``1e-17*m2``.
+    """
+    if not e.has(sp.Float):
+        return e
+    keep = []
+    for t in sp.Add.make_args(e):
+        c, _ = t.as_coeff_Mul()
+        if not (c.is_Float and abs(c) < tol):
+            keep.append(t)
+    return sp.Add(*keep)
 
 
 def is_zero(expr):
@@ -264,6 +280,8 @@ class _Body:
     armature: sp.Expr
     viscous: sp.Expr
     coulomb: tuple
+    Rl: sp.Matrix       # the user's link frame in {i}: rotation ...
+    pl: sp.Matrix       # ... and origin (identity for modified DH)
 
 
 def _bodies(links, convention, q):
@@ -271,12 +289,10 @@ def _bodies(links, convention, q):
 
     Standard DH rows are converted: joint frame {i} is placed by the previous
     row's ``(a, alpha)`` and this row's ``(theta, d)`` -- the modified-DH form --
-    and the link data are moved from the DH link frame into it.  Returns the
-    bodies and the tool frame (R, p) of the user's last link frame in {n}.
+    and the link data are moved from the DH link frame into it.
     """
     bodies = []
     a_prev, al_prev = sp.S.Zero, sp.S.Zero
-    tool = (sp.eye(3), sp.zeros(3, 1))
     for i, link in enumerate(links, start=1):
         if not isinstance(link, Link):
             raise TypeError(f"links[{i - 1}] must be an rne.Link, got {type(link).__name__}")
@@ -290,12 +306,12 @@ def _bodies(links, convention, q):
         c, I = _vec(link.com, f"link {i}: com"), _mat3(link.inertia, f"link {i}: inertia")
         if convention == "mdh":
             xa, xal = a, alpha
+            Rl, pl = sp.eye(3), sp.zeros(3, 1)
         else:
             xa, xal = a_prev, al_prev
-            Rl = _rx(alpha)
-            c, I = sp.Matrix([a, 0, 0]) + Rl * c, Rl * I * Rl.T
+            Rl, pl = _rx(alpha), sp.Matrix([a, 0, 0])
+            c, I = pl + Rl * c, Rl * I * Rl.T
             a_prev, al_prev = a, alpha
-            tool = (Rl, sp.Matrix([a, 0, 0]))
         R = _rx(xal) * _rz(theta)
         p = sp.Matrix([xa, -sp.sin(xal) * d, sp.cos(xal) * d])
         cf = link.coulomb
@@ -306,8 +322,8 @@ def _bodies(links, convention, q):
             R, p, prismatic, _sym(link.mass, f"link {i}: mass"), c, I,
             _sym(link.gear_ratio, f"link {i}: gear_ratio") ** 2 * _sym(link.armature, f"link {i}: armature"),
             _sym(link.viscous, f"link {i}: viscous"),
-            tuple(_sym(v, f"link {i}: coulomb") for v in cf)))
-    return bodies, tool
+            tuple(_sym(v, f"link {i}: coulomb") for v in cf), Rl, pl))
+    return bodies
 
 
 def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
@@ -323,17 +339,17 @@ def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
     F, N = [None] * n, [None] * n
     for i, b in enumerate(bodies):                            # outward iteration
         Rt = b.R.T
-        vd = Rt * (_cross(wd, b.p) + _cross(w, _cross(w, b.p)) + vd)              # 6.47
+        vd = Rt * (wd.cross(b.p) + w.cross(w.cross(b.p)) + vd)              # 6.47
         if b.prismatic:
             w, wd = Rt * w, Rt * wd
-            vd = vd + 2 * _cross(w, qd[i] * z) + qdd[i] * z
+            vd = vd + 2 * w.cross(qd[i] * z) + qdd[i] * z
         else:
             w_new = Rt * w + qd[i] * z                                            # 6.45
-            wd = Rt * wd + _cross(Rt * w, qd[i] * z) + qdd[i] * z                 # 6.46
+            wd = Rt * wd + (Rt * w).cross(qd[i] * z) + qdd[i] * z                  # 6.46
             w = w_new
-        vcd = _cross(wd, b.com) + _cross(w, _cross(w, b.com)) + vd                # 6.48
+        vcd = wd.cross(b.com) + w.cross(w.cross(b.com)) + vd                 # 6.48
         F[i] = (b.mass * vcd).applyfunc(ex)                                       # 6.49
-        N[i] = (b.inertia * wd + _cross(w, b.inertia * w)).applyfunc(ex)          # 6.50
+        N[i] = (b.inertia * wd + w.cross(b.inertia * w)).applyfunc(ex)            # 6.50
         w, wd, vd = (x.applyfunc(ex) for x in (w, wd, vd))
     tau = [None] * n
     f, nn = sp.zeros(3, 1), sp.zeros(3, 1)
@@ -341,10 +357,10 @@ def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
         if i + 1 < n:
             R, p = bodies[i + 1].R, bodies[i + 1].p
             fp = R * f
-            nn = N[i] + R * nn + _cross(bodies[i].com, F[i]) + _cross(p, fp)      # 6.52
+            nn = N[i] + R * nn + bodies[i].com.cross(F[i]) + p.cross(fp)         # 6.52
             f = fp + F[i]                                                          # 6.51
         else:
-            f, nn = F[i], N[i] + _cross(bodies[i].com, F[i])
+            f, nn = F[i], N[i] + bodies[i].com.cross(F[i])
         f, nn = f.applyfunc(ex), nn.applyfunc(ex)
         tau[i] = f[2] if bodies[i].prismatic else nn[2]                           # 6.53
     return sp.Matrix(tau)
@@ -408,11 +424,11 @@ class Dynamics:
         Time the derivation took.
     """
 
-    def __init__(self, q, qd, qdd, M, V, G, F, gravity, bodies, tool, method, convention, simplify, seconds):
+    def __init__(self, q, qd, qdd, M, V, G, F, gravity, bodies, method, convention, simplify, seconds):
         self.q, self.qd, self.qdd = q, qd, qdd
         self.M, self.V, self.G, self.F = M, V, G, F
         self.gravity, self.method, self.convention = gravity, method, convention
-        self._bodies, self._tool, self._simplify, self._C = bodies, tool, simplify, None
+        self._bodies, self._simplify, self._C = bodies, simplify, None
         self.seconds = seconds
         self.tau = M * sp.Matrix(qdd) + V + G + F
 
@@ -442,16 +458,31 @@ class Dynamics:
         """``expr`` (default ``tau``) in Craig's notation c1, s12, ..."""
         return abbreviate(self.tau if expr is None else expr, self.q)
 
-    def pretty(self, what="tau"):
+    def book_symbols(self):
+        """Craig's names for the joint variables: ``q1 -> θ1`` (or ``d1`` if sliding), ``qd1 -> θ̇1``, ``qdd1 -> θ̈1``."""
+        out = {}
+        for i, b in enumerate(self._bodies):
+            base = f"d{i + 1}" if b.prismatic else f"θ{i + 1}"
+            out[self.q[i]] = sp.Symbol(base)
+            out[self.qd[i]] = sp.Symbol(base[0] + "\u0307" + base[1:])
+            out[self.qdd[i]] = sp.Symbol(base[0] + "\u0308" + base[1:])
+        return out
+
+    def pretty(self, what="tau", book=True):
         """Craig-style text, one line per entry: ``tau1 = ...`` with c1, s12, ...
 
         Parameters
         ----------
         what : {'tau', 'M', 'V', 'G', 'F', 'C'}
+        book : bool
+            Also write the joint variables as in the book (``θ1, θ̇1, θ̈1, d2``);
+            False keeps ``q1, qd1, qdd1``.
         """
         if what not in ("tau", "M", "V", "G", "F", "C"):
             raise ValueError(f"what must be one of tau, M, V, G, F, C; got {what!r}")
         X = self.abbreviate(getattr(self, what))
+        if book:
+            X = X.xreplace(self.book_symbols())
         lines = []
         for i in range(X.rows):
             for j in range(X.cols):
@@ -507,7 +538,7 @@ class Dynamics:
         f.__doc__ = f"{what}(q, qd, qdd, *{[str(p) for p in params]}) from rne.symbolic"
         return f
 
-    def cartesian(self, frame=0, axes="xy", tool=None):
+    def cartesian(self, frame=0, axes="xy", tool=None, simplify=None):
         """Cartesian-space dynamics (Craig eqs. 6.99-6.101).
 
         ``Mx = J^-T M J^-1``, ``Vx = J^-T (V - M J^-1 Jd qd)``, ``Gx = J^-T G``
@@ -526,21 +557,24 @@ class Dynamics:
         tool : sequence of 3, optional
             Tool point in the last link frame (e.g. ``(l2, 0, 0)`` for the tip
             of the sec. 6.7 arm, Craig's frame {3}); default its origin.
+        simplify : bool, optional
+            Simplify the results; default as in `derive`.
 
         Returns
         -------
         Cartesian
             With ``Mx, Vx, Gx, Fx, J, Jd``.
         """
+        simplify = self._simplify if simplify is None else bool(simplify)
         rows = _parse_axes(axes)
         if len(rows) != self.n:
             raise ValueError(f"axes must pick {self.n} rows (one per joint), got {len(rows)} from {axes!r}")
         if isinstance(frame, bool) or not isinstance(frame, int) or not 0 <= frame <= self.n:
             raise ValueError(f"frame must be an int in 0..{self.n}, got {frame!r}")
         Rs, os = _chain(self._bodies)
-        Rt, pt = self._tool
+        last = self._bodies[-1]
         tip = _vec((0, 0, 0) if tool is None else tool, "tool")
-        p = os[-1] + Rs[-1] * (pt + Rt * tip)
+        p = os[-1] + Rs[-1] * (last.pl + last.Rl * tip)
         qv = sp.Matrix(self.q)
         Jv = p.jacobian(qv)
         Jw = sp.zeros(3, self.n)
@@ -549,7 +583,7 @@ class Dynamics:
                 Jw[:, j] = Rs[j][:, 2]
         J6 = Jv.col_join(Jw)
         if frame:
-            Rk = Rs[frame - 1].T
+            Rk = (Rs[frame - 1] * self._bodies[frame - 1].Rl).T
             J6 = sp.diag(Rk, Rk) * J6
         J = sp.Matrix([list(J6.row(r)) for r in rows]).applyfunc(sp.trigsimp)
         Jd = sum((J.diff(qk) * qdk for qk, qdk in zip(self.q, self.qd)), sp.zeros(self.n, self.n))
@@ -566,7 +600,7 @@ class Dynamics:
         motion = set(self.qd) | set(self.gravity.free_symbols)
         out = {}
         for key, (num, den) in parts.items():
-            out[key] = num.applyfunc(lambda e: _tidy_ratio(e, den, motion) if self._simplify else e / den)
+            out[key] = num.applyfunc(lambda e: _tidy_ratio(e, den, motion) if simplify else e / den)
         return Cartesian(out["Mx"], out["Vx"], out["Gx"], out["Fx"], J, Jd, frame, tuple(rows))
 
     def __repr__(self):
@@ -650,7 +684,7 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
     q = sp.symbols(f"q1:{n + 1}", real=True)
     qd = sp.symbols(f"qd1:{n + 1}", real=True)
     qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
-    bodies, tool = _bodies(links, convention, q)
+    bodies = _bodies(links, convention, q)
     zero, none = (0,) * n, sp.zeros(3, 1)
     if method == "newton_euler":
         # Walker and Orin's split: one pass per column of M (qd = 0, no gravity),
@@ -672,7 +706,7 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
         M = M.applyfunc(lambda e: _tidy(e, motion))
         V = V.applyfunc(lambda e: _tidy(e, motion))
         G = G.applyfunc(lambda e: _tidy(e, motion))
-    return Dynamics(q, qd, qdd, M, V, G, F, gravity, bodies, tool, method, convention, simplify,
+    return Dynamics(q, qd, qdd, M, V, G, F, gravity, bodies, method, convention, simplify,
                     time.perf_counter() - t0)
 
 

@@ -56,6 +56,14 @@ def test_book_notation(craig660):
     assert sp.Symbol("c12") in ab.free_symbols and sp.Symbol("c1") in ab.free_symbols
 
 
+def test_book_joint_names():
+    links = [Link(theta=-sp.pi / 2, mass=m1, com=(0, l1, 0)), Link(alpha=-sp.pi / 2, joint="P", mass=m2)]
+    text = symbolic.derive(links).pretty()
+    theta_dd1, d_d2, d_dd2 = "\u03b8\u03081", "d\u03072", "d\u03082"
+    assert theta_dd1 in text and d_d2 in text and d_dd2 in text and "q1" not in text
+    assert "qdd1" in symbolic.derive(links).pretty(book=False)
+
+
 def test_rp_arm_example_6_5():
     """Craig's RP arm (Example 6.5 / ex. 6.15): its Lagrange result by Newton-Euler."""
     links = [Link(theta=-sp.pi / 2, mass=m1, com=(0, l1, 0), inertia=sp.diag(0, 0, I1)),
@@ -101,6 +109,16 @@ def test_cartesian_base_frame_ex_6_6(craig660):
     np.testing.assert_allclose(J, Jnum, atol=1e-12)
 
 
+def test_cartesian_standard_dh_frames():
+    """The same arm in standard DH: frame {2} is the tip frame, so no tool offset."""
+    dyn = symbolic.derive([Link(a=l1, mass=m1), Link(a=l2, mass=m2)], convention="dh")
+    cart = dyn.cartesian(frame=2, axes="xy")
+    s2 = sp.sin(dyn.q[1])
+    assert sp.simplify(cart.Mx - sp.Matrix([[m2 + m1 / s2**2, 0], [0, m2]])) == sp.zeros(2, 2)
+    _check_cartesian(dyn, dyn.cartesian(frame=1, axes="xy", simplify=False), {m1: 1.5, m2: 0.7, l1: 0.9, l2: 0.6,
+                                                                            g: 9.81})
+
+
 def test_cartesian_nonplanar_tip_frame_ex_6_13():
     dyn = symbolic.derive([Link(mass=m1, com=(l1, 0, 0), viscous=v1),
                            Link(alpha=sp.pi / 2, a=l1, mass=m2, com=(l2, 0, 0), viscous=v2)], gravity=(0, 0, -g))
@@ -122,6 +140,10 @@ ARMS = {
     # 2R non-planar with viscous friction (ex. 6.5, 6.19)
     "2R-nonplanar": ([Link(mass=m1, com=(l1, 0, 0), viscous=v1),
                       Link(alpha=sp.pi / 2, a=l1, mass=m2, com=(l2, 0, 0), viscous=v2)], (0, 0, -g)),
+    # float offsets and twists: round-off must not hide the agreement
+    "RR-float": ([Link(theta=0.3, mass=m1, com=(l1, 0.1, 0), viscous=v1),
+                  Link(alpha=1.1, a=l1, d=0.2, theta=-0.4, mass=m2, com=(l2, 0, 0.1), inertia=sp.diag(0.1, 0.2, 0.3))],
+                 (0.1 * g, -g, 0.2 * g)),
     # RPR of Fig. 3.9 (ex. 6.9)
     "RPR": ([Link(mass=m1, inertia=sp.diag(*sp.symbols("Ixx1 Iyy1 Izz1")), viscous=v1),
              Link(alpha=sp.pi / 2, joint="P", mass=m2, viscous=v2),
@@ -175,12 +197,16 @@ NUMERIC = {
     "PR": (ARMS["PR"][0], "mdh"),
     "RPR": (ARMS["RPR"][0], "mdh"),
     # standard DH, full inertia tensors, armature through a gear, asymmetric Coulomb
-    "dh-RRP": ([Link(d=l1, alpha=sp.pi / 2, mass=m1, com=(0.1, -0.2, 0.05), inertia=FULL, armature=0.01,
-                     gear_ratio=20, coulomb=(c1_, c2_)),
-                Link(a=l2, alpha=-sp.pi / 3, theta=0.3, mass=m2, com=(-0.2, 0.1, 0.3), inertia=FULL.T * 2,
-                     viscous=v2),
-                Link(joint="P", d=0.2, alpha=sp.pi / 2, mass=m3, com=(0.0, 0.1, -0.1), inertia=FULL / 3)], "dh"),
+    "dh-RP": ([Link(d=l1, alpha=sp.pi / 2, mass=m1, com=(0.1, -0.2, 0.05), inertia=FULL, armature=0.01,
+                    gear_ratio=20, coulomb=(c1_, c2_)),
+               Link(joint="P", a=l2, alpha=-sp.pi / 2, theta=sp.pi / 2, mass=m2, com=(-0.2, 0.1, 0.3),
+                    inertia=FULL.T * 2, viscous=v2)], "dh"),
 }
+# a 3-DOF standard-DH arm with general twists, numeric offsets and full tensors
+DH_RRP = [Link(d=l1, alpha=sp.pi / 2, mass=m1, com=(0.1, -0.2, 0.05), inertia=FULL, armature=0.01,
+               gear_ratio=20, coulomb=(c1_, c2_)),
+          Link(a=l2, alpha=-sp.pi / 3, theta=0.3, mass=m2, com=(-0.2, 0.1, 0.3), inertia=FULL.T * 2, viscous=v2),
+          Link(joint="P", d=0.2, alpha=sp.pi / 2, mass=m3, com=(0.0, 0.1, -0.1), inertia=FULL / 3)]
 VALUES = {l1: 0.7, l2: 0.5, l3: 0.3, m1: 2.0, m2: 1.3, m3: 0.8, g: 9.81, v1: 0.4, v2: 0.25, v3: 0.1,
           c1_: 0.3, c2_: 0.2, I1: 0.05, I2: 0.07, Ixy: 0.02, Ixz: -0.01, Iyz: 0.03,
           **{s: 0.1 * k for k, s in enumerate(sp.symbols("Ixx1 Iyy1 Izz1 Ixx2 Iyy2 Izz2 Ixx3 Iyy3 Izz3"), 1)}}
@@ -208,12 +234,17 @@ def test_symbolic_equals_rnea(arm):
 
 
 def test_unsimplified_matches_rnea():
-    links, conv = NUMERIC["dh-RRP"]
-    dyn = symbolic.derive(links, convention=conv, gravity=(0, 0, -g), simplify=False)
-    model = _numeric(links, conv, (0, 0, -g), VALUES)
+    dyn = symbolic.derive(DH_RRP, convention="dh", gravity=(0, 0, -g), simplify=False)
+    model = _numeric(DH_RRP, "dh", (0, 0, -g), VALUES)
     q, qd, qdd = RNG.normal(size=(3, 20, 3))
     np.testing.assert_allclose(dyn.lambdify(values=VALUES)(q, qd, qdd), rne.rnea(model, q, qd, qdd),
                                rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dyn.lambdify("M", VALUES)(q), rne.mass_matrix(model, q), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dyn.lambdify("V", VALUES)(q, qd), rne.bias_torques(model, q, qd, gravity=(0, 0, 0))
+                               - rne.friction_torques(model, qd), rtol=1e-12, atol=1e-12)
+    C = dyn.lambdify("C", VALUES)(q, qd)
+    np.testing.assert_allclose(np.einsum("...ij,...j->...i", C, qd), dyn.lambdify("V", VALUES)(q, qd),
+                               rtol=1e-10, atol=1e-12)
 
 
 # ------------------------------------------------------------------ Coriolis matrix
