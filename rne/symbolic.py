@@ -20,20 +20,24 @@ Example, Craig's two-link arm of sec. 6.7 (eq. 6.60)::
     >>> l1, l2, m1, m2 = sp.symbols("l1 l2 m1 m2", positive=True)
     >>> dyn = symbolic.derive([Link(mass=m1, com=(l1, 0, 0)),
     ...                        Link(a=l1, mass=m2, com=(l2, 0, 0))])
-    >>> print(dyn.pretty())                                     # doctest: +SKIP
-    tau1 = ... + g*l2*m2*c12 + ...
+    >>> print(dyn.pretty("G"))                                  # doctest: +SKIP
+    G1 = g*(c1*l1*m1 + c1*l1*m2 + c12*l2*m2)
+    G2 = c12*g*l2*m2
 
-Joint variables are ``q1..qn`` (``theta_i`` or ``d_i`` in the book), their rates
-``qd1..qdn`` and accelerations ``qdd1..qddn``; gravity defaults to ``(0, -g, 0)``
-(along -Y0, as in sec. 6.7) with the symbol ``g``.
+Joint variables are ``q1..qn``, their rates ``qd1..qdn`` and accelerations
+``qdd1..qddn``; `Dynamics.pretty` prints them as the book does (``θ1, θ̇1, θ̈1``,
+``d2`` for a sliding joint) with ``c1, s12`` for the trigonometric functions.
+Gravity defaults to ``(0, -g, 0)`` (along -Y0, as in sec. 6.7) with the positive
+symbol ``g = rne.symbolic.g``.
 
-Scaling (this 2-core machine, sympy 1.14): a 2- or 3-DOF arm derives and
-simplifies in well under a second to a few seconds.  The Puma 560 (standard DH,
-numeric parameters from SCENES.md) with ``simplify=False`` derives its 6 torques
-by Newton-Euler in about a second; `lambdify` of the unsimplified ``tau`` with
-common-subexpression elimination then agrees with `rne.rnea` to 1e-12.  Full
-trigonometric simplification of a 6-DOF arm is not practical (minutes to hours);
-ask for ``simplify=False`` there.  See ``benchmarks/bench_symbolic.py``.
+Scaling (2-core machine, sympy 1.14, ``benchmarks/bench_symbolic.py``): 2- and
+3-DOF arms derive and simplify in 0.1-2 s (Craig's 3-link arm of ex. 6.3 with
+box-shaped links: 0.9 s by Newton-Euler, 3 s by Lagrange).  With
+``simplify=True`` the first 4 joints of the Puma 560 take about 17 s and the
+first 5 about 4 min; for 6 joints ask for ``simplify=False``: the full Puma 560
+(standard DH, SCENES.md data, friction and armature) then derives in about 1 s,
+`Dynamics.lambdify` (with common-subexpression elimination) takes under 1 s,
+and the result agrees with `rne.rnea` to about 2e-14.
 """
 
 from __future__ import annotations
@@ -459,7 +463,10 @@ class Dynamics:
         return abbreviate(self.tau if expr is None else expr, self.q)
 
     def book_symbols(self):
-        """Craig's names for the joint variables: ``q1 -> θ1`` (or ``d1`` if sliding), ``qd1 -> θ̇1``, ``qdd1 -> θ̈1``."""
+        """Craig's names of the joint variables, ``{q1: θ1, qd1: θ̇1, qdd1: θ̈1, ...}``.
+
+        A sliding joint's variable is ``d_i`` (``d2, ḋ2, d̈2``).
+        """
         out = {}
         for i, b in enumerate(self._bodies):
             base = f"d{i + 1}" if b.prismatic else f"θ{i + 1}"
@@ -771,7 +778,7 @@ def compare(dyn, candidate):
     if not isinstance(dyn, Dynamics):
         raise TypeError(f"dyn must be a Dynamics from derive(), got {type(dyn).__name__}")
     try:
-        cand = [sp.sympify(c) for c in (list(candidate) if not isinstance(candidate, sp.MatrixBase) else list(candidate))]
+        cand = [sp.sympify(c) for c in list(candidate)]
     except (TypeError, sp.SympifyError):
         raise TypeError("candidate must be a Matrix or a sequence of sympy expressions") from None
     if len(cand) != dyn.n:

@@ -41,8 +41,9 @@ def eq660(dyn):
 def test_eq_6_60_exactly(craig660):
     assert sp.simplify(craig660.tau - eq660(craig660)) == sp.zeros(2, 1)
     (t1, t2) = craig660.q
-    M = sp.Matrix([[l2**2 * m2 + 2 * l1 * l2 * m2 * sp.cos(t2) + l1**2 * (m1 + m2), l2**2 * m2 + l1 * l2 * m2 * sp.cos(t2)],
-                   [l2**2 * m2 + l1 * l2 * m2 * sp.cos(t2), l2**2 * m2]])                            # eq. 6.61
+    c2 = sp.cos(t2)
+    M = sp.Matrix([[l2**2 * m2 + 2 * l1 * l2 * m2 * c2 + l1**2 * (m1 + m2), l2**2 * m2 + l1 * l2 * m2 * c2],
+                   [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2]])                                    # eq. 6.61
     assert sp.simplify(craig660.M - M) == sp.zeros(2, 2)
     G = sp.Matrix([m2 * l2 * g * sp.cos(t1 + t2) + (m1 + m2) * l1 * g * sp.cos(t1), m2 * l2 * g * sp.cos(t1 + t2)])
     assert sp.simplify(craig660.G - G) == sp.zeros(2, 1)                                           # eq. 6.63
@@ -173,6 +174,20 @@ def test_nonplanar_2r_closed_form():
                      + v1 * d1,
                      m2 * l2**2 * a2 + m2 * l2 * s2 * (l1 + l2 * c2) * d1**2 + m2 * g * l2 * c2 + v2 * d2])
     assert symbolic.is_zero(dyn.tau - tau)
+
+
+def test_rectangular_solid_links_ex_6_2():
+    """Ex. 6.2 / 6.20: the sec. 6.7 arm with box-shaped links, by both methods."""
+    w1, w2, h1, h2 = sp.symbols("w1 w2 h1 h2", positive=True)
+    links = [Link(mass=m1, com=(l1 / 2, 0, 0), inertia=symbolic.box(m1, l1, w1, h1)),
+             Link(a=l1, mass=m2, com=(l2 / 2, 0, 0), inertia=symbolic.box(m2, l2, w2, h2))]
+    ne, la = symbolic.derive(links), symbolic.derive(links, method="lagrange")
+    assert symbolic.is_zero(ne.tau - la.tau)
+    t2 = ne.q[1]
+    M22 = m2 * (l2**2 + w2**2) / 12 + m2 * l2**2 / 4                    # Izz2 + m2 (l2/2)^2
+    M12 = M22 + m2 * l1 * l2 * sp.cos(t2) / 2
+    assert sp.simplify(ne.M[1, 1] - M22) == 0 and sp.simplify(ne.M[0, 1] - M12) == 0
+    assert symbolic.cylinder(m1, l1, l2, axis="x")[0, 0] == m1 * l1**2 / 2
 
 
 # ------------------------------------------------------------------ symbolic == numeric
