@@ -51,7 +51,7 @@ from sympy.simplify.fu import TR8
 from .model import Link
 
 __all__ = ["g", "derive", "Dynamics", "Cartesian", "compare", "Comparison", "abbreviate", "is_zero",
-           "box", "cylinder"]
+           "box", "cylinder", "to_function"]
 
 _CONVENTIONS = ("mdh", "dh")
 _METHODS = ("newton_euler", "lagrange")
@@ -715,6 +715,13 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
         G = G.applyfunc(lambda e: _tidy(e, motion))
     return Dynamics(q, qd, qdd, M, V, G, F, gravity, bodies, method, convention, simplify,
                     time.perf_counter() - t0)
+
+
+def to_function(dyn, what="tau", values=None):
+    """``dyn.lambdify(what, values)``: a fast NumPy function (see `Dynamics.lambdify`)."""
+    if not isinstance(dyn, Dynamics):
+        raise TypeError(f"dyn must be a Dynamics from derive(), got {type(dyn).__name__}")
+    return dyn.lambdify(what, values)
 
 
 def _friction(b, qd):

@@ -242,7 +242,7 @@ def test_symbolic_equals_rnea(arm):
                                rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(dyn.lambdify("G", VALUES)(q), rne.gravity_torques(model, q), rtol=1e-12, atol=1e-12)
     # one point with the parameters passed at call time
-    fp = dyn.lambdify()
+    fp = symbolic.to_function(dyn)
     args = [VALUES[s] for s in fp.params]
     np.testing.assert_allclose(fp(q[0], qd[0], qdd[0], *args), rne.rnea(model, q[0], qd[0], qdd[0]),
                                rtol=1e-12, atol=1e-12)
