@@ -744,12 +744,15 @@ class Comparison:
         True when every equation agrees.
     errors : list of dict
         One entry per wrong term: ``joint`` (1-based), ``term`` (the motion
-        monomial, e.g. ``qd2**2``, ``g`` or ``1``), ``expected``, ``got`` and
-        ``kind`` ('wrong', 'missing' or 'extra'), in Craig's notation.
+        monomial, e.g. ``qd2**2``, ``g`` or ``1``), ``expected``, ``got``,
+        ``difference`` (expected - got) and ``kind`` ('wrong', 'missing' or 'extra'); coefficients in c1, s12
+        notation, in the symbols of the `Dynamics` (``str()`` writes the joint
+        variables as the book does, ``θ̇2``).
     """
 
     ok: bool
     errors: list
+    names: dict = None
 
     def __bool__(self):
         return self.ok
@@ -757,9 +760,15 @@ class Comparison:
     def __str__(self):
         if self.ok:
             return "all equations agree"
+        book = (lambda x: x.xreplace(self.names)) if self.names else (lambda x: x)  # noqa: E731
         lines = []
         for e in self.errors:
-            lines.append(f"tau{e['joint']}, term {e['term']}: {e['kind']}: expected {e['expected']}, got {e['got']}")
+            line = f"tau{e['joint']}, term {book(e['term'])}: {e['kind']}: expected {book(e['expected'])}"
+            if e["kind"] == "wrong":
+                line += f", got {book(e['got'])}; expected - got = {book(e['difference'])}"
+            elif e["kind"] == "extra":
+                line = f"tau{e['joint']}, term {book(e['term'])}: extra: {book(e['got'])} should not be there"
+            lines.append(line)
         return "\n".join(lines)
 
 
@@ -804,5 +813,6 @@ def compare(dyn, candidate):
             kind = "missing" if eb == 0 else "extra" if ea == 0 else "wrong"
             errors.append(dict(joint=i, term=key, kind=kind,
                                expected=abbreviate(sp.trigsimp(ea), dyn.q),
-                               got=abbreviate(sp.trigsimp(eb), dyn.q)))
-    return Comparison(not errors, errors)
+                               got=abbreviate(sp.trigsimp(eb), dyn.q),
+                               difference=abbreviate(sp.factor_terms(sp.trigsimp(ea - eb)), dyn.q)))
+    return Comparison(not errors, errors, dyn.book_symbols())

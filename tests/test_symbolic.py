@@ -305,7 +305,7 @@ def test_compare_finds_planted_errors(craig660):
     assert found[(2, d2)]["kind"] == "extra"
     assert found[(1, d2**2)]["kind"] == "wrong"
     assert sp.simplify(found[(1, d2**2)]["expected"] + found[(1, d2**2)]["got"]) == 0
-    assert "tau1, term qd2**2" in str(report)
+    assert "tau1, term \u03b8\u03072**2: wrong" in str(report)
 
 
 def test_compare_6_14_rp_arm():
