@@ -45,8 +45,11 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import sympy as sp
-from sympy.simplify.fu import TR8
+try:
+    import sympy as sp
+    from sympy.simplify.fu import TR8
+except ImportError as exc:  # pragma: no cover
+    raise ImportError("rne.symbolic needs sympy: pip install 'rne[symbolic]'") from exc
 
 from .model import Link
 
@@ -442,6 +445,7 @@ class Dynamics:
 
     @property
     def C(self):
+        """Coriolis matrix ``C_ij = sum_k c_ijk qd_k`` (Christoffel symbols of ``M``)."""
         if self._C is None:
             n, M, q, qd = self.n, self.M, self.q, self.qd
             dM = [M.diff(qk) for qk in q]
