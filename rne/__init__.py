@@ -18,6 +18,18 @@ from .model import Link, Model
 
 __version__ = "0.1.0"
 
+#: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
+#: works without importing matplotlib (or the exercises) up front.
+_LAZY_SUBMODULES = ("exercises", "plot")
+
+
+def __getattr__(name):
+    if name in _LAZY_SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 __all__ = [
     "Link",
     "Model",
