@@ -20,7 +20,7 @@ __version__ = "0.1.0"
 
 #: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
 #: works without importing matplotlib (or the exercises) up front.
-_LAZY_SUBMODULES = ("exercises", "plot")
+_LAZY_SUBMODULES = ("exercises", "plot", "symbolic", "urdf")
 
 
 def __getattr__(name):
