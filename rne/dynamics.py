@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels as _kernels
 from ._checks import Batch, gravity as _gravity
 from ._vec import cross, dot
 from .kinematics import joint_transforms, world_frames
@@ -120,7 +121,7 @@ def _passive(k, qd, qdd):
     return out
 
 
-def rnea(model, q, qd, qdd, gravity=None):
+def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     """Inverse dynamics by recursive Newton-Euler (Craig sec. 6.5).
 
     Parameters
@@ -131,19 +132,32 @@ def rnea(model, q, qd, qdd, gravity=None):
         [rad/s^2 or m/s^2].  Leading shapes broadcast.
     gravity : array_like, shape (3,), optional
         Gravity in the base frame [m/s^2]; None uses ``model.gravity``.
+    kernel : bool, optional
+        None (default): use the model's specialized kernel (`rne.kernels`) for
+        one state and small batches, the generic batched path beyond; False:
+        always the generic path (the reference); True: always the kernel.
+        The results agree to rounding.  The same holds for `bias_torques`,
+        `gravity_torques`, `mass_matrix` and `forward_dynamics`.
 
     Returns
     -------
     tau : ndarray, shape (..., n)
         ``M qdd + C qd + g + F(qd)`` [N m or N], armature included.
     """
+    out = _kernels.single("rnea", model, gravity, kernel, q, qd, qdd)
+    if out is not None:
+        return out
     b = Batch(model, q=q, qd=qd, qdd=qdd)
     k = model.constants(b.dtype)
-    tau = newton_euler(model, k, b["q"], b["qd"], b["qdd"], _gravity(model, gravity, b.dtype))
+    g = _gravity(model, gravity, b.dtype)
+    out = _kernels.run("rnea", model, b, gravity, kernel, b["q"], b["qd"], b["qdd"])
+    if out is not None:
+        return b.joints(out)
+    tau = newton_euler(model, k, b["q"], b["qd"], b["qdd"], g)
     return b.joints(tau + _passive(k, b["qd"], b["qdd"]))
 
 
-def bias_torques(model, q, qd, gravity=None):
+def bias_torques(model, q, qd, gravity=None, kernel=None):
     """Velocity, gravity and friction torques ``h = C qd + g + F(qd) = rnea(q, qd, 0)``.
 
     Parameters
@@ -157,13 +171,20 @@ def bias_torques(model, q, qd, gravity=None):
     h : ndarray, shape (..., n)
         [N m or N]
     """
+    out = _kernels.single("bias", model, gravity, kernel, q, qd)
+    if out is not None:
+        return out
     b = Batch(model, q=q, qd=qd)
     k = model.constants(b.dtype)
-    h = newton_euler(model, k, b["q"], b["qd"], None, _gravity(model, gravity, b.dtype))
+    g = _gravity(model, gravity, b.dtype)
+    out = _kernels.run("bias", model, b, gravity, kernel, b["q"], b["qd"])
+    if out is not None:
+        return b.joints(out)
+    h = newton_euler(model, k, b["q"], b["qd"], None, g)
     return b.joints(h + _passive(k, b["qd"], None))
 
 
-def gravity_torques(model, q, gravity=None):
+def gravity_torques(model, q, gravity=None, kernel=None):
     """Gravity load ``g(q)``: the torques that hold the arm still (Corke's gravload).
 
     Parameters
@@ -177,9 +198,16 @@ def gravity_torques(model, q, gravity=None):
     g : ndarray, shape (..., n)
         [N m or N]
     """
+    out = _kernels.single("gravity", model, gravity, kernel, q)
+    if out is not None:
+        return out
     b = Batch(model, q=q)
     k = model.constants(b.dtype)
-    return b.joints(newton_euler(model, k, b["q"], None, None, _gravity(model, gravity, b.dtype)))
+    g = _gravity(model, gravity, b.dtype)
+    out = _kernels.run("gravity", model, b, gravity, kernel, b["q"])
+    if out is not None:
+        return b.joints(out)
+    return b.joints(newton_euler(model, k, b["q"], None, None, g))
 
 
 def friction_torques(model, qd):
@@ -255,7 +283,7 @@ def crba(model, k, q):
     return M
 
 
-def mass_matrix(model, q):
+def mass_matrix(model, q, kernel=None):
     """Joint-space inertia matrix ``M(q)`` (composite rigid body algorithm).
 
     Parameters
@@ -270,7 +298,13 @@ def mass_matrix(model, q):
         Symmetric positive (semi-)definite; armature ``gear_ratio**2 * armature``
         on the diagonal.
     """
+    out = _kernels.single("mass", model, None, kernel, q)
+    if out is not None:
+        return out
     b = Batch(model, q=q)
+    out = _kernels.run("mass", model, b, None, kernel, b["q"])
+    if out is not None:
+        return b.matrix(out)
     return b.matrix(_mass_matrix(model, model.constants(b.dtype), b["q"]))
 
 
@@ -346,7 +380,7 @@ def coriolis_matrix(model, q, qd):
     return b.matrix(C)
 
 
-def forward_dynamics(model, q, qd, tau, gravity=None):
+def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
     """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA + Cholesky).
 
     Parameters
@@ -368,10 +402,20 @@ def forward_dynamics(model, q, qd, tau, gravity=None):
         If ``M`` is singular or indefinite at some state (massless bodies behind
         a joint, zero inertia about a joint axis); the message names the state.
     """
+    try:
+        out = _kernels.single("fd", model, gravity, kernel, q, qd, tau)
+    except _kernels.Singular:
+        out = None                                  # the generic path raises the error
+    if out is not None:
+        return out
     b = Batch(model, q=q, qd=qd, tau=tau)
     k = model.constants(b.dtype)
+    g = _gravity(model, gravity, b.dtype)
+    out = _kernels.run("fd", model, b, gravity, kernel, b["q"], b["qd"], None, b["tau"])
+    if out is not None:
+        return b.joints(out)
     q, qd = b["q"], b["qd"]
-    h = newton_euler(model, k, q, qd, None, _gravity(model, gravity, b.dtype)) + _passive(k, qd, None)
+    h = newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None)
     return b.joints(solve_spd(_mass_matrix(model, k, q), b["tau"] - h))
 
 

@@ -1,0 +1,675 @@
+"""Scene-specialized kernels: the dynamics of one model as straight-line code.
+
+A simulation evaluates the dynamics one state at a time, and on tiny arrays every
+NumPy operation costs about a microsecond whatever its size.  This module takes
+the other road (DESIGN.md, "Speed": *decide it once, when the model is built*):
+for a model, a dtype and an algorithm it *traces* the generic algorithm once
+with the model's constants as plain numbers and the joint variables as symbols,
+folding every constant on the way, and writes the surviving arithmetic out as
+one straight-line Python function:
+
+* a zero DH twist (identity ``R0``), zero entries of ``R0``, ``p``, the centre of
+  mass and the inertia, point masses, massless links, zero gravity components,
+  missing friction or armature, ``qd = 0`` (gravity load) and ``qdd = 0`` (bias
+  torques) all fold away; ``0 x``, ``1 x``, ``-1 x`` and ``x + 0`` are never
+  written, signs are carried symbolically, repeated subexpressions are shared
+  and dead ones removed;
+* the same source is compiled twice: with ``math.cos`` for one state, whose
+  variables are Python floats (no NumPy call at all), and with ``np.cos`` for a
+  batch, whose variables are rows of shape ``(N,)``.
+
+Kinds (one cached kernel per model, kind, dtype and gravity mode):
+
+``rnea``     ``tau = M qdd + C qd + g + F(qd)`` (Craig 6.45-6.54, armature, friction)
+``bias``     ``rnea(q, qd, 0)``
+``gravity``  ``rnea(q, 0, 0)`` without friction
+``mass``     ``M(q)`` by the composite rigid body algorithm, armature included
+``fd``       ``qdd = M^-1 (tau - bias)``: bias + CRBA + a sparse ``L^T D L``
+             factorization along the parent array (Featherstone's LTDL, no
+             fill-in on trees) and its solve.
+
+Gravity is folded as a constant when the call uses the model's gravity; a call
+with another gravity uses a second kernel that takes it as an argument.
+
+The generic functions of `rne.dynamics` stay the reference; they use these
+kernels automatically when it pays (see `use_kernel`), and take
+``kernel=False`` to force the generic path or ``kernel=True`` to force this one.
+Results agree to rounding (tested to 1e-13 relative).  A pivot of the
+factorization at or below ``n eps max|M_ii|`` makes `forward_dynamics` rerun the
+state through the generic path, so a singular mass matrix raises the very same
+`ValueError` as `rne.dynamics.solve_spd`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from .model import Model
+
+__all__ = ["Kernel", "get", "source", "use_kernel", "single", "Singular"]
+
+KINDS = ("rnea", "bias", "gravity", "mass", "fd")
+
+#: Largest batch size that runs through a kernel when the caller lets `rne`
+#: choose, per kind; beyond it the generic batched path wins or ties (measured
+#: by benchmarks/bench_latency.py: the kernel's many small row operations lose
+#: to the generic path's (3, N) operations once N is large).
+BATCH_LIMIT = {"rnea": 256, "bias": 256, "gravity": 256, "mass": 64, "fd": 64}
+
+#: Entries of R0, p, the centre of mass and the inertia this small relative to
+#: the largest entry of the same vector/matrix are rounding noise of the
+#: DH/URDF conversion (cos(pi/2) = 6e-17) and are folded to zero.
+SNAP = 1e-15
+
+
+class Singular(ArithmeticError):
+    """A pivot of the kernel's factorization vanished (handled by `rne.dynamics`)."""
+
+
+# ------------------------------------------------------------------ the tracer
+class _Tape:
+    """Records straight-line code: one SSA assignment per operation."""
+
+    def __init__(self):
+        self.lines = []          # (name, code)
+        self.memo = {}           # code -> name (common subexpressions)
+
+    def emit(self, code):
+        name = self.memo.get(code)
+        if name is None:
+            name = f"t{len(self.lines)}"
+            self.lines.append((name, code))
+            self.memo[code] = name
+        return name
+
+    def sym(self, code, sign=1):
+        return _Sym(self, self.emit(code), sign)
+
+    def call(self, fn, *args):
+        return self.sym(f"{fn}({', '.join(_code(a) for a in args)})")
+
+
+class _Sym:
+    """A traced value ``sign * var``; plain floats are constants."""
+
+    __slots__ = ("tape", "var", "sign")
+
+    def __init__(self, tape, var, sign=1):
+        self.tape, self.var, self.sign = tape, var, sign
+
+    def __neg__(self):
+        return _Sym(self.tape, self.var, -self.sign)
+
+    def __pos__(self):
+        return self
+
+    def __add__(self, o):
+        t, x, s = self.tape, self.var, self.sign
+        if not isinstance(o, _Sym):
+            o = float(o)
+            if o == 0.0:
+                return self
+            return t.sym(f"{x} + {o!r}") if s > 0 else t.sym(f"{o!r} - {x}")
+        y, r = o.var, o.sign
+        if s == r:                                   # s (x + y)
+            a, b = sorted((x, y), key=_order)
+            return t.sym(f"{a} + {b}", s)
+        a, b, sign = (x, y, s) if _order(x) <= _order(y) else (y, x, r)
+        return t.sym(f"{a} - {b}", sign)             # sign (a - b)
+
+    __radd__ = __add__
+
+    def __sub__(self, o):
+        return self + (-o)
+
+    def __rsub__(self, o):
+        return (-self) + o
+
+    def __mul__(self, o):
+        t, x, s = self.tape, self.var, self.sign
+        if not isinstance(o, _Sym):
+            o = float(o)
+            if o == 0.0:
+                return 0.0
+            if abs(o) == 1.0:
+                return self if o > 0 else -self
+            return t.sym(f"{abs(o)!r} * {x}", s if o > 0 else -s)
+        a, b = sorted((x, o.var), key=_order)
+        return t.sym(f"{a} * {b}", s * o.sign)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o):
+        t, x, s = self.tape, self.var, self.sign
+        if not isinstance(o, _Sym):
+            o = float(o)
+            if abs(o) == 1.0:
+                return self if o > 0 else -self
+            return t.sym(f"{x} / {abs(o)!r}", s if o > 0 else -s)
+        return t.sym(f"{x} / {o.var}", s * o.sign)
+
+    def __rtruediv__(self, o):
+        o = float(o)
+        if o == 0.0:
+            return 0.0
+        return self.tape.sym(f"{abs(o)!r} / {self.var}", self.sign if o > 0 else -self.sign)
+
+
+def _order(name):
+    return (name[0], int(name[1:]))
+
+
+def _code(v):
+    if isinstance(v, _Sym):
+        return v.var if v.sign > 0 else f"(-{v.var})"
+    return repr(float(v))
+
+
+_NAME = re.compile(r"\b[tqvaug]\d+\b")
+
+
+def _finish(tape, inputs, outputs, name="kernel"):
+    """The function source: unpack the inputs, the live lines, return the outputs."""
+    live = set()
+    for v in outputs:
+        if isinstance(v, _Sym):
+            live.add(v.var)
+    body = []
+    for target, code in reversed(tape.lines):
+        if target in live:
+            body.append(f"    {target} = {code}")
+            live.update(_NAME.findall(code))
+    body.reverse()
+    head = [f"def {name}(q, v, a, u, g):"]
+    for arg, names in inputs.items():
+        used = [x for x in names if x in live]
+        if used:
+            head.append(f"    {', '.join(x if x in live else '_' for x in names)}, = {arg}")
+    if len(outputs) == 1:
+        ret = f"    return ({_code(outputs[0])},)"
+    else:
+        ret = f"    return ({', '.join(_code(v) for v in outputs)})"
+    return "\n".join(head + body + [ret]) + "\n"
+
+
+# ------------------------------------------------------------- model constants
+def _snap(a):
+    """Float entries of ``a`` with conversion noise folded to zero (nested tuples)."""
+    a = np.array(a, dtype=float)
+    scale = np.max(np.abs(a)) if a.size else 0.0
+    a[np.abs(a) <= SNAP * scale] = 0.0
+    return a.tolist()
+
+
+class _Consts:
+    """The model's numbers as Python floats, snapped (see `SNAP`)."""
+
+    def __init__(self, model):
+        k = model.constants(np.float64)
+        n = model.n
+        self.n = n
+        self.parent = [int(p) for p in model.parent]
+        self.revolute = [bool(r) for r in k.revolute]
+        self.R = [_snap(k.R[i]) for i in range(n)]
+        self.p = [_snap(k.p[i]) for i in range(n)]
+        self.axis = [[row[2] for row in R] for R in self.R]
+        self.mass = [float(m) for m in k.mass]
+        self.com = [_snap(k.com[i]) for i in range(n)]
+        self.mcom = [_snap(k.mcom[i]) for i in range(n)]
+        self.inertia = [_snap(k.inertia[i]) for i in range(n)]
+        self.inertia_o = [_snap(k.inertia_o[i]) for i in range(n)]
+        self.armature = [float(x) for x in k.armature]
+        self.viscous = [float(x) for x in k.viscous]
+        self.coulomb = [[float(c) for c in row] for row in k.coulomb]
+
+
+# ---------------------------------------------------------- 3-vector algebra
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _mat(R, v):
+    """``R v`` for a constant matrix (nested lists), zero entries skipped."""
+    return tuple(_lin(R[i], v) for i in range(3))
+
+
+def _mat_t(R, v):
+    """``R^T v`` for a constant matrix."""
+    return tuple(_lin([R[0][i], R[1][i], R[2][i]], v) for i in range(3))
+
+
+def _lin(coef, v):
+    out = 0.0
+    for c, x in zip(coef, v):
+        out = out + c * x
+    return out
+
+
+def _is_identity(R):
+    return R == [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+
+
+class _Joint:
+    """``R = R0 Rz(q)`` (``Rz`` the identity for a prismatic joint) and origin ``p``."""
+
+    def __init__(self, R0, cs, p):
+        self.R0, self.cs, self.p = R0, cs, p
+        self.identity = _is_identity(R0)
+
+    def apply(self, v):                              # child -> parent components
+        if self.cs is not None:
+            c, s = self.cs
+            v = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+        return v if self.identity else _mat(self.R0, v)
+
+    def apply_t(self, v):                            # parent -> child components
+        if not self.identity:
+            v = _mat_t(self.R0, v)
+        if self.cs is not None:
+            c, s = self.cs
+            v = (c * v[0] + s * v[1], c * v[1] - s * v[0], v[2])
+        return v
+
+    def congruence(self, S):
+        """``R S R^T`` of a symmetric 3x3 (nested lists), upper triangle computed."""
+        if self.cs is not None:
+            c, s = self.cs
+            A = [[c * S[0][j] - s * S[1][j] for j in range(3)],   # Rz S
+                 [s * S[0][j] + c * S[1][j] for j in range(3)],
+                 list(S[2])]
+            S = _sym3(lambda i, j: (c * A[i][0] - s * A[i][1]) if j == 0 else
+                      (s * A[i][0] + c * A[i][1]) if j == 1 else A[i][2])
+        if self.identity:
+            return S
+        R = self.R0
+        B = [[_lin(R[i], [S[0][j], S[1][j], S[2][j]]) for j in range(3)] for i in range(3)]   # R0 S
+        return _sym3(lambda i, j: _lin(R[j], B[i]))
+
+
+def _sym3(entry):
+    U = {(i, j): entry(i, j) for i in range(3) for j in range(i, 3)}
+    return [[U[(min(i, j), max(i, j))] for j in range(3)] for i in range(3)]
+
+
+def _joints(C, q):
+    out = []
+    for i in range(C.n):
+        if C.revolute[i]:
+            out.append(_Joint(C.R[i], (q[i].tape.call("cos", q[i]), q[i].tape.call("sin", q[i])), C.p[i]))
+        else:
+            out.append(_Joint(C.R[i], None, tuple(C.p[i][j] + C.axis[i][j] * q[i] for j in range(3))))
+    return out
+
+
+# ------------------------------------------------------------------ algorithms
+def _newton_euler(C, joints, qd, qdd, g):
+    """Craig's eqs. 6.45-6.54 traced: the same steps as `dynamics.newton_euler`."""
+    n = C.n
+    zero = (0.0, 0.0, 0.0)
+    w, wd, vd = [None] * n, [None] * n, [None] * n
+    f, nm = [None] * n, [None] * n
+    for i, J in enumerate(joints):
+        lam = C.parent[i]
+        w_l, wd_l, vd_l = (w[lam], wd[lam], vd[lam]) if lam >= 0 else (zero, zero, tuple(-x for x in g))
+        p = J.p
+        vd_i = J.apply_t(_add(_add(_cross(wd_l, p), _cross(w_l, _cross(w_l, p))), vd_l))       # 6.47
+        w_i, wd_i = J.apply_t(w_l), J.apply_t(wd_l)
+        if C.revolute[i]:
+            wd_i = (wd_i[0] + w_i[1] * qd[i], wd_i[1] - w_i[0] * qd[i], wd_i[2] + qdd[i])     # 6.46
+            w_i = (w_i[0], w_i[1], w_i[2] + qd[i])                                           # 6.45
+        else:
+            vd_i = (vd_i[0] + 2.0 * w_i[1] * qd[i], vd_i[1] - 2.0 * w_i[0] * qd[i], vd_i[2] + qdd[i])
+        w[i], wd[i], vd[i] = w_i, wd_i, vd_i
+        f_i, n_i = zero, zero
+        if C.mass[i] != 0:
+            c = C.com[i]
+            vcd = _add(_add(_cross(wd_i, c), _cross(w_i, _cross(w_i, c))), vd_i)                # 6.48
+            F = tuple(C.mass[i] * x for x in vcd)                                            # 6.49
+            f_i, n_i = F, _cross(c, F)
+        I = C.inertia[i]
+        if any(any(row) for row in I):
+            n_i = _add(n_i, _add(_mat(I, wd_i), _cross(w_i, _mat(I, w_i))))                 # 6.50
+        f[i], nm[i] = f_i, n_i
+    tau = [None] * n
+    for i in range(n - 1, -1, -1):
+        J = joints[i]
+        tau[i] = nm[i][2] if C.revolute[i] else f[i][2]                                      # 6.53
+        lam = C.parent[i]
+        if lam >= 0:
+            fp = J.apply(f[i])
+            f[lam] = _add(f[lam], fp)                                                        # 6.51
+            nm[lam] = _add(nm[lam], _add(J.apply(nm[i]), _cross(J.p, fp)))                  # 6.52
+    return tau
+
+
+def _passive(C, qd, qdd):
+    """Armature ``qdd`` and friction ``F(qd)`` per joint."""
+    out = []
+    for i in range(C.n):
+        x = C.armature[i] * qdd[i] + C.viscous[i] * qd[i]
+        cp, cn = C.coulomb[i]
+        if (cp or cn) and isinstance(qd[i], _Sym):
+            x = x + qd[i].tape.call("_coul", qd[i], cp, cn)
+        out.append(x)
+    return out
+
+
+def _crba(C, joints):
+    """`dynamics.crba` traced: composite bodies folded inward, then the columns."""
+    n = C.n
+    mc = list(C.mass)
+    h = [tuple(C.mcom[i]) for i in range(n)]
+    Io = [[list(row) for row in C.inertia_o[i]] for i in range(n)]
+    for i in range(n - 1, -1, -1):
+        lam = C.parent[i]
+        if lam < 0:
+            continue
+        J = joints[i]
+        Rh, p, m = J.apply(h[i]), J.p, mc[i]
+        mc[lam] += m
+        h[lam] = tuple(h[lam][a] + Rh[a] + m * p[a] for a in range(3))
+        pp, pRh = _lin(p, p), _lin(p, Rh)
+        RI = J.congruence(Io[i])
+        for a in range(3):
+            for b in range(a, 3):
+                s = RI[a][b] - (m * p[a] * p[b] + p[a] * Rh[b] + Rh[a] * p[b])
+                if a == b:
+                    s = s + (m * pp + 2.0 * pRh)
+                Io[lam][a][b] = Io[lam][a][b] + s
+                Io[lam][b][a] = Io[lam][a][b]
+    M = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        hi = h[i]
+        if C.revolute[i]:                            # S = (z, 0): n = I z, f = z x h
+            nm, f = (Io[i][0][2], Io[i][1][2], Io[i][2][2]), (-hi[1], hi[0], 0.0)
+        else:                                        # S = (0, z): n = h x z, f = m z
+            nm, f = (hi[1], -hi[0], 0.0), (0.0, 0.0, mc[i])
+        M[i][i] = (nm[2] if C.revolute[i] else f[2]) + C.armature[i]
+        j = i
+        while C.parent[j] >= 0:
+            J = joints[j]
+            f = J.apply(f)
+            nm = _add(J.apply(nm), _cross(J.p, f))
+            j = C.parent[j]
+            M[i][j] = M[j][i] = nm[2] if C.revolute[j] else f[2]
+    return M
+
+
+def _ltdl_solve(tape, C, M, rhs, eps):
+    """``x = M^-1 rhs`` by ``M = L^T D L`` along the parent array (Featherstone, RBDA 6.5).
+
+    ``L`` is unit lower triangular with the sparsity of the tree, so there is
+    no fill-in.  Every pivot ``D_k`` is checked against ``n eps max|M_ii|``.
+    """
+    n, parent = C.n, C.parent
+    H = [row[:] for row in M]
+    tol = tape.call("_absmax", *[M[i][i] for i in range(n)])
+    tol = tape.sym(f"{n * eps!r} * {tol.var}")
+    D = [None] * n
+    for k in range(n - 1, -1, -1):
+        D[k] = tape.call("_pivot", H[k][k], tol)
+        i = parent[k]
+        while i >= 0:
+            a = H[k][i] / D[k]
+            j = i
+            while j >= 0:
+                H[i][j] = H[i][j] - a * H[k][j]
+                j = parent[j]
+            H[k][i] = a
+            i = parent[i]
+    x = list(rhs)
+    for i in range(n - 1, -1, -1):                   # L^T y = rhs
+        j = parent[i]
+        while j >= 0:
+            x[j] = x[j] - H[i][j] * x[i]
+            j = parent[j]
+    x = [x[i] / D[i] for i in range(n)]              # D z = y
+    for i in range(n):                               # L x = z
+        j = parent[i]
+        while j >= 0:
+            x[i] = x[i] - H[i][j] * x[j]
+            j = parent[j]
+    return x
+
+
+def source(model, kind, dtype=np.float64, gravity="model"):
+    """The generated source of a kernel (for reading and for tests).
+
+    Parameters
+    ----------
+    model : Model
+    kind : {'rnea', 'bias', 'gravity', 'mass', 'fd'}
+    dtype : numpy dtype
+        Only the singular-pivot tolerance of ``'fd'`` depends on it.
+    gravity : 'model' or 'arg'
+        Fold the model's gravity, or read it from the argument ``g``.
+
+    Returns
+    -------
+    str
+        ``def kernel(q, v, a, u, g): ...`` returning a tuple (``n`` values, or
+        ``n * n`` row-major for ``'mass'``).
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    C = _Consts(model)
+    n = C.n
+    tape = _Tape()
+    names = {arg: [f"{arg}{i}" for i in range(n)] for arg in ("q", "v", "a", "u")}
+    syms = {arg: [_Sym(tape, x) for x in xs] for arg, xs in names.items()}
+    if gravity == "model":
+        g = [float(x) for x in model.gravity]
+    else:
+        g = [_Sym(tape, f"g{i}") for i in range(3)]
+        names["g"] = [f"g{i}" for i in range(3)]
+    q = syms["q"]
+    zeros = [0.0] * n
+    qd = zeros if kind in ("gravity", "mass") else syms["v"]
+    qdd = syms["a"] if kind == "rnea" else zeros
+    joints = _joints(C, q)
+    if kind == "mass":
+        M = _crba(C, joints)
+        out = [x for row in M for x in row]
+    else:
+        tau = _newton_euler(C, joints, qd, qdd, g)
+        tau = [t + p for t, p in zip(tau, _passive(C, qd, qdd))]
+        if kind == "fd":
+            M = _crba(C, joints)
+            out = _ltdl_solve(tape, C, M, [u - t for u, t in zip(syms["u"], tau)], float(np.finfo(dtype).eps))
+        else:
+            out = tau
+    return _finish(tape, names, out)
+
+
+# ------------------------------------------------------------------- runtime
+def _coul_float(v, cp, cn):
+    return cp if v > 0 else (-cn if v < 0 else 0.0)
+
+
+def _coul_rows(v, cp, cn):
+    return np.where(v > 0, cp, 0.0).astype(v.dtype) - np.where(v < 0, cn, 0.0).astype(v.dtype)
+
+
+def _pivot_float(d, tol):
+    if d > tol:
+        return d
+    raise Singular
+
+
+def _pivot_rows(d, tol):
+    if np.all(d > tol):
+        return d
+    raise Singular
+
+
+def _absmax_float(*x):
+    return max(map(abs, x))
+
+
+def _absmax_rows(*x):
+    return np.max(np.abs(np.array(np.broadcast_arrays(*x))), axis=0)
+
+
+_SINGLE = {"cos": math.cos, "sin": math.sin, "_coul": _coul_float, "_pivot": _pivot_float,
+           "_absmax": _absmax_float}
+_BATCH = {"cos": np.cos, "sin": np.sin, "_coul": _coul_rows, "_pivot": _pivot_rows,
+          "_absmax": _absmax_rows}
+
+
+class Kernel:
+    """A compiled kernel: ``single`` on Python floats, ``batch`` on ``(n, N)`` rows.
+
+    Attributes
+    ----------
+    kind : str
+    source : str
+        The generated code.
+    single : callable
+        ``single(q, v, a, u, g)`` with lists of floats -> tuple of floats.
+    batch : callable
+        The same code with ``np.cos``/``np.sin``: rows of shape ``(N,)`` in,
+        rows (or scalars, for constant outputs) out.
+    lines : int
+        Number of arithmetic lines after folding.
+    """
+
+    def __init__(self, kind, src):
+        self.kind, self.source = kind, src
+        self.lines = src.count("\n") - 2
+        code = compile(src, f"<rne kernel {kind}>", "exec")
+        ns1, ns2 = dict(_SINGLE), dict(_BATCH)
+        exec(code, ns1)
+        exec(code, ns2)
+        self.single, self.batch = ns1["kernel"], ns2["kernel"]
+
+    def rows(self, n, N, dtype, q, v=None, a=None, u=None, g=None):
+        """Run ``batch`` and assemble ``(n, N)`` (``(n, n, N)`` for ``'mass'``)."""
+        res = self.batch(q, v, a, u, g)
+        out = np.empty((len(res), N), dtype)
+        for i, r in enumerate(res):
+            out[i] = r
+        return out.reshape(n, n, N) if self.kind == "mass" else out
+
+
+def get(model, kind, dtype=np.float64, gravity="model"):
+    """The cached `Kernel` of ``model`` (generated and compiled on first use)."""
+    dtype = np.dtype(dtype)
+    key = ("kernel", kind, dtype.char if kind == "fd" else "d", gravity)
+    kern = model._cache.get(key)
+    if kern is None:
+        kern = Kernel(kind, source(model, kind, dtype, gravity))
+        model._cache[key] = kern
+    return kern
+
+
+def use_kernel(kind, size, kernel):
+    """Whether a call of ``size`` states runs through a kernel.
+
+    ``kernel=None`` (automatic): up to `BATCH_LIMIT` states; True: always;
+    False: never (the generic reference path).
+    """
+    if kernel is None:
+        return size <= BATCH_LIMIT[kind]
+    return bool(kernel)
+
+
+_F64, _F32 = np.dtype(np.float64), np.dtype(np.float32)
+
+
+def single(kind, model, gravity, kernel, *arrays):
+    """The fast path of one state given as 1-D float arrays of length n.
+
+    Returns the result array, or None when the call is anything else (another
+    shape or type, an int array, a NaN, ``kernel=False``): the caller then takes
+    the checked `Batch` path, which also raises the clear errors.
+    """
+    if kernel is False or not isinstance(model, Model):
+        return None
+    n = model.n
+    args = []
+    f32 = True
+    for x in arrays:
+        if type(x) is not np.ndarray or x.shape != (n,):
+            return None
+        dt = x.dtype
+        if dt is not _F64 and dt != _F64:
+            if dt != _F32:
+                return None
+        else:
+            f32 = False
+        x = x.tolist()
+        if not math.isfinite(sum(x)):
+            return None
+        args.append(x)
+    dtype = _F32 if f32 else _F64
+    g, mode = None, "model"
+    if gravity is not None:
+        g = _gravity_arg(model, gravity)
+        if g is None:
+            return None
+        if g == _model_g(model):
+            g = None
+        else:
+            mode = "arg"
+    kern = get(model, kind, dtype, mode)
+    if kind == "rnea":
+        q, v, a = args
+        u = None
+    elif kind == "bias":
+        (q, v), a, u = args, None, None
+    elif kind == "fd":
+        (q, v, u), a = args, None
+    else:
+        (q,), v, a, u = args, None, None, None
+    res = kern.single(q, v, a, u, g)
+    out = np.array(res, dtype)
+    return out.reshape(n, n) if kind == "mass" else out
+
+
+def _model_g(model):
+    g = model._cache.get("kernel_g")
+    if g is None:
+        g = model._cache["kernel_g"] = tuple(float(x) for x in model.gravity)
+    return g
+
+
+def _gravity_arg(model, gravity):
+    arr = np.asarray(gravity)
+    if arr.shape != (3,) or arr.dtype.kind not in "iuf":
+        return None
+    g = tuple(float(x) for x in arr)
+    if not math.isfinite(sum(g)):
+        return None
+    return g
+
+
+def gravity_mode(model, gravity):
+    """``('model', None)`` or ``('arg', (gx, gy, gz))`` for a validated gravity."""
+    if gravity is None:
+        return "model", None
+    g = tuple(float(x) for x in np.asarray(gravity, dtype=float).ravel())
+    return ("model", None) if g == _model_g(model) else ("arg", g)
+
+
+def run(kind, model, b, gravity, kernel, q, v=None, a=None, u=None):
+    """Run a kernel on a checked `Batch` ``b``; None when the generic path should.
+
+    ``gravity`` is the caller's argument (validated by the caller); the result
+    is laid out as the generic path's: ``(n, N)``, or ``(n, n, N)`` for ``'mass'``.
+    A vanishing pivot (``'fd'``) also returns None, so that the generic path
+    raises its error.
+    """
+    if not use_kernel(kind, b.size, kernel):
+        return None
+    mode, g = gravity_mode(model, gravity)
+    try:
+        return get(model, kind, b.dtype, mode).rows(model.n, b.size, b.dtype, q, v, a, u, g)
+    except Singular:
+        return None
