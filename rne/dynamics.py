@@ -264,7 +264,7 @@ def crba(model, k, q):
         shift = (mc[i] * dot(pp, pp) + 2 * dot(pp, Rh)) * np.eye(3, dtype=dt)[:, :, None]
         shift -= mc[i] * pp[:, None] * pp[None] + pp[:, None] * Rh[None] + Rh[:, None] * pp[None]
         Io[lam] += R.congruence(Io[i]) + shift
-    M = np.empty((n, n, N), dt)
+    M = np.zeros((n, n, N), dt)                    # zero where neither body supports the other (trees)
     zero = np.zeros(N, dt)
     for i in range(n):
         hi = h[i]

@@ -177,12 +177,13 @@ def _finish(tape, inputs, outputs, name="kernel"):
     for v in outputs:
         if isinstance(v, _Sym):
             live.add(v.var)
-    body = []
+    kept = []
     for target, code in reversed(tape.lines):
         if target in live:
-            body.append(f"    {target} = {code}")
+            kept.append((target, code))
             live.update(_NAME.findall(code))
-    body.reverse()
+    kept.reverse()
+    body = [f"    {target} = {code}" for target, code in _inline(kept, outputs)]
     head = [f"def {name}(q, v, a, u, g):"]
     for arg, names in inputs.items():
         used = [x for x in names if x in live]
@@ -193,6 +194,43 @@ def _finish(tape, inputs, outputs, name="kernel"):
     else:
         ret = f"    return ({', '.join(_code(v) for v in outputs)})"
     return "\n".join(head + body + [ret]) + "\n"
+
+
+def _inline(lines, outputs, depth_limit=6):
+    """Write temporaries used exactly once into their one consumer.
+
+    Fewer stores and loads for one state, shorter-lived temporaries for a batch.
+    Helper calls (``_pivot``, ``_absmax``, ``_coul``) stay statements with plain
+    arguments, and nesting is bounded.
+    """
+    helper = ("_pivot(", "_absmax(", "_coul(")
+    uses, consumer = {}, {}
+    for k, (target, code) in enumerate(lines):
+        for name in _NAME.findall(code):
+            uses[name] = uses.get(name, 0) + 1
+            consumer[name] = k
+    for v in outputs:
+        if isinstance(v, _Sym):
+            uses[v.var] = uses.get(v.var, 0) + 2
+    inlinable = {t for t, _ in lines if uses.get(t) == 1 and not lines[consumer[t]][1].startswith(helper)}
+    pending, depth, out = {}, {}, []
+    for target, code in lines:
+        d = 0
+        if not code.startswith(helper):
+            def sub(m):
+                nonlocal d
+                name = m.group(0)
+                if name in pending:
+                    d = max(d, depth[name])
+                    return pending.pop(name)
+                return name
+            code = _NAME.sub(sub, code)
+        if target in inlinable and d < depth_limit and not code.startswith(helper):
+            pending[target], depth[target] = f"({code})", d + 1
+        else:
+            out.append((target, code))
+    assert not pending
+    return out
 
 
 # ------------------------------------------------------------- model constants
@@ -489,18 +527,8 @@ def source(model, kind, dtype=np.float64, gravity="model"):
 
 
 # ------------------------------------------------------------------- runtime
-def _coul_float(v, cp, cn):
-    return cp if v > 0 else (-cn if v < 0 else 0.0)
-
-
 def _coul_rows(v, cp, cn):
     return np.where(v > 0, cp, 0.0).astype(v.dtype) - np.where(v < 0, cn, 0.0).astype(v.dtype)
-
-
-def _pivot_float(d, tol):
-    if d > tol:
-        return d
-    raise Singular
 
 
 def _pivot_rows(d, tol):
@@ -509,18 +537,31 @@ def _pivot_rows(d, tol):
     raise Singular
 
 
-def _absmax_float(*x):
-    return max(map(abs, x))
-
-
 def _absmax_rows(*x):
     return np.max(np.abs(np.array(np.broadcast_arrays(*x))), axis=0)
 
 
-_SINGLE = {"cos": math.cos, "sin": math.sin, "_coul": _coul_float, "_pivot": _pivot_float,
-           "_absmax": _absmax_float}
-_BATCH = {"cos": np.cos, "sin": np.sin, "_coul": _coul_rows, "_pivot": _pivot_rows,
-          "_absmax": _absmax_rows}
+_CALL = re.compile(r"^    (t\d+) = (_pivot|_absmax|_coul)\((.*)\)$", re.M)
+
+
+def _single_source(src):
+    """The one-state variant: the helper calls written inline on Python floats."""
+    def inline(match):
+        target, fn, args = match.group(1), match.group(2), match.group(3).split(", ")
+        if fn == "_pivot":
+            return f"    if not {args[0]} > {args[1]}: raise Singular\n    {target} = {args[0]}"
+        if fn == "_absmax":
+            terms = ", ".join(f"abs({x})" for x in args)
+            return f"    {target} = max({terms})" if len(args) > 1 else f"    {target} = {terms}"
+        v, cp, cn = args
+        return f"    {target} = {cp} if {v} > 0.0 else (-{cn} if {v} < 0.0 else 0.0)"
+    return _CALL.sub(inline, src)
+
+
+_OPS = re.compile(r" [-+*/] |\b(?:cos|sin)\(")
+
+_SINGLE = {"cos": math.cos, "sin": math.sin, "Singular": Singular}
+_BATCH = {"cos": np.cos, "sin": np.sin, "_coul": _coul_rows, "_pivot": _pivot_rows, "_absmax": _absmax_rows}
 
 
 class Kernel:
@@ -537,16 +578,18 @@ class Kernel:
         The same code with ``np.cos``/``np.sin``: rows of shape ``(N,)`` in,
         rows (or scalars, for constant outputs) out.
     lines : int
-        Number of arithmetic lines after folding.
+        Number of lines of the function body.
+    ops : int
+        Number of arithmetic operations (``+ - * /``, cos, sin) left after folding.
     """
 
     def __init__(self, kind, src):
         self.kind, self.source = kind, src
         self.lines = src.count("\n") - 2
-        code = compile(src, f"<rne kernel {kind}>", "exec")
+        self.ops = len(_OPS.findall(src))
         ns1, ns2 = dict(_SINGLE), dict(_BATCH)
-        exec(code, ns1)
-        exec(code, ns2)
+        exec(compile(_single_source(src), f"<rne kernel {kind}>", "exec"), ns1)
+        exec(compile(src, f"<rne kernel {kind} (batch)>", "exec"), ns2)
         self.single, self.batch = ns1["kernel"], ns2["kernel"]
 
     def rows(self, n, N, dtype, q, v=None, a=None, u=None, g=None):
@@ -587,50 +630,52 @@ def single(kind, model, gravity, kernel, *arrays):
     """The fast path of one state given as 1-D float arrays of length n.
 
     Returns the result array, or None when the call is anything else (another
-    shape or type, an int array, a NaN, ``kernel=False``): the caller then takes
-    the checked `Batch` path, which also raises the clear errors.
+    shape or type, an int array, a NaN or inf, ``kernel=False``): the caller
+    then takes the checked `Batch` path, which also raises the clear errors.
+    The checks here are the `Batch` checks for this one case: exact type
+    ``ndarray``, shape ``(n,)``, dtype float64 or float32, all finite (a finite
+    sum proves it).
     """
     if kernel is False or not isinstance(model, Model):
         return None
-    n = model.n
-    args = []
+    n = model.parent.shape[0]
+    args = [None, None, None, None, None]
     f32 = True
-    for x in arrays:
+    for slot, x in zip(_SLOTS[kind], arrays):
         if type(x) is not np.ndarray or x.shape != (n,):
             return None
         dt = x.dtype
-        if dt is not _F64 and dt != _F64:
-            if dt != _F32:
-                return None
-        else:
+        if dt is _F64:
             f32 = False
+        elif dt is not _F32:
+            if dt == _F64:
+                f32 = False
+            elif dt != _F32:
+                return None
         x = x.tolist()
         if not math.isfinite(sum(x)):
             return None
-        args.append(x)
-    dtype = _F32 if f32 else _F64
-    g, mode = None, "model"
+        args[slot] = x
+    mode = "model"
     if gravity is not None:
         g = _gravity_arg(model, gravity)
         if g is None:
             return None
-        if g == _model_g(model):
-            g = None
-        else:
-            mode = "arg"
-    kern = get(model, kind, dtype, mode)
-    if kind == "rnea":
-        q, v, a = args
-        u = None
-    elif kind == "bias":
-        (q, v), a, u = args, None, None
-    elif kind == "fd":
-        (q, v, u), a = args, None
-    else:
-        (q,), v, a, u = args, None, None, None
-    res = kern.single(q, v, a, u, g)
-    out = np.array(res, dtype)
+        if g != _model_g(model):
+            args[4], mode = g, "arg"
+    fast = model._cache.get("kernel_fast")
+    if fast is None:
+        fast = model._cache["kernel_fast"] = {}
+    key = (kind, f32, mode)
+    fn = fast.get(key)
+    if fn is None:
+        fn = fast[key] = get(model, kind, _F32 if f32 else _F64, mode).single
+    out = np.array(fn(*args), _F32 if f32 else _F64)
     return out.reshape(n, n) if kind == "mass" else out
+
+
+#: Argument slots (q, v, a, u, g) of each kind's inputs.
+_SLOTS = {"rnea": (0, 1, 2), "bias": (0, 1), "gravity": (0,), "mass": (0,), "fd": (0, 1, 3)}
 
 
 def _model_g(model):
