@@ -102,3 +102,24 @@ def ur5():
 
     pm = pin.buildModelFromUrdf(ur5_urdf())
     return from_pinocchio(pm, name="ur5"), pm
+
+
+def to_pinocchio(model):
+    """A pinocchio model with the rigid-body dynamics of an `rne.Model` (no friction).
+
+    Every rne joint moves about/along its local z: RZ/PZ joints placed at
+    ``model.placement``; armature copied (pinocchio adds it to crba/aba).
+    """
+    import pinocchio as pin
+
+    pm = pin.Model()
+    pm.name = model.name or "rne"
+    for i in range(model.n):
+        jm = pin.JointModelPZ() if model.prismatic[i] else pin.JointModelRZ()
+        T = model.placement[i]
+        jid = pm.addJoint(int(model.parent[i]) + 1, jm, pin.SE3(T[:3, :3].copy(), T[:3, 3].copy()), model.joint_names[i])
+        pm.appendBodyToJoint(jid, pin.Inertia(float(model.mass[i]), model.com[i].copy(), model.inertia[i].copy()),
+                             pin.SE3.Identity())
+    pm.armature = np.array(model.armature_inertia, dtype=float)
+    pm.gravity = pin.Motion(np.array(model.gravity, dtype=float), np.zeros(3))
+    return pm

@@ -22,6 +22,7 @@ from typing import Callable
 import numpy as np
 
 from ._checks import Batch, check_model, choice, positive
+from . import kernels as _kernels
 from .dynamics import energy as _energy, forward_dynamics
 
 __all__ = ["Tableau", "TABLEAUS", "METHODS", "ADAPTIVE", "update", "simulate", "Trajectory"]
@@ -179,9 +180,13 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     period, dt = positive("period", period), positive("dt", dt)
     step = _stepper(method)
     q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"))
-    f = _dynamics(model, _torque_function(model, tau, shape, dtype, "tau"))
+    torque = _torque_function(model, tau, shape, dtype, "tau")
+    f = _dynamics(model, torque)
     steps = _steps(period, dt)
     h = period / steps
+    fast = _kernels.fixed_steps(model, method, q, qd, torque, False, steps, h)  # one state: Python floats
+    if fast is not None:
+        return fast
     for k in range(steps):
         q, qd, _ = step(f, k * h, q, qd, h)
     return q, qd
@@ -258,6 +263,7 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     duration, dt = positive("duration", duration), positive("dt", dt)
     choice("method", method, set(METHODS) | set(ADAPTIVE))
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
+    varying = callable(torque)
     torque = _torque_function(model, torque, shape, dtype, "torque")
     f = _dynamics(model, torque)
     steps = _steps(duration, dt)
@@ -270,6 +276,9 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
             raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
     if method in ADAPTIVE:
         return _simulate_adaptive(model, f, q, qd, shape, steps, h, stride, method, rtol, atol)
+    fast = _kernels.fixed_steps(model, method, q, qd, torque, varying, steps, h, stride)  # one state
+    if fast is not None:
+        return Trajectory(**fast, model=model, method=method)
     step = _stepper(method)
     rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau")}
     for k in range(steps + 1):

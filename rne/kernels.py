@@ -53,11 +53,17 @@ __all__ = ["Kernel", "get", "source", "use_kernel", "single", "Singular"]
 
 KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 
-#: Largest batch size that runs through a kernel when the caller lets `rne`
-#: choose, per kind; beyond it the generic batched path wins or ties (measured
-#: by benchmarks/bench_latency.py: the kernel's many small row operations lose
-#: to the generic path's (3, N) operations once N is large).
-BATCH_LIMIT = {"rnea": 256, "bias": 256, "gravity": 256, "mass": 64, "fd": 64}
+#: A batch runs through a kernel in chunks of this many states, so that its
+#: ``(N,)`` temporaries stay in cache (measured: 2-4x faster per state than the
+#: generic batched path at every N from 1 to 16384 on 6-DOF arms).
+CHUNK = 1024
+
+#: When the caller lets `rne` choose, models with more (joint, ancestor) pairs
+#: than this use the generic path: the kernels of ``mass`` and ``fd`` grow with
+#: the pairs (``n^2 / 2`` on a chain, much less on a tree) and so does the
+#: one-time cost of generating and compiling them (about 0.1 s for a 12-joint
+#: chain's ``fd``, 2 s for a 44-joint chain's).  600 is a chain of 34 joints.
+MAX_PAIRS = 600
 
 #: Entries of R0, p, the centre of mass and the inertia this small relative to
 #: the largest entry of the same vector/matrix are rounding noise of the
@@ -593,11 +599,22 @@ class Kernel:
         self.single, self.batch = ns1["kernel"], ns2["kernel"]
 
     def rows(self, n, N, dtype, q, v=None, a=None, u=None, g=None):
-        """Run ``batch`` and assemble ``(n, N)`` (``(n, n, N)`` for ``'mass'``)."""
-        res = self.batch(q, v, a, u, g)
-        out = np.empty((len(res), N), dtype)
-        for i, r in enumerate(res):
-            out[i] = r
+        """Run on ``(n, N)`` rows and assemble ``(n, N)`` (``(n, n, N)`` for ``'mass'``).
+
+        One state runs ``single``; a batch runs ``batch`` in chunks of `CHUNK`.
+        """
+        args = (q, v, a, u)
+        size = n * n if self.kind == "mass" else n
+        if N == 1:
+            res = self.single(*[None if x is None else x[:, 0].tolist() for x in args], g)
+            out = np.array(res, dtype).reshape(size, 1)
+        else:
+            out = np.empty((size, N), dtype)
+            for s in range(0, N, CHUNK):
+                part = slice(s, s + CHUNK)
+                res = self.batch(*[None if x is None else x[:, part] for x in args], g)
+                for i, r in enumerate(res):
+                    out[i, part] = r
         return out.reshape(n, n, N) if self.kind == "mass" else out
 
 
@@ -612,14 +629,18 @@ def get(model, kind, dtype=np.float64, gravity="model"):
     return kern
 
 
-def use_kernel(kind, size, kernel):
-    """Whether a call of ``size`` states runs through a kernel.
+def use_kernel(model, kernel):
+    """Whether calls on ``model`` run through its kernels.
 
-    ``kernel=None`` (automatic): up to `BATCH_LIMIT` states; True: always;
-    False: never (the generic reference path).
+    ``kernel=None`` (automatic): yes for models of at most `MAX_PAIRS`
+    (joint, ancestor) pairs, whatever the batch size; True: always; False:
+    never (the generic reference path).
     """
     if kernel is None:
-        return size <= BATCH_LIMIT[kind]
+        pairs = model._cache.get("kernel_pairs")
+        if pairs is None:
+            pairs = model._cache["kernel_pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
+        return pairs <= MAX_PAIRS
     return bool(kernel)
 
 
@@ -636,7 +657,7 @@ def single(kind, model, gravity, kernel, *arrays):
     ``ndarray``, shape ``(n,)``, dtype float64 or float32, all finite (a finite
     sum proves it).
     """
-    if kernel is False or not isinstance(model, Model):
+    if kernel is False or not isinstance(model, Model) or (kernel is None and not use_kernel(model, None)):
         return None
     n = model.parent.shape[0]
     args = [None, None, None, None, None]
@@ -711,10 +732,115 @@ def run(kind, model, b, gravity, kernel, q, v=None, a=None, u=None):
     A vanishing pivot (``'fd'``) also returns None, so that the generic path
     raises its error.
     """
-    if not use_kernel(kind, b.size, kernel):
+    if not use_kernel(model, kernel):
         return None
     mode, g = gravity_mode(model, gravity)
     try:
         return get(model, kind, b.dtype, mode).rows(model.n, b.size, b.dtype, q, v, a, u, g)
     except Singular:
         return None
+
+
+# -------------------------------------------------------- fixed-step simulation
+def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
+    """`rne.simulate` / `rne.update` of one float64 state on Python floats.
+
+    The same arithmetic as the generic loop of `rne.integrate` (the same
+    tableau, the same order of operations), with the state kept as Python
+    floats between the stages and the ``'fd'`` kernel called directly, so a
+    step costs no NumPy call at all.  A state that is not finite, or a
+    vanishing pivot, is handed to `rne.forward_dynamics`, which raises its
+    error.
+
+    Parameters
+    ----------
+    model : Model
+    method : str
+        A fixed-step method of `rne.integrate.METHODS`.
+    q, qd : ndarray, shape (n,)
+        Start state (float64).
+    torque : callable
+        ``torque(t, q, qd)`` as built by `rne.integrate`; called once when
+        ``varying`` is False (a constant torque), else at every stage with arrays.
+    steps : int
+    h : float
+        Step [s].
+    stride : int or None
+        Record every ``stride`` steps (and the last); None records nothing.
+
+    Returns
+    -------
+    dict with ``t, q, qd, qdd, tau`` arrays (``stride`` given), or the final
+    ``(q, qd)`` as arrays (``stride`` None); None if this path does not apply.
+    """
+    from . import dynamics
+    from .integrate import _ONE_STEP, TABLEAUS
+
+    n = model.n
+    if q.shape != (n,) or qd.shape != (n,) or q.dtype != _F64 or qd.dtype != _F64:
+        return None
+    fd = get(model, "fd").single
+    const = None if varying else np.broadcast_to(np.asarray(torque(0.0, q, qd), float), (n,)).tolist()
+
+    def f(t, qs, vs):
+        tau = const
+        if tau is None:
+            tau = np.broadcast_to(np.asarray(torque(t, np.array(qs), np.array(vs)), float), (n,)).tolist()
+        if math.isfinite(sum(qs) + sum(vs)):
+            try:
+                return fd(qs, vs, None, tau, None), tau
+            except Singular:
+                pass
+        acc = dynamics.forward_dynamics(model, np.array(qs), np.array(vs), np.array(tau), kernel=False)
+        return acc.tolist(), tau
+
+    if method in _ONE_STEP:
+        theta = _ONE_STEP[method]
+
+        def step(t, qs, vs):
+            acc, tau = f(t, qs, vs)
+            th = theta * h
+            return ([x + h * (v + th * a) for x, v, a in zip(qs, vs, acc)],
+                    [v + h * a for v, a in zip(vs, acc)], (acc, tau))
+    else:
+        tab = TABLEAUS[method]
+        stages = [(ci, [(j, h * a) for j, a in enumerate(tab.A[i][:i]) if a]) for i, ci in enumerate(tab.c)]
+        weights = [(j, bi) for j, bi in enumerate(tab.b) if bi]
+
+        def step(t, qs, vs):
+            kq, kv = [], []
+            start = None
+            for ci, coeffs in stages:
+                qi, vi = qs, vs
+                for j, ha in coeffs:
+                    qi = [x + ha * y for x, y in zip(qi, kq[j])]
+                    vi = [x + ha * y for x, y in zip(vi, kv[j])]
+                acc, tau = f(t + ci * h, qi, vi)
+                if start is None:
+                    start = (acc, tau)
+                kq.append(vi)
+                kv.append(acc)
+            sq, sv = [0.0] * n, [0.0] * n
+            for j, bi in weights:
+                sq = [s + bi * y for s, y in zip(sq, kq[j])]
+                sv = [s + bi * y for s, y in zip(sv, kv[j])]
+            return [x + h * s for x, s in zip(qs, sq)], [x + h * s for x, s in zip(vs, sv)], start
+
+    qs, vs = q.tolist(), qd.tolist()
+    if stride is None:
+        for k in range(steps):
+            qs, vs, _ = step(k * h, qs, vs)
+        return np.array(qs), np.array(vs)
+    rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau")}
+    for k in range(steps + 1):
+        t = k * h
+        if k == steps:
+            start = f(t, qs, vs)
+        else:
+            q_new, v_new, start = step(t, qs, vs)
+        if k % stride == 0 or k == steps:
+            for key, value in zip(rec, (t, qs, vs, *start)):
+                rec[key].append(value)
+        if k < steps:
+            qs, vs = q_new, v_new
+    return {key: np.array(value, dtype=float) for key, value in rec.items()}

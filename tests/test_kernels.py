@@ -162,11 +162,24 @@ def test_kernels_are_cached_per_model():
     assert kernels.get(m, "fd", np.float32) is not kernels.get(m, "fd")   # pivot tolerance does
 
 
-def test_batch_rule():
-    assert kernels.use_kernel("rnea", 1, None)
-    assert not kernels.use_kernel("rnea", 10**6, None)
-    assert kernels.use_kernel("rnea", 10**6, True)
-    assert not kernels.use_kernel("rnea", 1, False)
+def test_choice_rule(rng):
+    small = rne.models.puma560()
+    assert kernels.use_kernel(small, None) and kernels.use_kernel(small, True)
+    assert not kernels.use_kernel(small, False)
+    big = rne.Model.from_mdh(random_links(rng, 40), check_inertia=False)     # 820 pairs
+    assert not kernels.use_kernel(big, None) and kernels.use_kernel(big, True)
+    q = np.zeros(40)
+    rne.rnea(big, q, q, q)
+    assert not any(k[0] == "kernel" for k in big._cache if isinstance(k, tuple))
+
+
+def test_chunked_batches_and_size_one(rng, monkeypatch):
+    m = rne.models.puma560()
+    monkeypatch.setattr(kernels, "CHUNK", 7)
+    for shape in ((1,), (1, 1), (23,)):
+        q, qd, x = states(rng, m.n, shape)
+        for kind, call in CALLS.items():
+            assert rel(call(m, q, qd, x, kernel=True), call(m, q, qd, x, kernel=False)) < 1e-12, (kind, shape)
 
 
 def test_pinocchio_ur5_agrees():
