@@ -74,12 +74,21 @@ def machine():
     return info
 
 
-def best(fns, number, repeat):
-    """Minimum seconds per call of each function, the functions interleaved."""
+def best(fns, number, repeat, budget=2e-3):
+    """Minimum seconds per call of each function, the functions interleaved.
+
+    Each function runs ``number`` calls per repeat, fewer for slow ones so that
+    a repeat takes about ``budget`` seconds.
+    """
+    numbers = []
+    for fn in fns:
+        t0 = time.perf_counter()
+        fn()
+        numbers.append(max(1, min(number, int(budget / max(time.perf_counter() - t0, 1e-9)))))
     times = [float("inf")] * len(fns)
     for _ in range(repeat):
         for i, fn in enumerate(fns):
-            t = timeit.timeit(fn, number=number) / number
+            t = timeit.timeit(fn, number=numbers[i]) / numbers[i]
             times[i] = min(times[i], t)
     return times
 
@@ -118,7 +127,7 @@ def calls(m, pm, q, v, a):
 
 
 def latency_table(models, pms, quick):
-    number, repeat = (3, 2) if quick else (300, 40)
+    number, repeat = (3, 2) if quick else (400, 30)
     rows = []
     rng = np.random.default_rng(0)
     for name, m in models.items():

@@ -650,6 +650,62 @@ _F64, _F32 = np.dtype(np.float64), np.dtype(np.float32)
 def single(kind, model, gravity, kernel, *arrays):
     """The fast path of one state given as 1-D float arrays of length n.
 
+    The commonest call (float64 arrays, the model's gravity, automatic choice)
+    goes through a small wrapper generated per model and kind (`_runner`);
+    everything else through `_single`.
+    """
+    if gravity is None and kernel is None:
+        try:
+            run = model._cache[("kernel_run", kind)]
+        except KeyError:
+            run = model._cache[("kernel_run", kind)] = _runner(kind, model)
+        except (AttributeError, TypeError):
+            return None
+        if run is not None:
+            out = run(*arrays)
+            if out is not None:
+                return out
+    return _single(kind, model, gravity, kernel, *arrays)
+
+
+_RUNNER = """
+def run({args}):
+    if {checks}:
+        {lists}
+        try:
+            if {lengths} and isfinite({sums}):
+                return array(fn({call}, None), F64){reshape}
+        except TypeError:           # not 1-D: a list of lists
+            pass
+    return None
+"""
+
+
+def _runner(kind, model):
+    """``run(*arrays)``: one float64 state through the kernel with the `Batch`
+    checks of that case inlined (exact type ``ndarray``, shape ``(n,)``, dtype
+    float64, all finite); None for any other input."""
+    if not isinstance(model, Model) or not use_kernel(model, None):
+        return None
+    names = [("q", "v", "a", "u")[slot] for slot in _SLOTS[kind]]
+    checks = " and ".join(f"type({x}) is ndarray and {x}.dtype is F64" for x in names)
+    slots = ["None"] * 4
+    for slot, x in zip(_SLOTS[kind], names):
+        slots[slot] = x
+    n = model.n
+    src = _RUNNER.format(args=", ".join(names), checks=checks, lists="; ".join(f"{x} = {x}.tolist()" for x in names),
+                         sums=" + ".join(f"sum({x})" for x in names), call=", ".join(slots),
+                         lengths=" and ".join(f"len({x}) == {n}" for x in names),
+                         reshape=f".reshape({n}, {n})" if kind == "mass" else "")
+    ns = {"ndarray": np.ndarray, "S": (n,), "F64": _F64, "isfinite": math.isfinite, "array": np.array,
+          "fn": get(model, kind, _F64, "model").single}
+    exec(compile(src, f"<rne runner {kind}>", "exec"), ns)
+    return ns["run"]
+
+
+def _single(kind, model, gravity, kernel, *arrays):
+    """`single` for any gravity, dtype float32 and ``kernel=True``.
+
     Returns the result array, or None when the call is anything else (another
     shape or type, an int array, a NaN or inf, ``kernel=False``): the caller
     then takes the checked `Batch` path, which also raises the clear errors.
