@@ -82,6 +82,7 @@ class _Tape:
     def __init__(self):
         self.lines = []          # (name, code)
         self.memo = {}           # code -> name (common subexpressions)
+        self.offset = {}         # name -> (sym, c): the value is sym + c (constants gathered)
 
     def emit(self, code):
         name = self.memo.get(code)
@@ -118,7 +119,13 @@ class _Sym:
             o = float(o)
             if o == 0.0:
                 return self
-            return t.sym(f"{x} + {o!r}") if s > 0 else t.sym(f"{o!r} - {x}")
+            off = t.offset.get(x)
+            if off is not None:                      # (y + c) + o = y + (c + o)
+                y, c = off
+                return (y if s > 0 else -y) + (s * c + o)
+            out = t.sym(f"{x} + {o!r}") if s > 0 else t.sym(f"{o!r} - {x}")
+            t.offset[out.var] = (_Sym(t, x, s), o)
+            return out
         y, r = o.var, o.sign
         if s == r:                                   # s (x + y)
             a, b = sorted((x, y), key=_order)
@@ -323,13 +330,15 @@ class _Joint:
 
     def congruence(self, S):
         """``R S R^T`` of a symmetric 3x3 (nested lists), upper triangle computed."""
-        if self.cs is not None:
+        if self.cs is not None:                      # Rz S Rz^T in double angles
             c, s = self.cs
-            A = [[c * S[0][j] - s * S[1][j] for j in range(3)],   # Rz S
-                 [s * S[0][j] + c * S[1][j] for j in range(3)],
-                 list(S[2])]
-            S = _sym3(lambda i, j: (c * A[i][0] - s * A[i][1]) if j == 0 else
-                      (s * A[i][0] + c * A[i][1]) if j == 1 else A[i][2])
+            c2, s2 = c * c - s * s, 2.0 * (c * s)
+            a, b, d, e, f = S[0][0], S[0][1], S[1][1], S[0][2], S[1][2]
+            tr, half = a + d, 0.5 * (a - d)
+            xx = 0.5 * tr + (half * c2 - b * s2)
+            xy = half * s2 + b * c2
+            xz, yz = c * e - s * f, s * e + c * f
+            S = [[xx, xy, xz], [xy, tr - xx, yz], [xz, yz, S[2][2]]]
         if self.identity:
             return S
         R = self.R0
@@ -378,8 +387,13 @@ def _newton_euler(C, joints, qd, qdd, g):
             F = tuple(C.mass[i] * x for x in vcd)                                            # 6.49
             f_i, n_i = F, _cross(c, F)
         I = C.inertia[i]
-        if any(any(row) for row in I):
-            n_i = _add(n_i, _add(_mat(I, wd_i), _cross(w_i, _mat(I, w_i))))                 # 6.50
+        if any(any(row) for row in I):                                                       # 6.50
+            if I[0][1] == I[0][2] == I[1][2] == 0.0:   # principal axes: Euler's equations
+                wIw = ((I[2][2] - I[1][1]) * (w_i[1] * w_i[2]), (I[0][0] - I[2][2]) * (w_i[2] * w_i[0]),
+                       (I[1][1] - I[0][0]) * (w_i[0] * w_i[1]))
+            else:
+                wIw = _cross(w_i, _mat(I, w_i))
+            n_i = _add(n_i, _add(_mat(I, wd_i), wIw))
         f[i], nm[i] = f_i, n_i
     tau = [None] * n
     for i in range(n - 1, -1, -1):
@@ -618,14 +632,29 @@ class Kernel:
         return out.reshape(n, n, N) if self.kind == "mass" else out
 
 
+class _Store(dict):
+    """A model's kernels (in ``model._cache["kernels"]``); pickles as empty,
+    so that models stay picklable: kernels are rebuilt on first use."""
+
+    def __reduce__(self):
+        return (_Store, ())
+
+
+def _store(model):
+    store = model._cache.get("kernels")
+    if store is None:
+        store = model._cache["kernels"] = _Store()
+    return store
+
+
 def get(model, kind, dtype=np.float64, gravity="model"):
     """The cached `Kernel` of ``model`` (generated and compiled on first use)."""
     dtype = np.dtype(dtype)
     key = ("kernel", kind, dtype.char if kind == "fd" else "d", gravity)
-    kern = model._cache.get(key)
+    kern = _store(model).get(key)
     if kern is None:
         kern = Kernel(kind, source(model, kind, dtype, gravity))
-        model._cache[key] = kern
+        _store(model)[key] = kern
     return kern
 
 
@@ -637,9 +666,9 @@ def use_kernel(model, kernel):
     never (the generic reference path).
     """
     if kernel is None:
-        pairs = model._cache.get("kernel_pairs")
+        pairs = _store(model).get("pairs")
         if pairs is None:
-            pairs = model._cache["kernel_pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
+            pairs = _store(model)["pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
         return pairs <= MAX_PAIRS
     return bool(kernel)
 
@@ -656,9 +685,11 @@ def single(kind, model, gravity, kernel, *arrays):
     """
     if gravity is None and kernel is None:
         try:
-            run = model._cache[("kernel_run", kind)]
+            run = model._cache["kernels"][("run", kind)]
         except KeyError:
-            run = model._cache[("kernel_run", kind)] = _runner(kind, model)
+            if not isinstance(model, Model):
+                return None
+            run = _store(model)[("run", kind)] = _runner(kind, model)
         except (AttributeError, TypeError):
             return None
         if run is not None:
@@ -740,9 +771,9 @@ def _single(kind, model, gravity, kernel, *arrays):
             return None
         if g != _model_g(model):
             args[4], mode = g, "arg"
-    fast = model._cache.get("kernel_fast")
+    fast = _store(model).get("fast")
     if fast is None:
-        fast = model._cache["kernel_fast"] = {}
+        fast = _store(model)["fast"] = {}
     key = (kind, f32, mode)
     fn = fast.get(key)
     if fn is None:
@@ -756,9 +787,9 @@ _SLOTS = {"rnea": (0, 1, 2), "bias": (0, 1), "gravity": (0,), "mass": (0,), "fd"
 
 
 def _model_g(model):
-    g = model._cache.get("kernel_g")
+    g = _store(model).get("g")
     if g is None:
-        g = model._cache["kernel_g"] = tuple(float(x) for x in model.gravity)
+        g = _store(model)["g"] = tuple(float(x) for x in model.gravity)
     return g
 
 

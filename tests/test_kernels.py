@@ -162,6 +162,16 @@ def test_kernels_are_cached_per_model():
     assert kernels.get(m, "fd", np.float32) is not kernels.get(m, "fd")   # pivot tolerance does
 
 
+def test_models_stay_picklable():
+    import pickle
+
+    m = rne.models.puma560()
+    q = np.zeros(6)
+    before = rne.forward_dynamics(m, q, q, q)
+    m2 = pickle.loads(pickle.dumps(m))
+    np.testing.assert_array_equal(rne.forward_dynamics(m2, q, q, q), before)
+
+
 def test_choice_rule(rng):
     small = rne.models.puma560()
     assert kernels.use_kernel(small, None) and kernels.use_kernel(small, True)
@@ -170,7 +180,7 @@ def test_choice_rule(rng):
     assert not kernels.use_kernel(big, None) and kernels.use_kernel(big, True)
     q = np.zeros(40)
     rne.rnea(big, q, q, q)
-    assert not any(k[0] == "kernel" for k in big._cache if isinstance(k, tuple))
+    assert not any(isinstance(k, tuple) and k[0] == "kernel" for k in big._cache.get("kernels", {}))
 
 
 def test_chunked_batches_and_size_one(rng, monkeypatch):
