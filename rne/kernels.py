@@ -881,37 +881,14 @@ def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
         acc = dynamics.forward_dynamics(model, np.array(qs), np.array(vs), np.array(tau), kernel=False)
         return acc.tolist(), tau
 
-    if method in _ONE_STEP:
-        theta = _ONE_STEP[method]
-
-        def step(t, qs, vs):
-            acc, tau = f(t, qs, vs)
-            th = theta * h
-            return ([x + h * (v + th * a) for x, v, a in zip(qs, vs, acc)],
-                    [v + h * a for v, a in zip(vs, acc)], (acc, tau))
-    else:
-        tab = TABLEAUS[method]
-        stages = [(ci, [(j, h * a) for j, a in enumerate(tab.A[i][:i]) if a]) for i, ci in enumerate(tab.c)]
-        weights = [(j, bi) for j, bi in enumerate(tab.b) if bi]
-
-        def step(t, qs, vs):
-            kq, kv = [], []
-            start = None
-            for ci, coeffs in stages:
-                qi, vi = qs, vs
-                for j, ha in coeffs:
-                    qi = [x + ha * y for x, y in zip(qi, kq[j])]
-                    vi = [x + ha * y for x, y in zip(vi, kv[j])]
-                acc, tau = f(t + ci * h, qi, vi)
-                if start is None:
-                    start = (acc, tau)
-                kq.append(vi)
-                kv.append(acc)
-            sq, sv = [0.0] * n, [0.0] * n
-            for j, bi in weights:
-                sq = [s + bi * y for s, y in zip(sq, kq[j])]
-                sv = [s + bi * y for s, y in zip(sv, kv[j])]
-            return [x + h * s for x, s in zip(qs, sq)], [x + h * s for x, s in zip(vs, sv)], start
+    key = ("step", method)
+    make = _store(model).get(key)
+    if make is None:
+        src = _step_source(n, _ONE_STEP.get(method), TABLEAUS.get(method))
+        ns = {}
+        exec(compile(src, f"<rne step {method}>", "exec"), ns)
+        make = _store(model)[key] = ns["make"]
+    step = make(f, h)
 
     qs, vs = q.tolist(), qd.tolist()
     if stride is None:
@@ -931,3 +908,50 @@ def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
         if k < steps:
             qs, vs = q_new, v_new
     return {key: np.array(value, dtype=float) for key, value in rec.items()}
+
+
+def _step_source(n, theta=None, tab=None):
+    """Straight-line source of one fixed step on lists of floats.
+
+    The operations and their order are those of `rne.integrate._euler_step`
+    (``theta`` given) or `rne.integrate._rk_step` (tableau ``tab``), written
+    out per component; ``make(f, h)`` returns ``step(t, qs, vs) -> (qs, vs,
+    (acc, tau))`` with ``f(t, qs, vs) -> (acc, tau)`` and the step ``h``.
+    """
+    r = repr
+    comp = lambda fmt: "[" + ", ".join(fmt.format(k=k) for k in range(n)) + "]"  # noqa: E731
+    L = ["def make(f, h):"]
+    if theta is not None:
+        L.append(f"    th = {r(theta)} * h")
+    else:
+        for i, ci in enumerate(tab.c):
+            L.append(f"    tc{i} = {r(ci)} * h")
+            L += [f"    c{i}_{j} = h * {r(a)}" for j, a in enumerate(tab.A[i][:i]) if a]
+    L += ["    def step(t, qs, vs):",
+         f"        {', '.join(f'q{k}' for k in range(n))}, = qs",
+         f"        {', '.join(f'v{k}' for k in range(n))}, = vs"]
+    if theta is not None:
+        L += ["        A0, T0 = f(t, qs, vs)",
+              f"        {', '.join(f'a0_{k}' for k in range(n))}, = A0",
+              f"        return ({comp('q{k} + h * (v{k} + th * a0_{k})')}, {comp('v{k} + h * a0_{k}')}, (A0, T0))"]
+    else:
+        kq, kv = [], []                                  # per stage: component format strings
+        for i, ci in enumerate(tab.c):
+            coeffs = [(j, f"c{i}_{j}") for j, a in enumerate(tab.A[i][:i]) if a]
+            if coeffs:
+                pq = "q{k}" + "".join(f" + {ha} * " + kq[j] for j, ha in coeffs)
+                pv = "v{k}" + "".join(f" + {ha} * " + kv[j] for j, ha in coeffs)
+                L += [f"        {', '.join(f'p{i}_{k}' for k in range(n))}, = {comp(pq)}",
+                      f"        {', '.join(f'w{i}_{k}' for k in range(n))}, = {comp(pv)}",
+                      f"        A{i}, T{i} = f(t + tc{i}, {comp(f'p{i}_' + '{k}')}, {comp(f'w{i}_' + '{k}')})"]
+                kq.append(f"w{i}_" + "{k}")
+            else:
+                L += [f"        A{i}, T{i} = f(t + tc{i}, qs, vs)"]
+                kq.append("v{k}")
+            L += [f"        {', '.join(f'a{i}_{k}' for k in range(n))}, = A{i}"]
+            kv.append(f"a{i}_" + "{k}")
+        sq = " + ".join(f"{r(bi)} * {kq[j]}" for j, bi in enumerate(tab.b) if bi)
+        sv = " + ".join(f"{r(bi)} * {kv[j]}" for j, bi in enumerate(tab.b) if bi)
+        L += [f"        return ({comp('q{k} + h * (' + sq + ')')}, {comp('v{k} + h * (' + sv + ')')}, (A0, T0))"]
+    L += ["    return step"]
+    return "\n".join(L) + "\n"
