@@ -58,6 +58,11 @@ KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 #: generic batched path at every N from 1 to 16384 on 6-DOF arms).
 CHUNK = 1024
 
+#: Batches of up to this many states run state by state through the one-state
+#: kernel: below about 30 states (3- and 6-DOF arms) its Python-float arithmetic beats
+#: the batched variant's per-operation NumPy overhead.
+LOOP = 24
+
 #: When the caller lets `rne` choose, models with more (joint, ancestor) pairs
 #: than this use the generic path: the kernels of ``mass`` and ``fd`` grow with
 #: the pairs (``n^2 / 2`` on a chain, much less on a tree) and so does the
@@ -615,13 +620,17 @@ class Kernel:
     def rows(self, n, N, dtype, q, v=None, a=None, u=None, g=None):
         """Run on ``(n, N)`` rows and assemble ``(n, N)`` (``(n, n, N)`` for ``'mass'``).
 
-        One state runs ``single``; a batch runs ``batch`` in chunks of `CHUNK`.
+        Up to `LOOP` states run ``single`` state by state on Python floats; a
+        larger batch runs ``batch`` in chunks of `CHUNK`.
         """
         args = (q, v, a, u)
         size = n * n if self.kind == "mass" else n
-        if N == 1:
-            res = self.single(*[None if x is None else x[:, 0].tolist() for x in args], g)
-            out = np.array(res, dtype).reshape(size, 1)
+        if N <= LOOP:
+            cols = [None if x is None else x.T.tolist() for x in args]
+            cols = [[None] * N if c is None else c for c in cols]
+            single = self.single
+            res = [single(qj, vj, aj, uj, g) for qj, vj, aj, uj in zip(*cols)]
+            out = np.array(res, dtype).reshape(N, size).T
         else:
             out = np.empty((size, N), dtype)
             for s in range(0, N, CHUNK):

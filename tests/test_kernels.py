@@ -186,7 +186,7 @@ def test_choice_rule(rng):
 def test_chunked_batches_and_size_one(rng, monkeypatch):
     m = rne.models.puma560()
     monkeypatch.setattr(kernels, "CHUNK", 7)
-    for shape in ((1,), (1, 1), (23,)):
+    for shape in ((1,), (1, 1), (5,), (23,), (31,)):
         q, qd, x = states(rng, m.n, shape)
         for kind, call in CALLS.items():
             assert rel(call(m, q, qd, x, kernel=True), call(m, q, qd, x, kernel=False)) < 1e-12, (kind, shape)
