@@ -199,7 +199,9 @@ def simulate_table(models, pms, quick):
     return {"duration": duration, "dt": h, "ours": ours, "pin": ref, "generic": generic, "err": err}
 
 
-def batch_table(models, quick):
+def batch_table(models, pms, quick):
+    """Per-state cost against N; inputs of shape (N, n), so N = 1 is a (1, n)
+    batch through the checked `Batch` path (a 1-D state takes the fast path)."""
     sizes = [1, 16] if quick else [1, 4, 16, 64, 256, 1024, 4096, 16384]
     out = []
     rng = np.random.default_rng(2)
@@ -218,8 +220,17 @@ def batch_table(models, quick):
                     fk = lambda: rne.forward_dynamics(m, q, v, a, kernel=True)  # noqa: E731
                     fg = lambda: rne.forward_dynamics(m, q, v, a, kernel=False)  # noqa: E731
                 number = max(1, 2000 // N) if not quick else 1
-                tk, tg = best([fk, fg], number, 2 if quick else 7)
-                out.append({"scene": name, "algo": algo, "N": N, "kernel": tk / N, "generic": tg / N,
+                fns = [fk, fg]
+                pm = pms.get(name)
+                if pm is not None:
+                    d = pm.createData()
+                    pfn = {"rnea": lambda: [pin.rnea(pm, d, *x) for x in zip(q, v, a)],
+                           "mass_matrix": lambda: [pin.crba(pm, d, x) for x in q],
+                           "forward_dynamics": lambda: [pin.aba(pm, d, *x) for x in zip(q, v, a)]}[algo]
+                    fns.append(pfn)
+                t = best(fns, number, 2 if quick else 7)
+                out.append({"scene": name, "algo": algo, "N": N, "kernel": t[0] / N, "generic": t[1] / N,
+                            "pin": t[2] / N if len(t) > 2 else None,
                             "auto": "kernel" if kernels.use_kernel(m, None) else "generic"})
     return out
 
@@ -328,12 +339,16 @@ def markdown(info, lat, sim, batch, goal_rows, corke=None):
               f"(`forward_dynamics(kernel=False)` in rne's RK4 step) {sim['generic'] * 1e3:.1f} ms; "
               f"final |q - q_pin| = {sim['err']:.1e}."]
     L += ["", "## Cost per state against batch size [us]", "",
-          "| scene | algorithm | N | kernel | generic | faster | automatic choice |", "|---|---|---|---|---|---|---|"]
+          "Inputs of shape (N, n) through the checked batch path (N = 1 is a (1, n) array; a 1-D state takes "
+          "the fast path of the first table); pinocchio: a Python loop over the N states.", "",
+          "| scene | algorithm | N | kernel | generic | pinocchio loop | faster of ours | automatic choice |",
+          "|---|---|---|---|---|---|---|---|"]
     for r in batch:
         faster = "kernel" if r["kernel"] <= r["generic"] else "generic"
         auto = r["auto"]
+        p = f"{r['pin'] * 1e6:.2f}" if r.get("pin") else "-"
         L.append(f"| {r['scene']} | {r['algo']} | {r['N']} | {r['kernel'] * 1e6:.2f} | {r['generic'] * 1e6:.2f} "
-                 f"| {faster} | {auto} |")
+                 f"| {p} | {faster} | {auto} |")
     return "\n".join(L) + "\n"
 
 
@@ -362,6 +377,9 @@ def plot(path, lat, batch):
         line, = ax2.loglog(N, [r["kernel"] * 1e6 for r in rs], style, marker="o", label=f"{scene} {algo} kernel")
         ax2.loglog(N, [r["generic"] * 1e6 for r in rs], style, marker="x", color=line.get_color(), alpha=0.6,
                    label=f"{scene} {algo} generic")
+        if rs[0].get("pin"):
+            ax2.loglog(N, [r["pin"] * 1e6 for r in rs], style, marker="", color=line.get_color(), alpha=0.35,
+                       linewidth=3, label=f"{scene} {algo} pinocchio loop")
     ax2.set_xlabel("batch size N")
     ax2.set_ylabel("cost per state [us]")
     ax2.set_title("Kernel vs generic batched path")
@@ -382,7 +400,7 @@ def main(argv=None):
     models, pms = scenes()
     lat = latency_table(models, pms, args.quick)
     sim = simulate_table(models, pms, args.quick)
-    batch = batch_table(models, args.quick)
+    batch = batch_table(models, pms, args.quick)
     goal_rows = goals(lat, sim)
     corke = corke_table(args.rtb_python, args.quick)
     if corke:

@@ -133,9 +133,10 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     gravity : array_like, shape (3,), optional
         Gravity in the base frame [m/s^2]; None uses ``model.gravity``.
     kernel : bool, optional
-        None (default): use the model's specialized kernel (`rne.kernels`) for
-        one state and small batches, the generic batched path beyond; False:
-        always the generic path (the reference); True: always the kernel.
+        None (default): run the model's specialized kernel (`rne.kernels`:
+        generated straight-line code, Python floats for one state, NumPy rows
+        for a batch), except on very large models (`rne.kernels.MAX_PAIRS`);
+        False: the generic path (the reference); True: always the kernel.
         The results agree to rounding.  The same holds for `bias_torques`,
         `gravity_torques`, `mass_matrix` and `forward_dynamics`.
 
