@@ -694,11 +694,11 @@ def single(kind, model, gravity, kernel, *arrays):
     """
     if gravity is None and kernel is None:
         try:
-            run = model._cache["kernels"][("run", kind)]
+            run = model._cache["kernels"][kind]
         except KeyError:
             if not isinstance(model, Model):
                 return None
-            run = _store(model)[("run", kind)] = _runner(kind, model)
+            run = _store(model)[kind] = _runner(kind, model)
         except (AttributeError, TypeError):
             return None
         if run is not None:
@@ -713,9 +713,9 @@ def run({args}):
     if {checks}:
         {lists}
         try:
-            if {lengths} and isfinite({sums}):
-                return array(fn({call}, None), F64){reshape}
-        except TypeError:           # not 1-D: a list of lists
+            if isfinite({sums}):
+                return array(fn({call}, None)){reshape}
+        except (TypeError, ValueError):   # not of shape (n,): lists of lists, or n mismatched
             pass
     return None
 """
@@ -723,8 +723,9 @@ def run({args}):
 
 def _runner(kind, model):
     """``run(*arrays)``: one float64 state through the kernel with the `Batch`
-    checks of that case inlined (exact type ``ndarray``, shape ``(n,)``, dtype
-    float64, all finite); None for any other input."""
+    checks of that case inlined (exact type ``ndarray``, dtype float64, all
+    finite; a shape other than ``(n,)`` fails the kernel's unpacking or its
+    arithmetic on lists); None for any other input."""
     if not isinstance(model, Model) or not use_kernel(model, None):
         return None
     names = [("q", "v", "a", "u")[slot] for slot in _SLOTS[kind]]
@@ -735,7 +736,6 @@ def _runner(kind, model):
     n = model.n
     src = _RUNNER.format(args=", ".join(names), checks=checks, lists="; ".join(f"{x} = {x}.tolist()" for x in names),
                          sums=" + ".join(f"sum({x})" for x in names), call=", ".join(slots),
-                         lengths=" and ".join(f"len({x}) == {n}" for x in names),
                          reshape=f".reshape({n}, {n})" if kind == "mass" else "")
     ns = {"ndarray": np.ndarray, "S": (n,), "F64": _F64, "isfinite": math.isfinite, "array": np.array,
           "fn": get(model, kind, _F64, "model").single}
