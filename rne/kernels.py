@@ -16,7 +16,9 @@ one straight-line Python function:
   and dead ones removed;
 * the same source is compiled twice: with ``math.cos`` for one state, whose
   variables are Python floats (no NumPy call at all), and with ``np.cos`` for a
-  batch, whose variables are rows of shape ``(N,)``.
+  batch, whose variables are rows of shape ``(N,)``.  Batches of up to `LOOP`
+  states run state by state on floats, larger ones row-wise in chunks of
+  `CHUNK` states (cache-sized temporaries).
 
 Kinds (one cached kernel per model, kind, dtype and gravity mode):
 
@@ -32,9 +34,14 @@ Gravity is folded as a constant when the call uses the model's gravity; a call
 with another gravity uses a second kernel that takes it as an argument.
 
 The generic functions of `rne.dynamics` stay the reference; they use these
-kernels automatically when it pays (see `use_kernel`), and take
-``kernel=False`` to force the generic path or ``kernel=True`` to force this one.
-Results agree to rounding (tested to 1e-13 relative).  A pivot of the
+kernels automatically (measured faster at every batch size; only very large
+models, see `MAX_PAIRS` and `use_kernel`, stay generic to spare the compile
+time), and take ``kernel=False`` to force the generic path or ``kernel=True``
+to force this one.  There is no global switch: the choice is per call, so
+threads never disagree.  Results agree to rounding (tested to 1e-13 relative;
+1e-12 for forward dynamics, where the two factorizations differ).  Fixed-step
+`rne.simulate` / `rne.update` of one state run their steps on Python floats
+too (`fixed_steps`), with the same arithmetic as the generic loop.  A pivot of the
 factorization at or below ``n eps max|M_ii|`` makes `forward_dynamics` rerun the
 state through the generic path, so a singular mass matrix raises the very same
 `ValueError` as `rne.dynamics.solve_spd`.

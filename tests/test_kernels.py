@@ -132,6 +132,10 @@ def test_bad_inputs_still_checked():
         rne.rnea(m, [0.0, np.nan, 0.0], np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="NaN or inf"):
         rne.forward_dynamics(m, np.array([0.0, np.inf, 0.0]), np.zeros(3), np.zeros(3))
+    # a NaN where the kernel has folded the input away (v of the last joint in bias) still raises
+    assert " v2" not in kernels.source(m, "bias")
+    with pytest.raises(ValueError, match="NaN or inf"):
+        rne.bias_torques(m, np.zeros(3), np.array([0.0, 0.0, np.nan]))
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 3\)"):
         rne.rnea(m, np.zeros(2), np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="gravity"):
