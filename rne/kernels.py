@@ -751,51 +751,73 @@ def _runner(kind, model):
 
 
 def _single(kind, model, gravity, kernel, *arrays):
-    """`single` for any gravity, dtype float32 and ``kernel=True``.
+    """`single` for everything else that a loop over states on floats serves.
 
-    Returns the result array, or None when the call is anything else (another
-    shape or type, an int array, a NaN or inf, ``kernel=False``): the caller
-    then takes the checked `Batch` path, which also raises the clear errors.
-    The checks here are the `Batch` checks for this one case: exact type
-    ``ndarray``, shape ``(n,)``, dtype float64 or float32, all finite (a finite
-    sum proves it).
+    Arrays or lists of one shape ``(..., n)`` (no broadcasting) holding up to
+    `LOOP` states, of float64, float32 or integer dtype, all finite, any
+    gravity, ``kernel=True``.  Returns the result array, or None for anything
+    else (``kernel=False``, other shapes, types or sizes, a NaN or inf): the
+    caller then takes the checked `Batch` path, which also raises the clear
+    errors.  The result dtype follows `rne._checks.result_dtype`.
     """
     if kernel is False or not isinstance(model, Model) or (kernel is None and not use_kernel(model, None)):
         return None
     n = model.parent.shape[0]
     args = [None, None, None, None, None]
-    f32 = True
+    shape, floats = None, []
     for slot, x in zip(_SLOTS[kind], arrays):
-        if type(x) is not np.ndarray or x.shape != (n,):
+        if type(x) is not np.ndarray:
+            if type(x) not in (list, tuple):
+                return None
+            x = np.asarray(x)
+        if shape is None:
+            shape = x.shape
+            if not shape or shape[-1] != n or x.size > LOOP * n:
+                return None
+        elif x.shape != shape:
             return None
         dt = x.dtype
-        if dt is _F64:
-            f32 = False
-        elif dt is not _F32:
-            if dt == _F64:
-                f32 = False
-            elif dt != _F32:
+        if dt is _F64 or dt is _F32:
+            floats.append(dt)
+        elif dt.kind == "f":
+            if dt != _F64 and dt != _F32:
                 return None
-        x = x.tolist()
-        if not math.isfinite(sum(x)):
+            floats.append(dt)
+        elif dt.kind not in "iu":
             return None
+        if len(shape) == 1:
+            x = x.tolist()
+            if not math.isfinite(sum(x)):
+                return None
+        else:
+            x = x.reshape(-1, n).tolist()
+            if not math.isfinite(sum(map(sum, x))):
+                return None
         args[slot] = x
-    mode = "model"
+    f32 = bool(floats) and all(d == _F32 for d in floats)
+    dtype = _F32 if f32 else _F64
+    mode, g = "model", None
     if gravity is not None:
         g = _gravity_arg(model, gravity)
         if g is None:
             return None
-        if g != _model_g(model):
-            args[4], mode = g, "arg"
+        if g == _model_g(model):
+            g = None
+        else:
+            mode = "arg"
     fast = _store(model).get("fast")
     if fast is None:
         fast = _store(model)["fast"] = {}
     key = (kind, f32, mode)
     fn = fast.get(key)
     if fn is None:
-        fn = fast[key] = get(model, kind, _F32 if f32 else _F64, mode).single
-    out = np.array(fn(*args), _F32 if f32 else _F64)
-    return out.reshape(n, n) if kind == "mass" else out
+        fn = fast[key] = get(model, kind, dtype, mode).single
+    if len(shape) == 1:
+        out = np.array(fn(*args[:4], g), dtype)
+        return out.reshape(n, n) if kind == "mass" else out
+    cols = [[None] * len(args[0]) if x is None else x for x in args[:4]]
+    out = np.array([fn(q, v, a, u, g) for q, v, a, u in zip(*cols)], dtype)
+    return out.reshape(shape[:-1] + ((n, n) if kind == "mass" else (n,)))
 
 
 #: Argument slots (q, v, a, u, g) of each kind's inputs.

@@ -65,7 +65,7 @@ def states(rng, n, shape=()):
 def test_kernel_equals_generic(rng, kind):
     call = CALLS[kind]
     for name, m in models(rng):
-        for shape in ((), (5,), (2, 3)):
+        for shape in ((), (5,), (2, 3), (kernels.LOOP + 6,)):      # one state, loops on floats, rows
             q, qd, x = states(rng, m.n, shape)
             ref = call(m, q, qd, x, kernel=False)
             fast = call(m, q, qd, x, kernel=True)
@@ -95,7 +95,8 @@ def test_float32_stays_float32(rng):
         q, qd, x = (a.astype(np.float32) for a in states(rng, m.n))
         for kind, call in CALLS.items():
             ref = call(m, q, qd, x, kernel=False)
-            for arg in ((q, qd, x), tuple(np.stack([a, a]) for a in (q, qd, x))):
+            for arg in ((q, qd, x), tuple(np.stack([a, a]) for a in (q, qd, x)),
+                        tuple(np.stack([a] * (kernels.LOOP + 3)) for a in (q, qd, x))):
                 out = call(m, *arg, kernel=True)
                 assert out.dtype == np.float32, (name, kind)
                 assert rel(out, np.broadcast_to(ref, out.shape)) < 2e-4, (name, kind, rel(out, ref))
@@ -140,7 +141,7 @@ def test_bad_inputs_still_checked():
         rne.rnea(m, np.zeros(2), np.zeros(2), np.zeros(2))
     with pytest.raises(ValueError, match="gravity"):
         rne.rnea(m, np.zeros(3), np.zeros(3), np.zeros(3), gravity=(1.0, 2.0))
-    # lists and ints take the checked path and agree
+    # lists and ints agree with the generic path
     assert rel(rne.rnea(m, [1, 2, 3], [0, 1, 0], [1, 1, 1]), rne.rnea(m, np.array([1.0, 2, 3]), np.array([0.0, 1, 0]),
                                                                        np.ones(3), kernel=False)) < 1e-13
 
