@@ -251,3 +251,27 @@ def test_simulate_singular_model_raises():
     m = rne.Model.from_mdh([rne.Link(a=0.0, mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
     with pytest.raises(ValueError, match="mass matrix is singular"):
         rne.simulate(m, np.zeros(2), np.zeros(2), 0.01)
+
+
+def test_pinocchio_talos_tree_agrees():
+    """A 32-joint humanoid tree (example-robot-data's reduced Talos) against Pinocchio."""
+    pin = pytest.importorskip("pinocchio")
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
+    try:
+        import _pinmodel
+        try:
+            path = _pinmodel.ur5_urdf().replace("ur_description/urdf/ur5_robot.urdf", "talos_data/robots/talos_reduced.urdf")
+        except FileNotFoundError:
+            pytest.skip("example-robot-data not installed")
+        if not os.path.exists(path):
+            pytest.skip("no Talos URDF")
+        pm = pin.buildModelFromUrdf(path)
+        m = _pinmodel.from_pinocchio(pm)
+    finally:
+        sys.path.pop(0)
+    assert any(len(c) > 1 for c in m.constants(np.float64).children)      # a tree
+    d = pm.createData()
+    q, qd, qdd = states(np.random.default_rng(4), m.n)
+    assert rel(rne.rnea(m, q, qd, qdd), pin.rnea(pm, d, q, qd, qdd)) < 1e-12
+    assert rel(rne.forward_dynamics(m, q, qd, qdd), pin.aba(pm, d, q, qd, qdd)) < 1e-10
+    assert rel(rne.mass_matrix(m, q), rne.mass_matrix(m, q, kernel=False)) < 1e-13
