@@ -231,7 +231,7 @@ def batch_table(models, pms, quick):
                 t = best(fns, number, 2 if quick else 7)
                 out.append({"scene": name, "algo": algo, "N": N, "kernel": t[0] / N, "generic": t[1] / N,
                             "pin": t[2] / N if len(t) > 2 else None,
-                            "auto": "kernel" if kernels.use_kernel(m, None) else "generic"})
+                            "auto": "kernel" if kernels.use_kernel(m, None, kind, N) else "generic"})
     return out
 
 

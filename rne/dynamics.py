@@ -135,8 +135,10 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     kernel : bool, optional
         None (default): run the model's specialized kernel (`rne.kernels`:
         generated straight-line code, Python floats for one state, NumPy rows
-        for a batch), except on very large models (`rne.kernels.MAX_PAIRS`);
-        False: the generic path (the reference); True: always the kernel.
+        for a batch) where it pays (`rne.kernels.use_kernel`: one state and
+        small batches always, large batches unless the model's geometry is
+        fully general, very large models never); False: the generic path
+        (the reference); True: always the kernel.
         The results agree to rounding.  The same holds for `bias_torques`,
         `gravity_torques`, `mass_matrix` and `forward_dynamics`.
 

@@ -35,8 +35,8 @@ with another gravity uses a second kernel that takes it as an argument.
 
 The generic functions of `rne.dynamics` stay the reference; they use these
 kernels automatically (measured faster at every batch size; only very large
-models, see `MAX_PAIRS` and `use_kernel`, stay generic to spare the compile
-time), and take ``kernel=False`` to force the generic path or ``kernel=True``
+models, see `MAX_PAIRS`, stay generic to spare the compile time, and batches
+on models with fully general geometry, see `use_kernel`), and take ``kernel=False`` to force the generic path or ``kernel=True``
 to force this one.  There is no global switch: the choice is per call, so
 threads never disagree.  Results agree to rounding (tested to 1e-13 relative;
 1e-12 for forward dynamics, where the two factorizations differ).  Fixed-step
@@ -64,6 +64,13 @@ KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 #: ``(N,)`` temporaries stay in cache (measured: 2-4x faster per state than the
 #: generic batched path at every N from 1 to 16384 on 6-DOF arms).
 CHUNK = 1024
+
+#: Batches of up to this many states always take the kernel (see `use_kernel`).
+FEW = 4
+
+#: Kernel operations per joint up to which batches of more than `FEW` states
+#: take the kernel (see `use_kernel`).
+ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 400, "fd": 800}
 
 #: Batches of up to this many states run state by state through the one-state
 #: kernel: below about 30 states (3- and 6-DOF arms) its Python-float arithmetic beats
@@ -674,19 +681,34 @@ def get(model, kind, dtype=np.float64, gravity="model"):
     return kern
 
 
-def use_kernel(model, kernel):
-    """Whether calls on ``model`` run through its kernels.
+def use_kernel(model, kernel, kind=None, size=1):
+    """Whether a call of ``size`` states on ``model`` runs through its kernel.
 
-    ``kernel=None`` (automatic): yes for models of at most `MAX_PAIRS`
-    (joint, ancestor) pairs, whatever the batch size; True: always; False:
-    never (the generic reference path).
+    ``kernel=True``: always; False: never (the generic reference path);
+    None (automatic), the rule measured by benchmarks/bench_latency.py and on
+    random chains:
+
+    * models of more than `MAX_PAIRS` (joint, ancestor) pairs: generic;
+    * up to `FEW` states: the kernel (one state: 15-100x faster than generic);
+    * more states: the kernel while it has at most `ROW_LIMIT[kind]`
+      operations per joint.  Structured robots (z-axis joints, signed-
+      permutation placements, principal-axis inertias: UR5 64 ops per joint
+      for rnea, Puma 77, Panda 116, Talos 138) stay below and run 2-3x faster
+      than the generic batched path at every N; arms with fully general
+      geometry and inertias (random DH chains: 216-229 for rnea, 619-1347 for
+      fd) do not, and the generic batched path wins there from tens of states on.
     """
-    if kernel is None:
-        pairs = _store(model).get("pairs")
-        if pairs is None:
-            pairs = _store(model)["pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
-        return pairs <= MAX_PAIRS
-    return bool(kernel)
+    if kernel is not None:
+        return bool(kernel)
+    store = _store(model)
+    pairs = store.get("pairs")
+    if pairs is None:
+        pairs = store["pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
+    if pairs > MAX_PAIRS:
+        return False
+    if size <= FEW or kind is None:
+        return True
+    return get(model, kind).ops <= ROW_LIMIT[kind] * model.n
 
 
 _F64, _F32 = np.dtype(np.float64), np.dtype(np.float32)
@@ -774,6 +796,8 @@ def _single(kind, model, gravity, kernel, *arrays):
             shape = x.shape
             if not shape or shape[-1] != n or x.size > LOOP * n:
                 return None
+            if kernel is None and len(shape) > 1 and not use_kernel(model, None, kind, x.size // n):
+                return None
         elif x.shape != shape:
             return None
         dt = x.dtype
@@ -857,7 +881,7 @@ def run(kind, model, b, gravity, kernel, q, v=None, a=None, u=None):
     A vanishing pivot (``'fd'``) also returns None, so that the generic path
     raises its error.
     """
-    if not use_kernel(model, kernel):
+    if not use_kernel(model, kernel, kind, b.size):
         return None
     mode, g = gravity_mode(model, gravity)
     try:
