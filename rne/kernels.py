@@ -65,10 +65,7 @@ KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 #: generic batched path at every N from 1 to 16384 on 6-DOF arms).
 CHUNK = 1024
 
-#: Batches of up to this many states always take the kernel (see `use_kernel`).
-FEW = 4
-
-#: Kernel operations per joint up to which batches of more than `FEW` states
+#: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel (see `use_kernel`).
 ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 400, "fd": 800}
 
@@ -689,7 +686,8 @@ def use_kernel(model, kernel, kind=None, size=1):
     random chains:
 
     * models of more than `MAX_PAIRS` (joint, ancestor) pairs: generic;
-    * up to `FEW` states: the kernel (one state: 15-100x faster than generic);
+    * up to `LOOP` states: the kernel, state by state on floats (one state:
+      15-100x faster than generic; it keeps winning up to 15-90 states);
     * more states: the kernel while it has at most `ROW_LIMIT[kind]`
       operations per joint.  Structured robots (z-axis joints, signed-
       permutation placements, principal-axis inertias: UR5 64 ops per joint
@@ -706,7 +704,7 @@ def use_kernel(model, kernel, kind=None, size=1):
         pairs = store["pairs"] = sum(len(model.ancestors(i)) for i in range(model.n))
     if pairs > MAX_PAIRS:
         return False
-    if size <= FEW or kind is None:
+    if size <= LOOP or kind is None:
         return True
     return get(model, kind).ops <= ROW_LIMIT[kind] * model.n
 
@@ -795,8 +793,6 @@ def _single(kind, model, gravity, kernel, *arrays):
         if shape is None:
             shape = x.shape
             if not shape or shape[-1] != n or x.size > LOOP * n:
-                return None
-            if kernel is None and len(shape) > 1 and not use_kernel(model, None, kind, x.size // n):
                 return None
         elif x.shape != shape:
             return None

@@ -183,7 +183,7 @@ def test_choice_rule(rng):
     assert not kernels.use_kernel(small, False)
     assert kernels.use_kernel(small, None, "fd", 10**6)                   # structured: kernel at every N
     general = rne.Model.from_dh(random_links(rng, 12))                      # general geometry and inertias
-    assert kernels.use_kernel(general, None, "rnea", 1) and kernels.use_kernel(general, None, "rnea", 4)
+    assert kernels.use_kernel(general, None, "rnea", 1) and kernels.use_kernel(general, None, "rnea", kernels.LOOP)
     assert not kernels.use_kernel(general, None, "rnea", 100)
     big = rne.Model.from_mdh(random_links(rng, 40), check_inertia=False)     # 820 pairs
     assert not kernels.use_kernel(big, None) and kernels.use_kernel(big, True)
