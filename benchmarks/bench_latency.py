@@ -199,14 +199,29 @@ def simulate_table(models, pms, quick):
     return {"duration": duration, "dt": h, "ours": ours, "pin": ref, "generic": generic, "err": err}
 
 
+def general_chain(n, seed=5):
+    """A random standard-DH chain with general twists, offsets and full inertia
+    tensors: nothing for the kernels to fold (where the generic path wins batches)."""
+    rng = np.random.default_rng(seed)
+    links = []
+    for i in range(n):
+        Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        a, b = rng.uniform(0.02, 0.2, 2)
+        links.append(rne.Link(a=rng.uniform(-0.5, 0.5), alpha=rng.uniform(-3, 3), d=rng.uniform(-0.3, 0.3),
+                              theta=rng.uniform(-3, 3), mass=rng.uniform(0.5, 5), com=rng.uniform(-0.2, 0.2, 3),
+                              inertia=Q @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ Q.T))
+    return rne.Model.from_dh(links, name=f"general{n}")
+
+
 def batch_table(models, pms, quick):
     """Per-state cost against N; inputs of shape (N, n), so N = 1 is a (1, n)
     batch through the checked `Batch` path (a 1-D state takes the fast path)."""
     sizes = [1, 16] if quick else [1, 4, 16, 64, 256, 1024, 4096, 16384]
     out = []
     rng = np.random.default_rng(2)
-    for name in ("ur5", "puma560") if "ur5" in models else ("puma560",):
-        m = models[name]
+    names = [x for x in ("ur5", "puma560") if x in models] + ([] if quick else ["general12"])
+    for name in names:
+        m = models[name] if name in models else general_chain(12)
         for algo, kind in (("rnea", "rnea"), ("forward_dynamics", "fd"), ("mass_matrix", "mass")):
             for N in sizes:
                 q, v, a = rng.normal(size=(3, N, m.n))

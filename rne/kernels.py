@@ -67,7 +67,7 @@ CHUNK = 1024
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel (see `use_kernel`).
-ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 400, "fd": 800}
+ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 250, "fd": 450}
 
 #: Batches of up to this many states run state by state through the one-state
 #: kernel: below about 30 states (3- and 6-DOF arms) its Python-float arithmetic beats
@@ -690,11 +690,12 @@ def use_kernel(model, kernel, kind=None, size=1):
       15-100x faster than generic; it keeps winning up to 15-90 states);
     * more states: the kernel while it has at most `ROW_LIMIT[kind]`
       operations per joint.  Structured robots (z-axis joints, signed-
-      permutation placements, principal-axis inertias: UR5 64 ops per joint
-      for rnea, Puma 77, Panda 116, Talos 138) stay below and run 2-3x faster
-      than the generic batched path at every N; arms with fully general
-      geometry and inertias (random DH chains: 216-229 for rnea, 619-1347 for
-      fd) do not, and the generic batched path wins there from tens of states on.
+      permutation placements, principal-axis inertias; operations per joint
+      of rnea / mass / fd: UR5 64 / 35 / 112, Puma 77 / 36 / 125, Panda
+      116 / 67 / 224, Talos 138 / 108 / 314) stay below and run 2-3x faster
+      than the generic batched path at every N; chains with fully general
+      geometry and inertia tensors (about 220 / 360 / 650) do not: there the
+      two paths tie at a few hundred states and the generic one wins beyond.
     """
     if kernel is not None:
         return bool(kernel)
