@@ -61,8 +61,8 @@ __all__ = ["Kernel", "get", "source", "use_kernel", "single", "Singular"]
 KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 
 #: A batch runs through a kernel in chunks of this many states, so that its
-#: ``(N,)`` temporaries stay in cache (measured: 2-4x faster per state than the
-#: generic batched path at every N from 1 to 16384 on 6-DOF arms).
+#: ``(N,)`` temporaries stay in cache (measured on the UR5 and the Puma 560:
+#: 2-4x faster per state than the generic batched path at every N up to 16384).
 CHUNK = 1024
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
