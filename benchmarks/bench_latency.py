@@ -31,47 +31,17 @@ import timeit
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)), os.path.dirname(os.path.dirname(os.path.abspath(__file__)))]
 
 import rne  # noqa: E402
+from common import machine, pinocchio_model  # noqa: E402
 from rne import kernels  # noqa: E402
 
 try:
     import pinocchio as pin
-    import _pinmodel
+    from rne.urdf import to_pinocchio
 except ImportError:  # pragma: no cover - the robots extra is missing
     pin = None
-
-
-def machine():
-    cpu = platform.processor() or "?"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    info = {
-        "platform": platform.platform(),
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "pinocchio": pin.__version__ if pin else "not installed",
-        "rne": rne.__version__,
-    }
-    try:
-        import roboticstoolbox  # noqa: F401
-
-        info["roboticstoolbox"] = roboticstoolbox.__version__
-    except ImportError:
-        info["roboticstoolbox"] = "not installed"
-    for var in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
-        if os.environ.get(var):
-            info[var] = os.environ[var]
-    return info
 
 
 def best(fns, number, repeat, budget=2e-3):
@@ -99,11 +69,9 @@ def scenes():
     pms = {}
     if pin is not None:
         for name, m in out.items():
-            pms[name] = _pinmodel.to_pinocchio(m)
-        try:
-            out["ur5"], pms["ur5"] = _pinmodel.ur5()
-        except FileNotFoundError:
-            pass
+            pms[name] = to_pinocchio(m)
+        if "ur5" in rne.models.available():
+            out["ur5"], pms["ur5"] = pinocchio_model("ur5")
     return out, pms
 
 
@@ -324,7 +292,7 @@ def goals(lat, sim):
 
 def markdown(info, lat, sim, batch, goal_rows, corke=None):
     L = ["# Per-call latency: rne kernels against Pinocchio", ""]
-    L.append("Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ".")
+    L += [f"- {line}" for line in info]
     L += ["", "Reproduce: `python benchmarks/bench_latency.py` (add `--quick` for a smoke run).", ""]
     L += ["## Goals (issue 5)", "", "| goal | rne | reference | ratio | target | met |", "|---|---|---|---|---|---|"]
     L += ["| " + " | ".join(r) + " |" for r in goal_rows]
@@ -419,7 +387,7 @@ def main(argv=None):
     goal_rows = goals(lat, sim)
     corke = corke_table(args.rtb_python, args.quick)
     if corke:
-        info["roboticstoolbox"] = corke["version"] + " (separate environment)"
+        info.append(f"roboticstoolbox {corke['version']} (separate environment)")
     md = markdown(info, lat, sim, batch, goal_rows, corke)
     print(md)
     os.makedirs(args.out, exist_ok=True)

@@ -297,3 +297,41 @@ def pinocchio_configuration(pin_model, q):
         idx = pin_model.joints[j].idx_v
         out += [np.cos(q[idx]), np.sin(q[idx])] if pin_model.joints[j].nq == 2 else [q[idx]]
     return np.array(out)
+
+
+def to_pinocchio(model):
+    """A ``pinocchio.Model`` with the rigid-body dynamics of an rne `Model`.
+
+    Every rne joint becomes a Pinocchio RZ (revolute) or PZ (prismatic) joint
+    placed at ``model.placement``, carrying the body's mass, centre of mass and
+    inertia; armature and gravity are copied, and URDF-style ``damping`` and
+    ``friction`` take the viscous coefficient and the Coulomb magnitude for
+    ``qd > 0`` (Pinocchio's algorithms do not apply them).  Use it to check a
+    model against Pinocchio.  Bodies must be numbered depth-first (each body's
+    parent on the path to the previous body), the order Pinocchio assumes.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    pinocchio.Model
+    """
+    pin = _pin()
+    pm = pin.Model()
+    pm.name = model.name or "rne"
+    ids = []
+    for i in range(model.n):
+        P = model.placement[i]
+        joint = pin.JointModelPZ() if model.prismatic[i] else pin.JointModelRZ()
+        parent = 0 if model.parent[i] < 0 else ids[model.parent[i]]
+        jid = pm.addJoint(parent, joint, pin.SE3(P[:3, :3].copy(), P[:3, 3].copy()), model.joint_names[i])
+        pm.appendBodyToJoint(jid, pin.Inertia(float(model.mass[i]), model.com[i].copy(), model.inertia[i].copy()),
+                             pin.SE3.Identity())
+        ids.append(jid)
+    pm.armature = np.array(model.armature_inertia, dtype=float)
+    pm.damping = np.array(model.viscous, dtype=float)
+    pm.friction = np.array(model.coulomb[:, 0], dtype=float)
+    pm.gravity = pin.Motion(np.array(model.gravity, dtype=float), np.zeros(3))
+    return pm

@@ -8,6 +8,8 @@ algorithms with rne's conventions (full symmetric ``M``, friction added).
 import numpy as np
 import pinocchio as pin
 
+from rne.urdf import to_pinocchio  # noqa: F401  (re-exported for the tests)
+
 
 def rel(a, b):
     """Worst absolute error relative to the largest reference entry."""
@@ -69,24 +71,3 @@ def frame_jacobian(pm, d, fid):
     """Jacobian of frame ``fid`` after `reference` (rows v, w in base axes)."""
     return pin.getFrameJacobian(pm, d, fid, pin.LOCAL_WORLD_ALIGNED).copy()
 
-
-def to_pinocchio(model):
-    """A Pinocchio model of an rne Model, joint by joint from its normal form.
-
-    Every rne joint moves about (RZ) or along (PZ) its own z axis after its
-    placement; bodies carry mass, centre of mass and inertia in that frame.
-    Friction is not carried over (compare with ``gravity``/``rnea`` minus
-    ``rne.friction_torques``).
-    """
-    pm = pin.Model()
-    ids = []
-    for i in range(model.n):
-        P = model.placement[i]
-        joint = pin.JointModelPZ() if model.prismatic[i] else pin.JointModelRZ()
-        parent = 0 if model.parent[i] < 0 else ids[model.parent[i]]
-        jid = pm.addJoint(parent, joint, pin.SE3(P[:3, :3], P[:3, 3]), model.joint_names[i])
-        pm.appendBodyToJoint(jid, pin.Inertia(model.mass[i], model.com[i], model.inertia[i]), pin.SE3.Identity())
-        ids.append(jid)
-    pm.gravity.linear = model.gravity
-    pm.armature = model.armature_inertia
-    return pm

@@ -1,7 +1,5 @@
 """Specialized kernels (rne.kernels) against the generic reference path."""
 
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -203,23 +201,29 @@ def test_chunked_batches_and_size_one(rng, monkeypatch):
 
 def test_pinocchio_ur5_agrees():
     pin = pytest.importorskip("pinocchio")
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
-    try:
-        import _pinmodel
-        try:
-            m, pm = _pinmodel.ur5()
-        except FileNotFoundError:
-            pytest.skip("example-robot-data not installed")
-    finally:
-        sys.path.pop(0)
+    m, pm = robot("ur5")
     d = pm.createData()
     rng = np.random.default_rng(3)
     for _ in range(5):
         q, qd, qdd = states(rng, 6)
-        assert rel(rne.rnea(m, q, qd, qdd), pin.rnea(pm, d, q, qd, qdd)) < 1e-10
-        assert rel(rne.forward_dynamics(m, q, qd, qdd), pin.aba(pm, d, q, qd, qdd)) < 1e-9
+        assert rel(rne.rnea(m, q, qd, qdd), pin.rnea(pm, d, q, qd, qdd)) < 1e-12
+        assert rel(rne.forward_dynamics(m, q, qd, qdd), pin.aba(pm, d, q, qd, qdd)) < 1e-11
         for kind, call in CALLS.items():
             assert rel(call(m, q, qd, qdd, kernel=True), call(m, q, qd, qdd, kernel=False)) < 1e-13
+
+
+def robot(name):
+    """(rne model, pinocchio model) of an example-robot-data robot, or skip."""
+    import warnings
+
+    import pinocchio as pin
+    from rne.models import robots
+
+    if name not in robots.available():
+        pytest.skip("example-robot-data is not installed")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return rne.models.load(name), pin.buildModelFromUrdf(str(robots.urdf_path(name)))
 
 
 def generic_loop(m, method, q, qd, tau_fn, steps, h):
@@ -260,19 +264,7 @@ def test_simulate_singular_model_raises():
 def test_pinocchio_talos_tree_agrees():
     """A 32-joint humanoid tree (example-robot-data's reduced Talos) against Pinocchio."""
     pin = pytest.importorskip("pinocchio")
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
-    try:
-        import _pinmodel
-        try:
-            path = _pinmodel.ur5_urdf().replace("ur_description/urdf/ur5_robot.urdf", "talos_data/robots/talos_reduced.urdf")
-        except FileNotFoundError:
-            pytest.skip("example-robot-data not installed")
-        if not os.path.exists(path):
-            pytest.skip("no Talos URDF")
-        pm = pin.buildModelFromUrdf(path)
-        m = _pinmodel.from_pinocchio(pm)
-    finally:
-        sys.path.pop(0)
+    m, pm = robot("talos")
     assert any(len(c) > 1 for c in m.constants(np.float64).children)      # a tree
     d = pm.createData()
     q, qd, qdd = states(np.random.default_rng(4), m.n)
