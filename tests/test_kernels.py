@@ -202,6 +202,7 @@ def test_chunked_batches_and_size_one(rng, monkeypatch):
 def test_pinocchio_ur5_agrees():
     pin = pytest.importorskip("pinocchio")
     m, pm = robot("ur5")
+    m = m.replace(viscous=0.0, coulomb=0.0)  # Pinocchio's rnea and aba leave the URDF's friction out
     d = pm.createData()
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -265,6 +266,7 @@ def test_pinocchio_talos_tree_agrees():
     """A 32-joint humanoid tree (example-robot-data's reduced Talos) against Pinocchio."""
     pin = pytest.importorskip("pinocchio")
     m, pm = robot("talos")
+    m = m.replace(viscous=0.0, coulomb=0.0)  # Pinocchio's rnea and aba leave the URDF's friction out
     assert any(len(c) > 1 for c in m.constants(np.float64).children)      # a tree
     d = pm.createData()
     q, qd, qdd = states(np.random.default_rng(4), m.n)
