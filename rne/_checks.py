@@ -109,3 +109,21 @@ def choice(name, value, options):
     if not isinstance(value, str) or value not in options:
         raise ValueError(f"{name} must be one of {sorted(options)}, got {value!r}")
     return value
+
+
+#: Largest batch the generic algorithms evaluate at once; a larger one runs in
+#: chunks, so temporaries stay bounded (about 1 MiB per joint per array).
+CHUNK = 8192
+
+
+def chunked(fn, *rows):
+    """``fn(*rows)`` evaluated on column chunks of at most `CHUNK` states.
+
+    ``rows`` are ``(..., N)`` arrays (or None); the results, ``(..., N)``, are
+    joined along the last axis.
+    """
+    N = next(r.shape[-1] for r in rows if r is not None)
+    if N <= CHUNK:
+        return fn(*rows)
+    parts = [fn(*(None if r is None else r[..., s:s + CHUNK] for r in rows)) for s in range(0, N, CHUNK)]
+    return np.concatenate(parts, axis=-1)

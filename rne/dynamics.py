@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kernels as _kernels
-from ._checks import Batch, gravity as _gravity
+from ._checks import Batch, chunked, gravity as _gravity
 from ._vec import cross, dot
 from .kinematics import frame_velocities, joint_transforms, point_jacobians, world_frames
 
@@ -156,8 +156,8 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     out = _kernels.run("rnea", model, b, gravity, kernel, b["q"], b["qd"], b["qdd"])
     if out is not None:
         return b.joints(out)
-    tau = newton_euler(model, k, b["q"], b["qd"], b["qdd"], g)
-    return b.joints(tau + _passive(k, b["qd"], b["qdd"]))
+    return b.joints(chunked(lambda q, qd, qdd: newton_euler(model, k, q, qd, qdd, g) + _passive(k, qd, qdd),
+                            b["q"], b["qd"], b["qdd"]))
 
 
 def bias_torques(model, q, qd, gravity=None, kernel=None):
@@ -183,8 +183,8 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
     out = _kernels.run("bias", model, b, gravity, kernel, b["q"], b["qd"])
     if out is not None:
         return b.joints(out)
-    h = newton_euler(model, k, b["q"], b["qd"], None, g)
-    return b.joints(h + _passive(k, b["qd"], None))
+    return b.joints(chunked(lambda q, qd: newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None),
+                            b["q"], b["qd"]))
 
 
 def gravity_torques(model, q, gravity=None, kernel=None):
@@ -210,7 +210,7 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     out = _kernels.run("gravity", model, b, gravity, kernel, b["q"])
     if out is not None:
         return b.joints(out)
-    return b.joints(newton_euler(model, k, b["q"], None, None, g))
+    return b.joints(chunked(lambda q: newton_euler(model, k, q, None, None, g), b["q"]))
 
 
 def friction_torques(model, qd):
@@ -308,7 +308,8 @@ def mass_matrix(model, q, kernel=None):
     out = _kernels.run("mass", model, b, None, kernel, b["q"])
     if out is not None:
         return b.matrix(out)
-    return b.matrix(_mass_matrix(model, model.constants(b.dtype), b["q"]))
+    k = model.constants(b.dtype)
+    return b.matrix(chunked(lambda q: _mass_matrix(model, k, q), b["q"]))
 
 
 def _mass_matrix(model, k, q):
@@ -339,7 +340,10 @@ def coriolis_matrix(model, q, qd):
     """
     b = Batch(model, q=q, qd=qd)
     k = model.constants(b.dtype)
-    q, qd = b["q"], b["qd"]
+    return b.matrix(chunked(lambda q, qd: _coriolis(model, k, q, qd), b["q"], b["qd"]))
+
+
+def _coriolis(model, k, q, qd):
     n, N = q.shape
     R, o = world_frames(model, k, q)
     w, od = frame_velocities(model, k, qd, R, o)
@@ -353,7 +357,7 @@ def coriolis_matrix(model, q, qd):
             IJ = np.einsum("abN,bjN->ajN", Iw, Jw)
             A = np.einsum("abN,bjN->ajN", Iw, Jwd) + cross(w[i][:, None], IJ)
             C += np.einsum("aiN,ajN->ijN", Jw, A)
-    return b.matrix(C)
+    return C
 
 
 def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
@@ -390,9 +394,12 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
     out = _kernels.run("fd", model, b, gravity, kernel, b["q"], b["qd"], None, b["tau"])
     if out is not None:
         return b.joints(out)
-    q, qd = b["q"], b["qd"]
-    h = newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None)
-    return b.joints(solve_spd(_mass_matrix(model, k, q), b["tau"] - h))
+
+    def fd(q, qd, tau):
+        h = newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None)
+        return solve_spd(_mass_matrix(model, k, q), tau - h)
+
+    return b.joints(chunked(fd, b["q"], b["qd"], b["tau"]))
 
 
 def solve_spd(M, rhs):
@@ -453,14 +460,18 @@ def energy(model, q, qd):
     """
     b = Batch(model, q=q, qd=qd)
     k = model.constants(b.dtype)
-    q, qd = b["q"], b["qd"]
-    M = _mass_matrix(model, k, q)
-    kinetic = 0.5 * np.einsum("iN,ijN,jN->N", qd, M, qd)
-    R, o = world_frames(model, k, q)
     g = model.gravity.astype(b.dtype)
-    potential = np.zeros(b.size, b.dtype)
-    for i in range(model.n):
-        if k.mass[i] != 0:
-            c = o[i] + np.einsum("abN,b->aN", R[i], k.com[i])
-            potential -= k.mass[i] * (g @ c)
+
+    def energies(q, qd):
+        M = _mass_matrix(model, k, q)
+        kinetic = 0.5 * np.einsum("iN,ijN,jN->N", qd, M, qd)
+        R, o = world_frames(model, k, q)
+        potential = np.zeros(q.shape[1], q.dtype)
+        for i in range(model.n):
+            if k.mass[i] != 0:
+                c = o[i] + np.einsum("abN,b->aN", R[i], k.com[i])
+                potential -= k.mass[i] * (g @ c)
+        return np.stack([kinetic, potential])
+
+    kinetic, potential = chunked(energies, b["q"], b["qd"])
     return kinetic.reshape(b.shape), potential.reshape(b.shape)

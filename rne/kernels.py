@@ -63,7 +63,7 @@ KINDS = ("rnea", "bias", "gravity", "mass", "fd")
 #: A batch runs through a kernel in chunks of this many states, so that its
 #: ``(N,)`` temporaries stay in cache (measured on the UR5 and the Puma 560:
 #: 2-4x faster per state than the generic batched path at every N up to 16384).
-CHUNK = 1024
+CHUNK = 2048
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel (see `use_kernel`).

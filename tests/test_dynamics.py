@@ -218,3 +218,19 @@ def test_inputs_are_not_modified():
 def test_bad_inputs(call, error, match):
     with pytest.raises(error, match=match):
         call(rne.models.craig3())
+
+
+def test_large_batches_run_in_chunks(rng, monkeypatch):
+    """The generic path evaluates long batches in chunks; the chunk size never shows in the results."""
+    import rne._checks
+
+    model = rne.Model.from_dh(random_links(rng, 4, friction=True))
+    q, qd, tau = rng.normal(size=(3, 25, 4))
+    calls = [lambda: rne.rnea(model, q, qd, tau, kernel=False), lambda: rne.mass_matrix(model, q, kernel=False),
+             lambda: rne.bias_torques(model, q, qd, kernel=False), lambda: rne.gravity_torques(model, q, kernel=False),
+             lambda: rne.forward_dynamics(model, q, qd, tau, kernel=False),
+             lambda: rne.coriolis_matrix(model, q, qd), lambda: rne.energy(model, q, qd)]
+    whole = [f() for f in calls]
+    monkeypatch.setattr(rne._checks, "CHUNK", 7)
+    for f, ref in zip(calls, whole):
+        np.testing.assert_array_equal(f(), ref)
