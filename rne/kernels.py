@@ -752,12 +752,12 @@ def run({args}):
 def _runner(kind, model):
     """``run(*arrays)``: one float64 state through the kernel with the `Batch`
     checks of that case inlined (exact type ``ndarray``, dtype float64, all
-    finite; a shape other than ``(n,)`` fails the kernel's unpacking or its
-    arithmetic on lists); None for any other input."""
+    finite, shape ``(n,)``, checked before any conversion so that a large batch
+    costs nothing here); None for any other input."""
     if not isinstance(model, Model) or not use_kernel(model, None):
         return None
     names = [("q", "v", "a", "u")[slot] for slot in _SLOTS[kind]]
-    checks = " and ".join(f"type({x}) is ndarray and {x}.dtype is F64" for x in names)
+    checks = " and ".join(f"type({x}) is ndarray and {x}.dtype is F64 and {x}.shape == S" for x in names)
     slots = ["None"] * 4
     for slot, x in zip(_SLOTS[kind], names):
         slots[slot] = x
