@@ -8,23 +8,45 @@ Fixed-step methods:
 * ``"semi_implicit_euler"`` -- ``qd' = qd + qdd h``, ``q' = q + qd' h``
   (first order, symplectic: bounded energy error for conservative arms);
 * ``"midpoint"``, ``"rk4"`` -- explicit Runge-Kutta methods given by their
-  Butcher tableaus (`TABLEAUS`), orders 2 and 4, run by one generic step.
+  Butcher tableaus (`TABLEAUS`), orders 2 and 4, run by one generic step;
+* ``"implicit_damping"`` -- semi-implicit Euler with the friction taken at the
+  *new* velocity (first order)::
+
+      (M + h B) qd' = M qd + h (tau - C qd - g) - h f_c,     q' = q + h qd'
+
+  ``M``, ``C qd + g`` at the start of the step, ``B = diag(viscous)``, and
+  ``f_c`` the Coulomb torque: ``coulomb[:, 0]`` if ``qd' > 0``,
+  ``-coulomb[:, 1]`` if ``qd' < 0``, and if ``qd' = 0`` any torque between
+  them -- the joint *sticks* while the torque needed to hold it stays within
+  its Coulomb limits and *slips* otherwise.  The viscous term is stable for any
+  coefficient and the Coulomb term never chatters (`stick_slip` solves the
+  step's small complementarity problem exactly).
 
 `simulate` also takes scipy's adaptive methods (``"RK45"``, ``"DOP853"``,
 ``"Radau"``, ``"BDF"``, ``"LSODA"``) through `scipy.integrate.solve_ivp`.
+
+Every run also integrates, with the same method and steps, the work done on the
+arm by the applied torques and by friction, so that ``E(t) - E(0) = W_tau -
+W_friction`` closes to the integrator's error (`Trajectory.work`).  Explicit
+methods check their step against the damping of the arm (`STABILITY`) and warn
+with a `StabilityWarning`; a run that blows up raises `FloatingPointError`
+naming a stable method instead of returning inf or NaN.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from ._checks import Batch, check_model, choice, positive
-from .dynamics import energy as _energy, forward_dynamics
+from .dynamics import bias_torques, energy as _energy, forward_dynamics, friction_torques, mass_matrix
 
-__all__ = ["Tableau", "TABLEAUS", "METHODS", "ADAPTIVE", "update", "simulate", "Trajectory"]
+__all__ = [
+    "Tableau", "TABLEAUS", "METHODS", "ADAPTIVE", "STABILITY", "StabilityWarning",
+    "update", "simulate", "Trajectory", "damping_rate", "stick_slip",
+]
 
 
 @dataclass(frozen=True)
@@ -63,42 +85,233 @@ TABLEAUS = {
 _ONE_STEP = {"euler": 0.5, "semi_implicit_euler": 1.0}
 
 #: Order of every fixed-step method.
-METHODS = {"euler": 1, "semi_implicit_euler": 1, **{k: t.order for k, t in TABLEAUS.items()}}
+METHODS = {
+    "euler": 1, "semi_implicit_euler": 1, **{k: t.order for k, t in TABLEAUS.items()},
+    "implicit_damping": 1,
+}
 ADAPTIVE = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
 
+#: Stability interval ``[-s, 0]`` on the negative real axis of each explicit
+#: method: a viscous mode ``qdd = -lambda qd`` stays bounded iff ``h lambda <= s``
+#: (Euler and midpoint: 2; RK4: 2.785).  ``implicit_damping`` has no limit.
+STABILITY = {"euler": 2.0, "semi_implicit_euler": 2.0, "midpoint": 2.0, "rk4": 2.785}
 
-def _rk_step(tab, f, t, q, qd, h):
-    """One explicit Runge-Kutta step; also returns ``f`` at the start state."""
-    kq, kv = [], []
+
+class StabilityWarning(RuntimeWarning):
+    """An explicit method's step exceeds the stability limit of the arm's damping."""
+
+
+# ------------------------------------------------------------------ dynamics
+class _Dynamics:
+    """``(t, q, qd) -> (qdd, tau, power)`` for the integrators.
+
+    ``power[..., 0] = qd . tau`` and ``power[..., 1] = qd . F(qd)`` [W] (the
+    friction power, >= 0) are integrated beside the state.  Counts the
+    dynamics evaluations (``nfev``) and refuses a non-finite state.
+    """
+
+    def __init__(self, model, torque, method):
+        self.model, self.torque, self.method = model, torque, method
+        self.friction = bool(np.any(model.viscous) or np.any(model.coulomb))
+        self.nfev = 0
+
+    def __call__(self, t, q, qd):
+        self.check(t, q, qd)
+        tau = self.torque(t, q, qd)
+        acc = forward_dynamics(self.model, q, qd, tau)
+        self.nfev += 1
+        return acc, tau, self.power(qd, tau, friction_torques(self.model, qd) if self.friction else None)
+
+    @staticmethod
+    def power(qd, tau, friction):
+        p_tau = np.sum(qd * tau, axis=-1)
+        p_f = np.zeros_like(p_tau) if friction is None else np.sum(qd * friction, axis=-1)
+        return np.stack([p_tau, p_f], axis=-1)
+
+    def check(self, t, q, qd):
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise FloatingPointError(
+                f"the {self.method!r} integration blew up (non-finite state at t = {float(t):.4g} s): "
+                "its step is beyond the stability limit of this arm's damping or stiffness; "
+                "use method='implicit_damping' (stable for any viscous friction) or a smaller dt"
+            )
+
+
+# ------------------------------------------------------------------ steps
+# Every step: (dyn, t, q, qd, w, h) -> (q', qd', w', (qdd, tau) at the start),
+# with w (..., 2) the work of the torques and of friction [J].
+def _rk_step(tab, dyn, t, q, qd, w, h):
+    """One explicit Runge-Kutta step of the state and of the work integrals."""
+    ks = []
     for i, ci in enumerate(tab.c):
-        qi, vi = q, qd
+        y = (q, qd, w)
         for j, a in enumerate(tab.A[i][:i]):
             if a:
-                qi, vi = qi + (h * a) * kq[j], vi + (h * a) * kv[j]
-        acc, tau = f(t + ci * h, qi, vi)
+                y = tuple(yi + (h * a) * kj for yi, kj in zip(y, ks[j]))
+        acc, tau, power = dyn(t + ci * h, y[0], y[1])
         if i == 0:
             start = (acc, tau)
-        kq.append(vi)
-        kv.append(acc)
-    q = q + h * sum(bi * k for bi, k in zip(tab.b, kq) if bi)
-    qd = qd + h * sum(bi * k for bi, k in zip(tab.b, kv) if bi)
-    return q, qd, start
+        ks.append((y[1], acc, power))
+    new = [yi + h * sum(bi * k[m] for bi, k in zip(tab.b, ks) if bi) for m, yi in enumerate((q, qd, w))]
+    return (*new, start)
 
 
-def _euler_step(theta, f, t, q, qd, h):
-    acc, tau = f(t, q, qd)
-    return q + h * (qd + (theta * h) * acc), qd + h * acc, (acc, tau)
+def _euler_step(theta, dyn, t, q, qd, w, h):
+    acc, tau, power = dyn(t, q, qd)
+    return q + h * (qd + (theta * h) * acc), qd + h * acc, w + h * power, (acc, tau)
+
+
+def _implicit_step(dyn, t, q, qd, w, h):
+    """Semi-implicit Euler with viscous and Coulomb friction at the new velocity."""
+    dyn.check(t, q, qd)
+    model = dyn.model
+    tau = dyn.torque(t, q, qd)
+    M = mass_matrix(model, q)
+    h_rigid = bias_torques(dyn.rigid, q, qd)                    # C qd + g, no friction
+    dyn.nfev += 1
+    A = M + h * np.diag(model.viscous).astype(M.dtype)
+    r = np.einsum("...ij,...j->...i", M, qd) + h * (tau - h_rigid)
+    v, fc = stick_slip(A, r, h * model.coulomb[:, 0], h * model.coulomb[:, 1], np.sign(qd))
+    v = v.astype(qd.dtype)
+    friction = model.viscous * v + fc / h                       # the torque friction applied [N m]
+    power = dyn.power(v, tau, friction)
+    return q + h * v, v, w + h * power, ((v - qd) / h, tau)
+
+
+def stick_slip(A, r, cp, cm, sign=None):
+    """Velocities of a step with Coulomb friction: ``A v = r - f``, ``f`` set-valued.
+
+    ``f_i = cp_i`` if ``v_i > 0``, ``-cm_i`` if ``v_i < 0`` and ``-cm_i <= f_i
+    <= cp_i`` if ``v_i = 0`` (the joint sticks).  For symmetric positive
+    definite ``A`` this is the minimum of the strictly convex
+    ``v A v / 2 - r v + sum_i (cp_i max(v_i, 0) + cm_i max(-v_i, 0))``, so the
+    solution is unique.  Solved exactly by a primal-dual active-set iteration
+    (guess which joints stick and which way the others slip, solve the linear
+    system, correct the guess), warm-started from ``sign``; coordinate descent
+    is the fallback if the active set cycles.
+
+    Parameters
+    ----------
+    A : ndarray, shape (..., n, n)
+        Symmetric positive definite (``M + h B`` in a step, ``M`` for accelerations).
+    r : ndarray, shape (..., n)
+    cp, cm : ndarray, shape (n,)
+        Coulomb limits, >= 0, in the units of ``r`` (``h`` times a torque in a step).
+    sign : ndarray, shape (..., n), optional
+        Initial guess of ``sign(v)``; default all stuck.
+
+    Returns
+    -------
+    v : ndarray, shape (..., n)
+    f : ndarray, shape (..., n)
+        The Coulomb term ``r - A v``.
+    """
+    A, r = np.asarray(A, float), np.asarray(r, float)
+    cp, cm = np.broadcast_to(np.asarray(cp, float), r.shape[-1:]), np.broadcast_to(np.asarray(cm, float), r.shape[-1:])
+    n = r.shape[-1]
+    sign = np.zeros(r.shape) if sign is None else np.broadcast_to(sign, r.shape)
+    Af, rf, sf = A.reshape(-1, n, n), r.reshape(-1, n), sign.reshape(-1, n)
+    v = np.empty_like(rf)
+    for k in range(len(rf)):
+        v[k] = _stick_slip_one(Af[k], rf[k], cp, cm, sf[k])
+    v = v.reshape(r.shape)
+    return v, r - np.einsum("...ij,...j->...i", A, v)
+
+
+def _stick_slip_one(A, r, cp, cm, s):
+    coulomb = (cp > 0) | (cm > 0)
+    if not coulomb.any():
+        return np.linalg.solve(A, r)
+    s = np.where(coulomb, np.sign(s), 1.0)       # joints without Coulomb friction never stick
+    for _ in range(4 * len(r) + 4):
+        free = s != 0
+        f = np.where(s > 0, cp, np.where(s < 0, -cm, 0.0))
+        v = np.zeros_like(r)
+        if free.any():
+            v[free] = np.linalg.solve(A[np.ix_(free, free)], r[free] - f[free])
+        lam = r - A @ v                          # the friction each joint gets
+        new = s.copy()
+        new[coulomb & (s * v < 0)] = 0.0         # a slipping joint reversed: it sticks
+        stuck = coulomb & (s == 0)
+        new[stuck & (lam > cp)] = 1.0            # a stuck joint needs more than its limit: it slips
+        new[stuck & (lam < -cm)] = -1.0
+        if np.array_equal(new, s):
+            return v
+        s = new
+    v = np.zeros_like(r)                         # fallback: exact coordinate minimisation (converges, slowly)
+    for _ in range(5000):
+        old = v.copy()
+        for i in range(len(r)):
+            g = r[i] - A[i] @ v + A[i, i] * v[i]
+            v[i] = (g - cp[i] if g > cp[i] else g + cm[i] if g < -cm[i] else 0.0) / A[i, i]
+        if np.max(np.abs(v - old)) <= 1e-14 * (1 + np.max(np.abs(v))):
+            break
+    return v
 
 
 def _stepper(method):
     choice("method", method, set(METHODS))
+    if method == "implicit_damping":
+        return _implicit_step
     if method in _ONE_STEP:
         theta = _ONE_STEP[method]
-        return lambda f, t, q, qd, h: _euler_step(theta, f, t, q, qd, h)
+        return lambda dyn, t, q, qd, w, h: _euler_step(theta, dyn, t, q, qd, w, h)
     tab = TABLEAUS[method]
-    return lambda f, t, q, qd, h: _rk_step(tab, f, t, q, qd, h)
+    return lambda dyn, t, q, qd, w, h: _rk_step(tab, dyn, t, q, qd, w, h)
 
 
+# ------------------------------------------------------------------ guards
+def damping_rate(model, q):
+    """Fastest decay rate of the viscous friction, ``max eig(M(q)^-1 B)`` [1/s].
+
+    An explicit method with step ``h`` is stable on the damping only if
+    ``h * damping_rate <= STABILITY[method]``.
+
+    Parameters
+    ----------
+    model : Model
+    q : array_like, shape (..., n)
+        Joint positions [rad or m]; the largest rate over the batch is returned.
+
+    Returns
+    -------
+    float
+    """
+    B = np.asarray(model.viscous, float)
+    if not np.any(B):
+        return 0.0
+    M = mass_matrix(model, q).reshape(-1, model.n, model.n).astype(float)
+    L = np.linalg.cholesky(M)                         # eig(M^-1 B) = eig(L^-1 B L^-T)
+    Li = np.linalg.inv(L)
+    return float(np.max(np.linalg.eigvalsh(Li @ (B[:, None] * np.swapaxes(Li, -1, -2)))))
+
+
+def _check_stability(model, method, q, h):
+    """Warn when an explicit step exceeds the damping's stability limit at ``q``."""
+    if method not in STABILITY:
+        return
+    rate = damping_rate(model, q)
+    if h * rate > STABILITY[method]:
+        warnings.warn(
+            f"method {method!r} with step {h:g} s is unstable on this arm's viscous friction: "
+            f"h * max eig(M^-1 B) = {h * rate:.3g} exceeds its stability limit {STABILITY[method]:g} "
+            f"(at the start state); use method='implicit_damping' (stable for any damping) "
+            f"or dt <= {STABILITY[method] / rate:.3g} s",
+            StabilityWarning, stacklevel=3,
+        )
+
+
+def _warn_adaptive_coulomb(model, method):
+    if np.any(model.coulomb):
+        warnings.warn(
+            f"adaptive method {method!r} on Coulomb friction: the friction jumps at qd = 0, so the "
+            "error control shrinks the step at every stick or reversal and the run can crawl; "
+            "method='implicit_damping' treats stick-slip exactly",
+            RuntimeWarning, stacklevel=3,
+        )
+
+
+# ------------------------------------------------------------------ plumbing
 def _torque_function(model, torque, shape, dtype, name):
     """``torque(t, q, qd) -> tau`` from None, an array or a callable, checked."""
     n = model.n
@@ -131,11 +344,11 @@ def _torque_function(model, torque, shape, dtype, name):
     return lambda t, q, qd: const
 
 
-def _dynamics(model, torque):
-    def f(t, q, qd):
-        tau = torque(t, q, qd)
-        return forward_dynamics(model, q, qd, tau), tau
-    return f
+def _prepare(model, torque, method, shape, dtype, name):
+    dyn = _Dynamics(model, _torque_function(model, torque, shape, dtype, name), method)
+    if method == "implicit_damping":
+        dyn.rigid = model.replace(viscous=0.0, coulomb=0.0)
+    return dyn
 
 
 def _state(model, q0, qd0, names):
@@ -168,22 +381,36 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
         Joint positions [rad or m] and velocities [rad/s or m/s] at the start.
     dt : float
         Largest integration step [s], > 0.
-    method : {'euler', 'semi_implicit_euler', 'midpoint', 'rk4'}
+    method : {'euler', 'semi_implicit_euler', 'midpoint', 'rk4', 'implicit_damping'}
 
     Returns
     -------
     theta, thetadot : ndarray, shape (..., n)
         The state after ``period`` seconds.
+
+    Warns
+    -----
+    StabilityWarning
+        An explicit method's step exceeds the stability limit of the damping.
+
+    Raises
+    ------
+    FloatingPointError
+        The integration blew up; the message names a stable method.
     """
     check_model(model)
     period, dt = positive("period", period), positive("dt", dt)
     step = _stepper(method)
     q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"))
-    f = _dynamics(model, _torque_function(model, tau, shape, dtype, "tau"))
+    dyn = _prepare(model, tau, method, shape, dtype, "tau")
     steps = _steps(period, dt)
     h = period / steps
-    for k in range(steps):
-        q, qd, _ = step(f, k * h, q, qd, h)
+    _check_stability(model, method, q, h)
+    w = np.zeros(shape + (2,))
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(steps):
+            q, qd, w, _ = step(dyn, k * h, q, qd, w, h)
+        dyn.check(period, q, qd)
     return q, qd
 
 
@@ -197,10 +424,19 @@ class Trajectory:
         Sample times [s].
     q, qd, qdd : ndarray, shape (T, ..., n)
         Joint positions, velocities, accelerations [rad, rad/s, rad/s^2 or m...].
+        For ``implicit_damping``, ``qdd`` is the mean acceleration of the step
+        that starts at the sample (zero for a stuck joint).
     tau : ndarray, shape (T, ..., n)
         Applied joint torques [N m or N].
     model : Model
     method : str
+    work_tau, work_friction : ndarray, shape (T, ...)
+        Work done on the arm by the applied torques, and work taken out by
+        friction (>= 0), from ``t = 0`` [J]; integrated with the state by the
+        same method and steps (see `work`).
+    nfev : int
+        Number of dynamics evaluations of the run (one ``forward_dynamics``,
+        or one mass matrix plus bias torques for ``implicit_damping``).
     """
 
     t: np.ndarray
@@ -210,6 +446,9 @@ class Trajectory:
     tau: np.ndarray
     model: object
     method: str
+    work_tau: np.ndarray = None
+    work_friction: np.ndarray = None
+    nfev: int = None
 
     def energy(self):
         """Kinetic and potential energy at every sample, each ``(T, ...)`` [J]."""
@@ -220,6 +459,24 @@ class Trajectory:
         """Kinetic plus potential energy, ``(T, ...)`` [J]."""
         kinetic, potential = self.energy()
         return kinetic + potential
+
+    def work(self):
+        """Cumulative work of the applied torques and of friction, each ``(T, ...)`` [J].
+
+        ``W_tau = int qd . tau dt`` and ``W_friction = int qd . F dt >= 0``, so the
+        energy balance reads ``total_energy - total_energy[0] = W_tau - W_friction``
+        up to the integrator's error (`energy_error`).
+        """
+        return self.work_tau, self.work_friction
+
+    def energy_error(self):
+        """Residual of the energy balance ``E - E0 - (W_tau - W_friction)``, ``(T, ...)`` [J].
+
+        Zero for the exact motion; for a simulation it is the integrator's
+        energy error (its drift, when there is no friction and no torque).
+        """
+        E = self.total_energy
+        return E - E[0] - (self.work_tau - self.work_friction)
 
     def __len__(self):
         return len(self.t)
@@ -243,8 +500,10 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         adaptive ones when ``every`` is None.
     method : str
         A fixed-step method (``'euler'``, ``'semi_implicit_euler'``,
-        ``'midpoint'``, ``'rk4'``) or an adaptive one of scipy's `solve_ivp`
-        (``'RK45'``, ``'DOP853'``, ``'Radau'``, ``'BDF'``, ``'LSODA'``).
+        ``'midpoint'``, ``'rk4'``, ``'implicit_damping'``) or an adaptive one of
+        scipy's `solve_ivp` (``'RK45'``, ``'DOP853'``, ``'Radau'``, ``'BDF'``,
+        ``'LSODA'``).  For stiff viscous friction or Coulomb friction use
+        ``'implicit_damping'``.
     every : float, optional
         Recording interval [s], a multiple of ``dt``; default every step.
     rtol, atol : float
@@ -253,13 +512,25 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     Returns
     -------
     Trajectory
+
+    Warns
+    -----
+    StabilityWarning
+        An explicit method's step exceeds the stability limit of the damping
+        (``dt * damping_rate(model, q0) > STABILITY[method]``).
+    RuntimeWarning
+        An adaptive method on a model with Coulomb friction (it may crawl).
+
+    Raises
+    ------
+    FloatingPointError
+        The integration blew up; the message names a stable method.
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
     choice("method", method, set(METHODS) | set(ADAPTIVE))
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
-    torque = _torque_function(model, torque, shape, dtype, "torque")
-    f = _dynamics(model, torque)
+    dyn = _prepare(model, torque, method, shape, dtype, "torque")
     steps = _steps(duration, dt)
     h = duration / steps
     stride = 1
@@ -269,46 +540,56 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         if stride < 1 or abs(stride * h - every) > 1e-9 * every:
             raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
     if method in ADAPTIVE:
-        return _simulate_adaptive(model, f, q, qd, shape, steps, h, stride, method, rtol, atol)
+        _warn_adaptive_coulomb(model, method)
+        rtol, atol = positive("rtol", rtol), positive("atol", atol)
+        return _simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol)
     step = _stepper(method)
-    rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau")}
-    for k in range(steps + 1):
-        t = k * h
-        if k == steps:
-            start = f(t, q, qd)
-        else:
-            q_new, qd_new, start = step(f, t, q, qd, h)
-        if k % stride == 0 or k == steps:
-            for key, value in zip(rec, (t, q, qd, *start)):
-                rec[key].append(np.broadcast_to(value, shape + (model.n,)) if key != "t" else value)
-        if k < steps:
-            q, qd = q_new, qd_new
-    return Trajectory(**{k: np.array(v) for k, v in rec.items()}, model=model, method=method)
+    _check_stability(model, method, q, h)
+    w = np.zeros(shape + (2,))
+    rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau", "w")}
+    nfev = None
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(steps + 1):
+            t = k * h
+            if k == steps:
+                nfev = dyn.nfev
+            new = step(dyn, t, q, qd, w, h)
+            if k % stride == 0 or k == steps:
+                rec["t"].append(t)
+                for key, value in zip(("q", "qd", "qdd", "tau"), (q, qd, *new[3])):
+                    rec[key].append(np.broadcast_to(value, shape + (model.n,)))
+                rec["w"].append(w)
+            q, qd, w = new[:3]
+    w = np.array(rec.pop("w"))
+    return Trajectory(**{k: np.array(v) for k, v in rec.items()}, model=model, method=method,
+                      work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev)
 
 
-def _simulate_adaptive(model, f, q, qd, shape, steps, h, stride, method, rtol, atol):
+def _simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol):
     from scipy.integrate import solve_ivp
 
-    n = model.n
+    n = dyn.model.n
 
     def rhs(t, y):
-        y = y.reshape(shape + (2, n))
-        acc, _ = f(t, y[..., 0, :], y[..., 1, :])
-        return np.stack([y[..., 1, :], acc], axis=-2).ravel()
+        y = y.reshape(shape + (2 * n + 2,))
+        acc, _, power = dyn(t, y[..., :n], y[..., n:2 * n])
+        return np.concatenate([y[..., n:2 * n], acc, power], axis=-1).ravel()
 
     t_eval = np.arange(0, steps + 1, stride) * h
     if t_eval[-1] != steps * h:
         t_eval = np.append(t_eval, steps * h)
-    y0 = np.stack([q, qd], axis=-2).astype(float).ravel()
-    sol = solve_ivp(rhs, (0.0, steps * h), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
+    y0 = np.concatenate([q, qd, np.zeros(shape + (2,))], axis=-1).astype(float).ravel()
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = solve_ivp(rhs, (0.0, steps * h), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
         raise RuntimeError(f"{method} failed: {sol.message}")
-    y = sol.y.T.reshape((len(sol.t),) + shape + (2, n))
-    qs, qds = y[..., 0, :], y[..., 1, :]
-    starts = [f(t, qi, qdi) for t, qi, qdi in zip(sol.t, qs, qds)]
+    nfev = dyn.nfev
+    y = sol.y.T.reshape((len(sol.t),) + shape + (2 * n + 2,))
+    qs, qds, w = y[..., :n], y[..., n:2 * n], y[..., 2 * n:]
+    starts = [dyn(t, qi, qdi)[:2] for t, qi, qdi in zip(sol.t, qs, qds)]
     return Trajectory(
         t=sol.t, q=qs, qd=qds,
         qdd=np.array([a for a, _ in starts]),
         tau=np.array([np.broadcast_to(tau, shape + (n,)) for _, tau in starts]),
-        model=model, method=method,
+        model=dyn.model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev,
     )
