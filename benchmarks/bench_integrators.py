@@ -1,0 +1,215 @@
+"""Work-precision of every integrator of `rne.simulate`, and the energy drift of craig3 (b).
+
+Scenes (SCENES.md):
+
+* craig3 (b): the passive triple pendulum from (30, 30, 10) deg, no friction;
+* MATLAB 6C: planar3, no gravity, tau = (20, 5, 1) N m from (-60, 90, 30) deg;
+* Puma 560 with its full viscous and Coulomb friction, from qn, no torque.
+
+For each scene and method the final joint positions are compared with a
+reference (DOP853 at rtol = atol = 1e-13 for the smooth scenes; the
+event-driven stick-slip solution of `_stick_slip_reference` for the Puma), and
+the error [deg] is plotted against wall time and against the number of dynamics
+evaluations.  Adaptive methods on Coulomb friction get a wall-time budget: they
+crawl at every stick and reversal, and the run is stopped when the budget is spent.
+
+Writes ``integrators.md`` and ``wp_<scene>.png`` into ``--out``
+(default ``benchmarks/results``).  ``--quick`` shortens every run to a smoke test.
+
+    PYTHONPATH=. python benchmarks/bench_integrators.py [--quick] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import rne  # noqa: E402
+from rne.integrate import ADAPTIVE, METHODS  # noqa: E402
+from _stick_slip_reference import reference as stick_slip_reference  # noqa: E402
+
+FIXED = tuple(METHODS)
+B0 = np.radians([30.0, 30.0, 10.0])
+
+
+class OutOfBudget(Exception):
+    pass
+
+
+def scenes(quick):
+    s = 0.02 if quick else 1.0
+    return {
+        "craig3 (b)": dict(model=rne.models.craig3(), q0=B0, tau=np.zeros(3), T=2.0 * s),
+        "MATLAB 6C": dict(model=rne.models.planar3().replace(gravity=(0, 0, 0)), q0=np.radians([-60, 90, 30]),
+                          tau=np.array([20.0, 5.0, 1.0]), T=4.0 * s),
+        "Puma 560 + friction": dict(model=rne.models.puma560(), q0=rne.models.puma560.qn, tau=np.zeros(6), T=1.0 * s),
+    }
+
+
+def reference(scene):
+    m, q0, T = scene["model"], scene["q0"], scene["T"]
+    t0 = time.perf_counter()
+    if np.any(m.coulomb):
+        q, _, nfev, events = stick_slip_reference(m, q0, np.zeros(m.n), T, scene["tau"])
+        how = f"event-driven stick-slip + DOP853 (rtol 1e-12), {events} events"
+    else:
+        tr = rne.simulate(m, q0, np.zeros(m.n), T, torque=scene["tau"], dt=T, method="DOP853", rtol=1e-13, atol=1e-13)
+        q, nfev, how = tr.q[-1], tr.nfev, "DOP853 (rtol = atol = 1e-13)"
+    return q, f"{how}: {nfev} evaluations, {time.perf_counter() - t0:.2f} s"
+
+
+def run(scene, method, budget, **kw):
+    """(error [deg], wall [s], nfev, note) of one run."""
+    m, T = scene["model"], scene["T"]
+    deadline = time.perf_counter() + budget
+    reached = [0.0]
+
+    def torque(t, q, qd):
+        reached[0] = max(reached[0], t)
+        if time.perf_counter() > deadline:
+            raise OutOfBudget
+        return scene["tau"]
+
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            tr = rne.simulate(m, scene["q0"], np.zeros(m.n), T, torque=torque, method=method,
+                              every=None if method in ADAPTIVE else T, **kw)
+        except OutOfBudget:
+            return np.nan, time.perf_counter() - t0, None, f"stopped after {budget:g} s at t = {reached[0]:.3g} s of {T:g}"
+        except FloatingPointError:
+            return np.nan, time.perf_counter() - t0, None, "blew up"
+    wall = time.perf_counter() - t0
+    return float(np.degrees(np.max(np.abs(tr.q[-1] - scene["ref"])))), wall, tr.nfev, ""
+
+
+def work_precision(scene, quick):
+    dts = {"euler": [4e-3, 1e-3, 2.5e-4], "semi_implicit_euler": [4e-3, 1e-3, 2.5e-4],
+           "implicit_damping": [4e-3, 1e-3, 2.5e-4], "midpoint": [1e-2, 4e-3, 1e-3], "rk4": [4e-2, 1e-2, 4e-3, 1e-3]}
+    tols = [1e-4, 1e-7, 1e-10]
+    if quick:
+        dts = {k: v[:2] for k, v in dts.items()}
+        tols = tols[:2]
+    coulomb = bool(np.any(scene["model"].coulomb))
+    budget = (0.3 if quick else 20.0) if coulomb else 600.0
+    rows = []
+    for method in FIXED:
+        for dt in dts[method]:
+            rows.append((method, f"dt = {dt:g}", *run(scene, method, budget, dt=min(dt, scene["T"]))))
+    for method in ADAPTIVE:
+        for tol in tols[:1] if coulomb else tols:
+            rows.append((method, f"rtol = {tol:g}", *run(scene, method, budget, dt=scene["T"], rtol=tol, atol=tol * 1e-3)))
+    return rows
+
+
+def energy_drift(quick):
+    """Energy drift of craig3 (b) over 60 s (quick: 0.2 s)."""
+    T = 0.2 if quick else 60.0
+    m = rne.models.craig3()
+    cases = [(k, dict(dt=1e-3)) for k in FIXED] + [("rk4", dict(dt=1e-2))]
+    cases += [(k, dict(dt=T, rtol=1e-9, atol=1e-12)) for k in ("RK45", "DOP853", "LSODA")]
+    rows = []
+    for method, kw in cases:
+        t0 = time.perf_counter()
+        tr = rne.simulate(m, B0, np.zeros(3), T, method=method, every=None if method in ADAPTIVE else 0.1, **kw)
+        E = tr.total_energy
+        rows.append((method, ", ".join(f"{k} {v:g}" for k, v in kw.items() if k != "dt" or method not in ADAPTIVE),
+                     E[0], E[-1] - E[0], np.max(np.abs(E - E[0])) / abs(E[0]), time.perf_counter() - t0, tr.nfev))
+    return T, rows
+
+
+def fastest(rows, target):
+    ok = [r for r in rows if np.isfinite(r[2]) and r[2] <= target]
+    return min(ok, key=lambda r: r[3]) if ok else None
+
+
+def plot(name, rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for method in dict.fromkeys(r[0] for r in rows):
+        pts = [r for r in rows if r[0] == method and np.isfinite(r[2])]
+        if not pts:
+            continue
+        err = [max(r[2], 1e-14) for r in pts]
+        style = "o-" if method in FIXED else "s--"
+        axes[0].loglog([r[3] for r in pts], err, style, label=method)
+        axes[1].loglog([r[4] for r in pts], err, style, label=method)
+    axes[0].set_xlabel("wall time [s]")
+    axes[1].set_xlabel("dynamics evaluations")
+    for ax in axes:
+        ax.set_ylabel("final position error [deg]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=8)
+    fig.suptitle(f"work-precision: {name}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def corke_note():
+    try:
+        import roboticstoolbox  # noqa: F401
+    except ImportError:
+        return "roboticstoolbox (Corke's `fdyn`) is not installed here: no comparison runs."
+    return "roboticstoolbox is installed, but its `fdyn` runs are not wired into this benchmark yet."
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="seconds-long smoke test")
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results"), help="output directory")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    md = ["# Integrators: work-precision and energy drift", ""]
+    md += [f"Generated by `benchmarks/bench_integrators.py{' --quick' if args.quick else ''}` "
+           f"(numpy {np.__version__}). Error: largest final joint-position error against the reference [deg]. "
+           "Wall times are of this 2-core machine and scale with the cost of one `forward_dynamics` call.", ""]
+    md += [corke_note(), ""]
+    print(md[-2])
+    summary = []
+    for name, scene in scenes(args.quick).items():
+        scene["ref"], how = reference(scene)
+        print(f"\n== {name}, {scene['T']:g} s; reference: {how}")
+        rows = work_precision(scene, args.quick)
+        stem = "wp_" + "".join(c if c.isalnum() else "_" for c in name.lower()).strip("_")
+        plot(name, rows, out / f"{stem}.png")
+        md += [f"## {name} ({scene['T']:g} s)", "", f"Reference: {how}.", "", f"![work-precision]({stem}.png)", "",
+               "| method | setting | error [deg] | wall [s] | evaluations | note |", "|---|---|---|---|---|---|"]
+        for method, setting, err, wall, nfev, note in rows:
+            line = f"| {method} | {setting} | {err:.2e} | {wall:.3f} | {nfev if nfev is not None else '-'} | {note} |"
+            md.append(line)
+            print(line)
+        md.append("")
+        for target in (1e-2, 1e-6):
+            best = fastest(rows, target)
+            text = (f"{best[0]} ({best[1]}): {best[3]:.3f} s, error {best[2]:.1e} deg" if best
+                    else "none of the runs")
+            summary.append(f"| {name} | {target:g} | {text} |")
+    md += ["## Fastest method for a given accuracy", "", "| scene | error <= [deg] | fastest run |", "|---|---|---|", *summary, ""]
+    T, drift = energy_drift(args.quick)
+    md += [f"## Energy drift of craig3 (b) over {T:g} s (no friction: the exact motion keeps E)", "",
+           "| method | setting | E0 [J] | E(T) - E0 [J] | max abs(E - E0) / abs(E0) | wall [s] | evaluations |",
+           "|---|---|---|---|---|---|---|"]
+    for method, setting, E0, dE, rel, wall, nfev in drift:
+        md.append(f"| {method} | {setting} | {E0:.4f} | {dE:+.3e} | {rel:.2e} | {wall:.1f} | {nfev} |")
+    print("\n".join(["", *md[-len(drift) - 4:]]))
+    (out / "integrators.md").write_text("\n".join(md) + "\n")
+    print(f"\nwrote {out / 'integrators.md'}")
+
+
+if __name__ == "__main__":
+    main()
