@@ -238,13 +238,18 @@ def _stick_slip_one(A, r, cp, cm, s):
         if np.array_equal(new, s):
             return v
         s = new
-    v = np.zeros_like(r)                         # fallback: exact coordinate minimisation (converges, slowly)
-    for _ in range(5000):
+    return _coordinate_descent(A, r, cp, cm)     # the active set cycled: the slow, sure way
+
+
+def _coordinate_descent(A, r, cp, cm, sweeps=10_000):
+    """Exact minimisation over one velocity at a time (converges for SPD ``A``)."""
+    v = np.zeros_like(r)
+    for _ in range(sweeps):
         old = v.copy()
         for i in range(len(r)):
             g = r[i] - A[i] @ v + A[i, i] * v[i]
             v[i] = (g - cp[i] if g > cp[i] else g + cm[i] if g < -cm[i] else 0.0) / A[i, i]
-        if np.max(np.abs(v - old)) <= 1e-14 * (1 + np.max(np.abs(v))):
+        if np.max(np.abs(v - old)) <= 1e-15 * (1 + np.max(np.abs(v))):
             break
     return v
 

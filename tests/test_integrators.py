@@ -1,12 +1,14 @@
 """Integrators that tell the truth: order, energy, stiff damping, Coulomb stick-slip."""
 
+import importlib.util
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rne
-from rne.integrate import ADAPTIVE, METHODS, STABILITY, StabilityWarning, damping_rate, stick_slip
+from rne.integrate import ADAPTIVE, METHODS, STABILITY, StabilityWarning, _coordinate_descent, damping_rate, stick_slip
 
 B0 = np.radians([30.0, 30.0, 10.0])
 Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])
@@ -109,6 +111,7 @@ def test_stick_slip_solves_the_step_problem(rng):
         np.testing.assert_allclose(f[v > 0], cp[v > 0], atol=1e-12)
         np.testing.assert_allclose(f[v < 0], -cm[v < 0], atol=1e-12)
         assert np.all((f >= -cm - 1e-12) & (f <= cp + 1e-12))
+        np.testing.assert_allclose(_coordinate_descent(A, r, cp, cm), v, atol=1e-9)  # the fallback agrees
 
 
 def test_puma560_with_friction_is_fast_and_never_gains_energy():
@@ -172,3 +175,28 @@ def test_adaptive_methods_warn_on_coulomb_friction():
 def test_bad_tolerances(kw, error, match):
     with pytest.raises(error, match=match):
         rne.simulate(rne.models.craig3(), B0, np.zeros(3), 0.1, method="RK45", **kw)
+
+
+def test_stick_slip_converges_to_the_event_driven_solution():
+    """Puma 560 with friction, 0.3 s: first-order convergence to an independent event-driven
+    (mode switching + DOP853) solution of the same stick-slip law."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "_stick_slip_reference.py"
+    spec = importlib.util.spec_from_file_location("_stick_slip_reference", path)
+    ref = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ref)
+    puma, qn = rne.models.puma560(), rne.models.puma560.qn
+    q_ref, _, _, _ = ref.reference(puma, qn, np.zeros(6), 0.3, rtol=1e-10, atol=1e-10)
+    err = [np.max(np.abs(rne.update(puma, np.zeros(6), 0.3, qn, np.zeros(6), dt=dt, method="implicit_damping")[0] - q_ref))
+           for dt in (4e-3, 2e-3, 1e-3)]
+    assert err[-1] < np.radians(0.05), np.degrees(err)
+    np.testing.assert_allclose(np.log2(np.divide(err[:-1], err[1:])), 1.0, atol=0.15)
+
+
+def test_batched_implicit_damping_matches_single_runs():
+    puma, qn = rne.models.puma560(), rne.models.puma560.qn
+    q0 = np.stack([qn, qn + 0.3])
+    tr = rne.simulate(puma, q0, np.zeros((2, 6)), 0.05, dt=5e-3, method="implicit_damping")
+    assert tr.q.shape == (11, 2, 6) and tr.work_friction.shape == (11, 2)
+    for k in range(2):
+        single = rne.simulate(puma, q0[k], np.zeros(6), 0.05, dt=5e-3, method="implicit_damping")
+        np.testing.assert_allclose(tr.q[:, k], single.q, rtol=1e-12, atol=1e-14)
