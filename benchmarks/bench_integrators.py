@@ -8,7 +8,7 @@ Scenes (SCENES.md):
 
 For each scene and method the final joint positions are compared with a
 reference (DOP853 at rtol = atol = 1e-13 for the smooth scenes; the
-event-driven stick-slip solution of `_stick_slip_reference` for the Puma), and
+event-driven ``method='stick_slip'`` at 1e-12 for the Puma), and
 the error [deg] is plotted against wall time and against the number of dynamics
 evaluations.  Adaptive methods on Coulomb friction get a wall-time budget: they
 crawl at every stick and reversal, and the run is stopped when the budget is spent.
@@ -22,19 +22,14 @@ Writes ``integrators.md`` and ``wp_<scene>.png`` into ``--out``
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
 import rne  # noqa: E402
-from rne.integrate import ADAPTIVE, METHODS  # noqa: E402
-from _stick_slip_reference import reference as stick_slip_reference  # noqa: E402
+from rne.integrate import ADAPTIVE, EVENT_DRIVEN, METHODS  # noqa: E402
 
 FIXED = tuple(METHODS)
 B0 = np.radians([30.0, 30.0, 10.0])
@@ -57,13 +52,11 @@ def scenes(quick):
 def reference(scene):
     m, q0, T = scene["model"], scene["q0"], scene["T"]
     t0 = time.perf_counter()
-    if np.any(m.coulomb):
-        q, _, nfev, events = stick_slip_reference(m, q0, np.zeros(m.n), T, scene["tau"])
-        how = f"event-driven stick-slip + DOP853 (rtol 1e-12), {events} events"
-    else:
-        tr = rne.simulate(m, q0, np.zeros(m.n), T, torque=scene["tau"], dt=T, method="DOP853", rtol=1e-13, atol=1e-13)
-        q, nfev, how = tr.q[-1], tr.nfev, "DOP853 (rtol = atol = 1e-13)"
-    return q, f"{how}: {nfev} evaluations, {time.perf_counter() - t0:.2f} s"
+    coulomb = bool(np.any(m.coulomb))
+    method, tol = ("stick_slip", 1e-12) if coulomb else ("DOP853", 1e-13)
+    tr = rne.simulate(m, q0, np.zeros(m.n), T, torque=scene["tau"], dt=T, method=method, rtol=tol, atol=tol)
+    how = ("event-driven stick-slip (`method='stick_slip'`, DOP853 between events)" if coulomb else "DOP853") + f", rtol = atol = {tol:g}"
+    return tr.q[-1], f"{how}: {tr.nfev} evaluations, {time.perf_counter() - t0:.2f} s"
 
 
 def run(scene, method, budget, **kw):
@@ -83,7 +76,7 @@ def run(scene, method, budget, **kw):
         warnings.simplefilter("ignore")
         try:
             tr = rne.simulate(m, scene["q0"], np.zeros(m.n), T, torque=torque, method=method,
-                              every=None if method in ADAPTIVE else T, **kw)
+                              every=T if method in METHODS else None, **kw)
         except OutOfBudget:
             return np.nan, time.perf_counter() - t0, None, f"stopped after {budget:g} s at t = {reached[0]:.3g} s of {T:g}"
         except FloatingPointError:
@@ -105,8 +98,8 @@ def work_precision(scene, quick):
     for method in FIXED:
         for dt in dts[method]:
             rows.append((method, f"dt = {dt:g}", *run(scene, method, budget, dt=min(dt, scene["T"]))))
-    for method in ADAPTIVE:
-        for tol in tols[:1] if coulomb else tols:
+    for method in ADAPTIVE + (EVENT_DRIVEN if coulomb else ()):
+        for tol in tols[:1] if coulomb and method in ADAPTIVE else tols:
             rows.append((method, f"rtol = {tol:g}", *run(scene, method, budget, dt=scene["T"], rtol=tol, atol=tol * 1e-3)))
     return rows
 
@@ -144,7 +137,7 @@ def plot(name, rows, path):
         if not pts:
             continue
         err = [max(r[2], 1e-14) for r in pts]
-        style = "o-" if method in FIXED else "s--"
+        style = "o-" if method in FIXED else "s--" if method in ADAPTIVE else "k*-"
         axes[0].loglog([r[3] for r in pts], err, style, label=method)
         axes[1].loglog([r[4] for r in pts], err, style, label=method)
     axes[0].set_xlabel("wall time [s]")

@@ -19,11 +19,16 @@ Fixed-step methods:
   ``-coulomb[:, 1]`` if ``qd' < 0``, and if ``qd' = 0`` any torque between
   them -- the joint *sticks* while the torque needed to hold it stays within
   its Coulomb limits and *slips* otherwise.  The viscous term is stable for any
-  coefficient and the Coulomb term never chatters (`stick_slip` solves the
+  coefficient and the Coulomb term never chatters (`solve_stick_slip` solves the
   step's small complementarity problem exactly).
 
 `simulate` also takes scipy's adaptive methods (``"RK45"``, ``"DOP853"``,
-``"Radau"``, ``"BDF"``, ``"LSODA"``) through `scipy.integrate.solve_ivp`.
+``"Radau"``, ``"BDF"``, ``"LSODA"``) through `scipy.integrate.solve_ivp`, and
+``"stick_slip"``: event-driven Coulomb friction, DOP853 between the instants
+where a slipping joint stops or a stuck joint breaks free (in between, every
+joint is stuck or slips one way, so the motion is smooth); the next mode is the
+acceleration-level stick-slip problem.  Accurate to the tolerance, for one arm
+(no batch).
 
 Every run also integrates, with the same method and steps, the work done on the
 arm by the applied torques and by friction, so that ``E(t) - E(0) = W_tau -
@@ -44,8 +49,8 @@ from ._checks import Batch, check_model, choice, positive
 from .dynamics import bias_torques, energy as _energy, forward_dynamics, friction_torques, mass_matrix
 
 __all__ = [
-    "Tableau", "TABLEAUS", "METHODS", "ADAPTIVE", "STABILITY", "StabilityWarning",
-    "update", "simulate", "Trajectory", "damping_rate", "stick_slip",
+    "Tableau", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
+    "update", "simulate", "Trajectory", "damping_rate", "solve_stick_slip",
 ]
 
 
@@ -90,6 +95,8 @@ METHODS = {
     "implicit_damping": 1,
 }
 ADAPTIVE = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
+#: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
+EVENT_DRIVEN = ("stick_slip",)
 
 #: Stability interval ``[-s, 0]`` on the negative real axis of each explicit
 #: method: a viscous mode ``qdd = -lambda qd`` stays bounded iff ``h lambda <= s``
@@ -171,14 +178,14 @@ def _implicit_step(dyn, t, q, qd, w, h):
     dyn.nfev += 1
     A = M + h * np.diag(model.viscous).astype(M.dtype)
     r = np.einsum("...ij,...j->...i", M, qd) + h * (tau - h_rigid)
-    v, fc = stick_slip(A, r, h * model.coulomb[:, 0], h * model.coulomb[:, 1], np.sign(qd))
+    v, fc = solve_stick_slip(A, r, h * model.coulomb[:, 0], h * model.coulomb[:, 1], np.sign(qd))
     v = v.astype(qd.dtype)
     friction = model.viscous * v + fc / h                       # the torque friction applied [N m]
     power = dyn.power(v, tau, friction)
     return q + h * v, v, w + h * power, ((v - qd) / h, tau)
 
 
-def stick_slip(A, r, cp, cm, sign=None):
+def solve_stick_slip(A, r, cp, cm, sign=None):
     """Velocities of a step with Coulomb friction: ``A v = r - f``, ``f`` set-valued.
 
     ``f_i = cp_i`` if ``v_i > 0``, ``-cm_i`` if ``v_i < 0`` and ``-cm_i <= f_i
@@ -507,12 +514,14 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         A fixed-step method (``'euler'``, ``'semi_implicit_euler'``,
         ``'midpoint'``, ``'rk4'``, ``'implicit_damping'``) or an adaptive one of
         scipy's `solve_ivp` (``'RK45'``, ``'DOP853'``, ``'Radau'``, ``'BDF'``,
-        ``'LSODA'``).  For stiff viscous friction or Coulomb friction use
-        ``'implicit_damping'``.
+        ``'LSODA'``), or ``'stick_slip'`` (event-driven Coulomb friction with
+        DOP853, accurate to ``rtol``; one arm, no batch).  For stiff viscous
+        friction or Coulomb friction use ``'implicit_damping'`` (fast, first
+        order) or ``'stick_slip'`` (accurate).
     every : float, optional
         Recording interval [s], a multiple of ``dt``; default every step.
     rtol, atol : float
-        Tolerances of the adaptive methods.
+        Tolerances of the adaptive and event-driven methods.
 
     Returns
     -------
@@ -533,7 +542,7 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
-    choice("method", method, set(METHODS) | set(ADAPTIVE))
+    choice("method", method, set(METHODS) | set(ADAPTIVE) | set(EVENT_DRIVEN))
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
     dyn = _prepare(model, torque, method, shape, dtype, "torque")
     steps = _steps(duration, dt)
@@ -544,9 +553,11 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         stride = int(round(every / h))
         if stride < 1 or abs(stride * h - every) > 1e-9 * every:
             raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
-    if method in ADAPTIVE:
-        _warn_adaptive_coulomb(model, method)
+    if method in ADAPTIVE or method in EVENT_DRIVEN:
         rtol, atol = positive("rtol", rtol), positive("atol", atol)
+        if method == "stick_slip":
+            return _simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol)
+        _warn_adaptive_coulomb(model, method)
         return _simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol)
     step = _stepper(method)
     _check_stability(model, method, q, h)
@@ -597,4 +608,109 @@ def _simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol):
         qdd=np.array([a for a, _ in starts]),
         tau=np.array([np.broadcast_to(tau, shape + (n,)) for _, tau in starts]),
         model=dyn.model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev,
+    )
+
+
+# ------------------------------------------------------------------ event-driven stick-slip
+class _Modes:
+    """Dynamics of the arm in a stick-slip mode: ``s_i = 0`` stuck, ``+1`` / ``-1`` slipping."""
+
+    def __init__(self, dyn):
+        self.dyn, self.model = dyn, dyn.model
+        self.rigid = self.model.replace(viscous=0.0, coulomb=0.0)
+        self.cp, self.cm = self.model.coulomb[:, 0], self.model.coulomb[:, 1]
+        self.coulomb = (self.cp > 0) | (self.cm > 0)
+
+    def _terms(self, t, q, qd):
+        tau = self.dyn.torque(t, q, qd)
+        self.dyn.nfev += 1
+        rhs = tau - bias_torques(self.rigid, q, qd) - self.model.viscous * qd
+        return mass_matrix(self.model, q), rhs, tau
+
+    def accel(self, t, q, qd, mode):
+        """Accelerations, Coulomb torques and applied torques in ``mode``."""
+        M, rhs, tau = self._terms(t, q, qd)
+        free = mode != 0
+        f = np.where(mode > 0, self.cp, np.where(mode < 0, -self.cm, 0.0))
+        a = np.zeros_like(rhs)
+        a[free] = np.linalg.solve(M[np.ix_(free, free)], rhs[free] - f[free])
+        return a, rhs - M @ a, tau
+
+    def mode(self, t, q, qd, push=None):
+        """The mode at a state: moving joints slip their way, the others by the acceleration-level problem.
+
+        ``push`` (n,) gives the slip direction of joints that just broke free
+        (their friction reached a limit, so the problem is degenerate for them).
+        """
+        M, rhs, _ = self._terms(t, q, qd)
+        way = np.sign(qd) if push is None else np.where(push != 0, push, np.sign(qd))
+        moving = (way != 0) | ~self.coulomb
+        rhs = rhs - np.where(way > 0, self.cp, np.where(way < 0, -self.cm, 0.0))
+        a, _ = solve_stick_slip(M, rhs, np.where(moving, 0, self.cp), np.where(moving, 0, self.cm))
+        return np.where(self.coulomb, np.where(moving, way, np.sign(a)), 1.0)
+
+
+def _simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=100_000):
+    """``method='stick_slip'``: DOP853 between the events of exact Coulomb stick-slip."""
+    from scipy.integrate import solve_ivp
+
+    if shape != ():
+        raise ValueError(f"method 'stick_slip' simulates one arm at a time; q0 has batch shape {shape}")
+    sys, n = _Modes(dyn), dyn.model.n
+    T = steps * h
+    t_eval = np.append(np.arange(0, steps, stride) * h, T)
+    t, y = 0.0, np.concatenate([q, qd, np.zeros(2)]).astype(float)
+    ts, ys, samples, events, push = [], [], [], 0, None
+    while True:
+        mode = sys.mode(t, y[:n], y[n:2 * n], push)
+        stuck = mode == 0
+        y[n:2 * n][stuck] = 0.0
+
+        def rhs(t, y):
+            a, lam, tau = sys.accel(t, y[:n], y[n:2 * n], mode)
+            v = y[n:2 * n]
+            return np.concatenate([v, a, [v @ tau, v @ (dyn.model.viscous * v + lam)]])
+
+        def event(i):
+            if stuck[i]:                   # > 0 while the stuck joint's friction is within its limits
+                def ev(t, y):
+                    lam = sys.accel(t, y[:n], y[n:2 * n], mode)[1]
+                    return min(sys.cp[i] - lam[i], lam[i] + sys.cm[i])
+            else:                          # > 0 while the joint slips its way
+                def ev(t, y):
+                    return mode[i] * y[n + i]
+            ev.terminal, ev.direction = True, -1
+            return ev
+
+        watch = np.flatnonzero(sys.coulomb)
+        te = t_eval[(t_eval >= t) if t == 0 else (t_eval > t)]
+        sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=rtol, atol=atol, t_eval=te,
+                        events=[event(i) for i in watch] or None)
+        if sol.status < 0:
+            raise RuntimeError(f"stick_slip failed at t = {t:g} s: {sol.message}")
+        if len(sol.t):
+            ts.append(sol.t)
+            ys.append(np.asarray(sol.y).T)
+            samples += [(ti, mode) for ti in sol.t]
+        hits = [(tk[0], k) for k, tk in enumerate(sol.t_events or []) if len(tk)]
+        if not hits:
+            break
+        t, k = min(hits)
+        t, y, i = float(t), sol.y_events[k][0].copy(), watch[k]
+        push = np.zeros(n)
+        if stuck[i]:                       # it breaks free towards the limit it reached
+            lam = sys.accel(t, y[:n], y[n:2 * n], mode)[1][i]
+            push[i] = 1.0 if sys.cp[i] - lam < lam + sys.cm[i] else -1.0
+        else:
+            y[n + i] = 0.0                 # the joint reached qd = 0: make it exact
+        events += 1
+        if events > max_events:
+            raise RuntimeError(f"stick_slip: more than {max_events} stick-slip events before t = {t:g} s")
+    nfev = dyn.nfev
+    t_all, y_all = np.concatenate(ts), np.concatenate(ys)
+    rec = [sys.accel(ti, yi[:n], yi[n:2 * n], m) for (ti, m), yi in zip(samples, y_all)]
+    return Trajectory(
+        t=t_all, q=y_all[:, :n], qd=y_all[:, n:2 * n], qdd=np.array([r[0] for r in rec]),
+        tau=np.array([np.broadcast_to(r[2], (n,)) for r in rec]), model=dyn.model, method="stick_slip",
+        work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev,
     )

@@ -14,6 +14,6 @@ def test_quick_benchmark_writes_its_report(tmp_path):
     report = (tmp_path / "integrators.md").read_text()
     for heading in ("craig3 (b)", "MATLAB 6C", "Puma 560 + friction", "Fastest method", "Energy drift"):
         assert heading in report
-    for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau"):
+    for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau", "stick_slip"):
         assert f"| {method} |" in report
     assert len(list(tmp_path.glob("wp_*.png"))) == 3

@@ -1,14 +1,12 @@
 """Integrators that tell the truth: order, energy, stiff damping, Coulomb stick-slip."""
 
-import importlib.util
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import rne
-from rne.integrate import ADAPTIVE, METHODS, STABILITY, StabilityWarning, _coordinate_descent, damping_rate, stick_slip
+from rne.integrate import ADAPTIVE, METHODS, STABILITY, StabilityWarning, _coordinate_descent, damping_rate, solve_stick_slip
 
 B0 = np.radians([30.0, 30.0, 10.0])
 Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])
@@ -106,7 +104,7 @@ def test_stick_slip_solves_the_step_problem(rng):
         A = X @ X.T + 0.1 * np.eye(5)
         r, cp, cm = rng.normal(size=5) * 3, rng.uniform(0, 2, 5), rng.uniform(0, 2, 5)
         cp[0] = cm[0] = 0.0                                       # a joint without Coulomb friction
-        v, f = stick_slip(A, r, cp, cm, np.sign(rng.normal(size=5)))
+        v, f = solve_stick_slip(A, r, cp, cm, np.sign(rng.normal(size=5)))
         np.testing.assert_allclose(A @ v + f, r, atol=1e-12)
         np.testing.assert_allclose(f[v > 0], cp[v > 0], atol=1e-12)
         np.testing.assert_allclose(f[v < 0], -cm[v < 0], atol=1e-12)
@@ -177,19 +175,33 @@ def test_bad_tolerances(kw, error, match):
         rne.simulate(rne.models.craig3(), B0, np.zeros(3), 0.1, method="RK45", **kw)
 
 
-def test_stick_slip_converges_to_the_event_driven_solution():
-    """Puma 560 with friction, 0.3 s: first-order convergence to an independent event-driven
-    (mode switching + DOP853) solution of the same stick-slip law."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "_stick_slip_reference.py"
-    spec = importlib.util.spec_from_file_location("_stick_slip_reference", path)
-    ref = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(ref)
+def test_implicit_damping_converges_to_the_event_driven_solution():
+    """Puma 560 with friction, 0.3 s: first-order convergence of the time-stepping stick-slip
+    to the event-driven one (mode switching + DOP853) of the same friction law."""
     puma, qn = rne.models.puma560(), rne.models.puma560.qn
-    q_ref, _, _, _ = ref.reference(puma, qn, np.zeros(6), 0.3, rtol=1e-10, atol=1e-10)
-    err = [np.max(np.abs(rne.update(puma, np.zeros(6), 0.3, qn, np.zeros(6), dt=dt, method="implicit_damping")[0] - q_ref))
+    ref = rne.simulate(puma, qn, np.zeros(6), 0.3, dt=0.3, method="stick_slip", rtol=1e-10, atol=1e-10)
+    err = [np.max(np.abs(rne.update(puma, np.zeros(6), 0.3, qn, np.zeros(6), dt=dt, method="implicit_damping")[0] - ref.q[-1]))
            for dt in (4e-3, 2e-3, 1e-3)]
     assert err[-1] < np.radians(0.05), np.degrees(err)
     np.testing.assert_allclose(np.log2(np.divide(err[:-1], err[1:])), 1.0, atol=0.15)
+
+
+def test_event_driven_stick_slip():
+    """Holds below the limit, slips above it, comes to rest in the friction cone; the energy balance closes."""
+    arm = coulomb_arm()
+    held = rne.simulate(arm, Q6C, np.zeros(3), 0.5, torque=[0.0, 0.0, 4.9], dt=0.1, method="stick_slip")
+    np.testing.assert_array_equal(held.qd, 0)
+    slip = rne.simulate(arm, Q6C, np.zeros(3), 0.5, torque=[0.0, 0.0, 5.5], dt=0.1, method="stick_slip")
+    assert np.all(slip.qd[1:, 2] > 0)
+    model = rne.models.craig3().replace(coulomb=[15.0, 8.0, 1.0], viscous=2.0)
+    tr = rne.simulate(model, B0, np.zeros(3), 3.0, dt=0.01, method="stick_slip", rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(tr.qd[-1], 0)
+    assert np.all(np.abs(rne.gravity_torques(model, tr.q[-1])) <= model.coulomb.min(axis=1))
+    assert np.all(switches(tr.qd) <= 5 * 3.0)
+    assert np.max(np.abs(tr.energy_error())) < 1e-6 * tr.work_friction[-1]
+    assert np.all(np.diff(tr.total_energy) <= 1e-9)
+    with pytest.raises(ValueError, match="one arm at a time"):
+        rne.simulate(model, np.stack([B0, B0]), np.zeros((2, 3)), 0.1, method="stick_slip")
 
 
 def test_batched_implicit_damping_matches_single_runs():
