@@ -656,33 +656,33 @@ def _simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events
 
     if shape != ():
         raise ValueError(f"method 'stick_slip' simulates one arm at a time; q0 has batch shape {shape}")
-    sys, n = _Modes(dyn), dyn.model.n
+    arm, n = _Modes(dyn), dyn.model.n
     T = steps * h
     t_eval = np.append(np.arange(0, steps, stride) * h, T)
     t, y = 0.0, np.concatenate([q, qd, np.zeros(2)]).astype(float)
-    ts, ys, samples, events, push = [], [], [], 0, None
+    ts, ys, samples, events, push, stalled = [], [], [], 0, None, 0
     while True:
-        mode = sys.mode(t, y[:n], y[n:2 * n], push)
+        mode = arm.mode(t, y[:n], y[n:2 * n], push)
         stuck = mode == 0
         y[n:2 * n][stuck] = 0.0
 
         def rhs(t, y):
-            a, lam, tau = sys.accel(t, y[:n], y[n:2 * n], mode)
+            a, lam, tau = arm.accel(t, y[:n], y[n:2 * n], mode)
             v = y[n:2 * n]
             return np.concatenate([v, a, [v @ tau, v @ (dyn.model.viscous * v + lam)]])
 
         def event(i):
             if stuck[i]:                   # > 0 while the stuck joint's friction is within its limits
                 def ev(t, y):
-                    lam = sys.accel(t, y[:n], y[n:2 * n], mode)[1]
-                    return min(sys.cp[i] - lam[i], lam[i] + sys.cm[i])
+                    lam = arm.accel(t, y[:n], y[n:2 * n], mode)[1]
+                    return min(arm.cp[i] - lam[i], lam[i] + arm.cm[i])
             else:                          # > 0 while the joint slips its way
                 def ev(t, y):
                     return mode[i] * y[n + i]
             ev.terminal, ev.direction = True, -1
             return ev
 
-        watch = np.flatnonzero(sys.coulomb)
+        watch = np.flatnonzero(arm.coulomb)
         te = t_eval[(t_eval >= t) if t == 0 else (t_eval > t)]
         sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=rtol, atol=atol, t_eval=te,
                         events=[event(i) for i in watch] or None)
@@ -695,12 +695,16 @@ def _simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events
         hits = [(tk[0], k) for k, tk in enumerate(sol.t_events or []) if len(tk)]
         if not hits:
             break
-        t, k = min(hits)
-        t, y, i = float(t), sol.y_events[k][0].copy(), watch[k]
+        t_hit, k = min(hits)
+        stalled = stalled + 1 if t_hit == t else 0
+        if stalled > 4 * n:
+            raise RuntimeError(f"stick_slip: the stick-slip modes switch without time advancing at t = {t:g} s; "
+                               "use method='implicit_damping'")
+        t, y, i = float(t_hit), sol.y_events[k][0].copy(), watch[k]
         push = np.zeros(n)
         if stuck[i]:                       # it breaks free towards the limit it reached
-            lam = sys.accel(t, y[:n], y[n:2 * n], mode)[1][i]
-            push[i] = 1.0 if sys.cp[i] - lam < lam + sys.cm[i] else -1.0
+            lam = arm.accel(t, y[:n], y[n:2 * n], mode)[1][i]
+            push[i] = 1.0 if arm.cp[i] - lam < lam + arm.cm[i] else -1.0
         else:
             y[n + i] = 0.0                 # the joint reached qd = 0: make it exact
         events += 1
@@ -708,7 +712,7 @@ def _simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events
             raise RuntimeError(f"stick_slip: more than {max_events} stick-slip events before t = {t:g} s")
     nfev = dyn.nfev
     t_all, y_all = np.concatenate(ts), np.concatenate(ys)
-    rec = [sys.accel(ti, yi[:n], yi[n:2 * n], m) for (ti, m), yi in zip(samples, y_all)]
+    rec = [arm.accel(ti, yi[:n], yi[n:2 * n], m) for (ti, m), yi in zip(samples, y_all)]
     return Trajectory(
         t=t_all, q=y_all[:, :n], qd=y_all[:, n:2 * n], qdd=np.array([r[0] for r in rec]),
         tau=np.array([np.broadcast_to(r[2], (n,)) for r in rec]), model=dyn.model, method="stick_slip",
