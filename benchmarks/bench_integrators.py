@@ -199,6 +199,12 @@ def main(argv=None):
            "|---|---|---|---|---|---|---|"]
     for method, setting, E0, dE, rel, wall, nfev in drift:
         md.append(f"| {method} | {setting} | {E0:.4f} | {dE:+.3e} | {rel:.2e} | {wall:.1f} | {nfev} |")
+    md += ["", "Reading: the first-order methods drift by tens of percent; `semi_implicit_euler` (and "
+           "`implicit_damping`, the same step without friction) is symplectic only for a constant mass matrix, "
+           "so it does not keep the energy of an arm bounded. On Coulomb friction RK45, DOP853 and LSODA "
+           "stall at the first stuck joint (the step shrinks towards zero), and Radau and BDF return wrong "
+           "motions; explicit fixed-step methods chatter around qd = 0 and fall to first order. "
+           "`implicit_damping` is the fast fixed-step choice there and `stick_slip` the accurate one."]
     print("\n".join(["", *md[-len(drift) - 4:]]))
     (out / "integrators.md").write_text("\n".join(md) + "\n")
     print(f"\nwrote {out / 'integrators.md'}")

@@ -6,7 +6,9 @@ Fixed-step methods:
 * ``"euler"`` -- Craig sec. 6.12: ``qd' = qd + qdd h``, ``q' = q + qd h + qdd h^2 / 2``
   (first order);
 * ``"semi_implicit_euler"`` -- ``qd' = qd + qdd h``, ``q' = q + qd' h``
-  (first order, symplectic: bounded energy error for conservative arms);
+  (first order; symplectic only when ``M`` is constant -- for an arm the
+  velocity terms break that and the energy drifts: see
+  benchmarks/results/integrators.md);
 * ``"midpoint"``, ``"rk4"`` -- explicit Runge-Kutta methods given by their
   Butcher tableaus (`TABLEAUS`), orders 2 and 4, run by one generic step;
 * ``"implicit_damping"`` -- semi-implicit Euler with the friction taken at the
