@@ -116,16 +116,21 @@ def pin_rk4(pm, q, v, duration, h):
     """The reference: an RK4 loop in Python around pin.aba, recording every step."""
     d = pm.createData()
     tau = np.zeros(pm.nv)
-    steps = int(round(duration / h))
+    return rk4_loop(lambda q, v: pin.aba(pm, d, q, v, tau).copy(), q, v, duration, h)
+
+
+def rk4_loop(fd, q, v, duration, h, steps=None):
+    """An RK4 loop in Python around ``fd(q, v) -> qdd``, recording every step."""
+    steps = int(round(duration / h)) if steps is None else steps
     Q, V, A = [q], [v], []
     for _ in range(steps):
-        k1 = pin.aba(pm, d, q, v, tau).copy()
+        k1 = fd(q, v)
         v2 = v + 0.5 * h * k1
-        k2 = pin.aba(pm, d, q + 0.5 * h * v, v2, tau).copy()
+        k2 = fd(q + 0.5 * h * v, v2)
         v3 = v + 0.5 * h * k2
-        k3 = pin.aba(pm, d, q + 0.5 * h * v2, v3, tau).copy()
+        k3 = fd(q + 0.5 * h * v2, v3)
         v4 = v + h * k3
-        k4 = pin.aba(pm, d, q + h * v3, v4, tau).copy()
+        k4 = fd(q + h * v3, v4)
         q = q + (h / 6) * (v + 2 * v2 + 2 * v3 + v4)
         v = v + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
         Q.append(q)
@@ -151,18 +156,14 @@ def simulate_table(models, pms, quick):
         t2 = time.perf_counter()
         ours, ref = min(ours, t1 - t0), min(ref, t2 - t1)
     # the generic path: the same loop through forward_dynamics(kernel=False)
-    from rne.integrate import _stepper
-
-    step = _stepper("rk4")
-    f = lambda t, q, qd: (rne.forward_dynamics(m, q, qd, np.zeros(6), kernel=False), None)  # noqa: E731
-    steps = int(round(duration / h))
+    zero = np.zeros(m.n)
+    fd = lambda q, v: rne.forward_dynamics(m, q, v, zero, kernel=False)  # noqa: E731
+    total = int(round(duration / h))
+    steps = 5 if quick else total
     for _ in range(1 if quick else 2):
         t0 = time.perf_counter()
-        q, qd = q0, v0
-        steps = 5 if quick else steps
-        for k in range(steps):
-            q, qd, _ = step(f, k * h, q, qd, h)
-        generic = min(generic, (time.perf_counter() - t0) * int(round(duration / h)) / steps)
+        rk4_loop(fd, q0, v0, duration, h, steps)
+        generic = min(generic, (time.perf_counter() - t0) * total / steps)
     err = float(np.max(np.abs(traj.q[-1] - Q[-1])))
     return {"duration": duration, "dt": h, "ours": ours, "pin": ref, "generic": generic, "err": err}
 

@@ -888,26 +888,28 @@ def run(kind, model, b, gravity, kernel, q, v=None, a=None, u=None):
 
 
 # -------------------------------------------------------- fixed-step simulation
-def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
+def fixed_steps(model, method, q, qd, dyn, varying, steps, h, stride=None):
     """`rne.simulate` / `rne.update` of one float64 state on Python floats.
 
     The same arithmetic as the generic loop of `rne.integrate` (the same
-    tableau, the same order of operations), with the state kept as Python
-    floats between the stages and the ``'fd'`` kernel called directly, so a
-    step costs no NumPy call at all.  A state that is not finite, or a
-    vanishing pivot, is handed to `rne.forward_dynamics`, which raises its
-    error.
+    tableau, the same order of operations, the work integrals carried with the
+    same weights), with the state kept as Python floats between the stages and
+    the ``'fd'`` kernel called directly, so a step costs no NumPy call at all.
+    A vanishing pivot is handed to `rne.forward_dynamics`, which raises its
+    error; a state that is no longer finite raises the integrators'
+    ``FloatingPointError``.
 
     Parameters
     ----------
     model : Model
     method : str
-        A fixed-step method of `rne.integrate.METHODS`.
+        An explicit fixed-step method of `rne.integrate` (not ``'implicit_damping'``).
     q, qd : ndarray, shape (n,)
         Start state (float64).
-    torque : callable
-        ``torque(t, q, qd)`` as built by `rne.integrate`; called once when
-        ``varying`` is False (a constant torque), else at every stage with arrays.
+    dyn : rne.integrate._Dynamics
+        Its ``torque(t, q, qd)`` is called once when ``varying`` is False (a
+        constant torque), else at every stage with arrays; its ``check``
+        raises on a non-finite state.
     steps : int
     h : float
         Step [s].
@@ -916,29 +918,40 @@ def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
 
     Returns
     -------
-    dict with ``t, q, qd, qdd, tau`` arrays (``stride`` given), or the final
-    ``(q, qd)`` as arrays (``stride`` None); None if this path does not apply.
+    dict with ``t, q, qd, qdd, tau, w`` arrays and ``nfev`` (``stride`` given),
+    or the final ``(q, qd)`` as arrays (``stride`` None); None if this path
+    does not apply.
     """
     from . import dynamics
     from .integrate import _ONE_STEP, TABLEAUS
 
     n = model.n
-    if q.shape != (n,) or qd.shape != (n,) or q.dtype != _F64 or qd.dtype != _F64:
+    if (method not in _ONE_STEP and method not in TABLEAUS) or q.shape != (n,) or qd.shape != (n,) \
+            or q.dtype != _F64 or qd.dtype != _F64:
         return None
     fd = get(model, "fd").single
+    torque = dyn.torque
     const = None if varying else np.broadcast_to(np.asarray(torque(0.0, q, qd), float), (n,)).tolist()
+    friction = dyn.friction
+    visc, cpos, cneg = model.viscous.tolist(), model.coulomb[:, 0].tolist(), model.coulomb[:, 1].tolist()
+    powers = []
 
     def f(t, qs, vs):
+        if not math.isfinite(sum(qs) + sum(vs)):
+            dyn.check(t, np.array(qs), np.array(vs))
         tau = const
         if tau is None:
             tau = np.broadcast_to(np.asarray(torque(t, np.array(qs), np.array(vs)), float), (n,)).tolist()
-        if math.isfinite(sum(qs) + sum(vs)):
-            try:
-                return fd(qs, vs, None, tau, None), tau
-            except Singular:
-                pass
-        acc = dynamics.forward_dynamics(model, np.array(qs), np.array(vs), np.array(tau), kernel=False)
-        return acc.tolist(), tau
+        try:
+            acc = fd(qs, vs, None, tau, None)
+        except Singular:
+            acc = dynamics.forward_dynamics(model, np.array(qs), np.array(vs), np.array(tau), kernel=False).tolist()
+        p_f = 0.0
+        if friction:
+            p_f = sum(v * (b * v + (c if v > 0.0 else (-d if v < 0.0 else 0.0)))
+                      for v, b, c, d in zip(vs, visc, cpos, cneg))
+        powers.append((sum(v * u for v, u in zip(vs, tau)), p_f))
+        return acc, tau
 
     key = ("step", method)
     make = _store(model).get(key)
@@ -948,25 +961,37 @@ def fixed_steps(model, method, q, qd, torque, varying, steps, h, stride=None):
         exec(compile(src, f"<rne step {method}>", "exec"), ns)
         make = _store(model)[key] = ns["make"]
     step = make(f, h)
+    weights = [(i, h * bi) for i, bi in enumerate(TABLEAUS[method].b if method in TABLEAUS else (1.0,)) if bi]
 
     qs, vs = q.tolist(), qd.tolist()
     if stride is None:
         for k in range(steps):
             qs, vs, _ = step(k * h, qs, vs)
+            powers.clear()
+        if not math.isfinite(sum(qs) + sum(vs)):
+            dyn.check(steps * h, np.array(qs), np.array(vs))
         return np.array(qs), np.array(vs)
-    rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau")}
+    rec = {key: [] for key in ("t", "q", "qd", "qdd", "tau", "w")}
+    w_tau = w_f = 0.0
+    nfev = 0
     for k in range(steps + 1):
         t = k * h
+        powers.clear()
         if k == steps:
             start = f(t, qs, vs)
         else:
             q_new, v_new, start = step(t, qs, vs)
         if k % stride == 0 or k == steps:
-            for key, value in zip(rec, (t, qs, vs, *start)):
+            for key, value in zip(rec, (t, qs, vs, *start, (w_tau, w_f))):
                 rec[key].append(value)
         if k < steps:
+            nfev += len(powers)
+            w_tau += sum(hb * powers[i][0] for i, hb in weights)
+            w_f += sum(hb * powers[i][1] for i, hb in weights)
             qs, vs = q_new, v_new
-    return {key: np.array(value, dtype=float) for key, value in rec.items()}
+    out = {key: np.array(value, dtype=float) for key, value in rec.items()}
+    out["nfev"] = nfev
+    return out
 
 
 def _step_source(n, theta=None, tab=None):
