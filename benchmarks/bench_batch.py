@@ -123,9 +123,10 @@ def dof_sweep(names, N, repeat):
 def memory_run(N, chunk_repeat=1):
     model = rne.models.load("ur5")
     q, qd, qdd = states(model, N)
-    tracemalloc.start()
-    base = tracemalloc.get_traced_memory()[0]
     t = best_time(lambda: rne.rnea(model, q, qd, qdd), repeat=chunk_repeat + 1)
+    tracemalloc.start()  # a separate, traced call: tracing slows every allocation
+    base = tracemalloc.get_traced_memory()[0]
+    rne.rnea(model, q, qd, qdd)
     peak = tracemalloc.get_traced_memory()[1] - base
     tracemalloc.stop()
     inputs = 3 * q.nbytes
@@ -207,7 +208,8 @@ def main(argv=None):
     t_big, peak, inputs = memory_run(big)
     out += [f"## {big:,} UR5 states in one rnea call", "",
             f"{t_big * 1e6:.3g} us per state; peak memory {peak / 2**20:.0f} MiB "
-            f"(inputs {inputs / 2**20:.0f} MiB, the result {inputs / 3 / 2**20:.0f} MiB), "
+            f"above the inputs ({inputs / 2**20:.0f} MiB): the result ({inputs / 3 / 2**20:.0f} MiB), the inputs "
+            "laid out joint by joint, and the temporaries of one chunk; "
             f"against {per[('ur5', 'rnea')][0] * 1e6:.3g} us per state at N = {N}.", ""]
     out += ["## float32 against float64", "",
             table(["robot", "algorithm", "float64 [us]", "float32 [us]", "speed-up", "median rel. error", "max rel. error"],

@@ -22,11 +22,14 @@ Writes ``integrators.md`` and ``wp_<scene>.png`` into ``--out``
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's rne
 
 import rne  # noqa: E402
 from rne.integrate import ADAPTIVE, EVENT_DRIVEN, METHODS  # noqa: E402

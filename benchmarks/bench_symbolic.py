@@ -9,9 +9,12 @@ simplification (slow).
 """
 
 import sys
+from pathlib import Path
 import time
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's rne
 
 import rne
 from rne import symbolic

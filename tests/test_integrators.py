@@ -28,12 +28,12 @@ def test_convergence_order_by_halving_the_step(method):
 
 
 def test_rk4_keeps_the_energy_of_craig3_b():
-    """The issue asks for 60 s; at ~0.5 ms per dynamics call that is ~2 min, so the
-    test runs 2 s and benchmarks/bench_integrators.py runs (and tabulates) 60 s."""
-    tr = rne.simulate(rne.models.craig3(), B0, np.zeros(3), 2.0, dt=1e-3, method="rk4", every=0.1)
+    """60 s of the passive triple pendulum, RK4 at 1 ms (240000 dynamics calls,
+    about a second on the floats path): the energy stays within 1e-6 relative."""
+    tr = rne.simulate(rne.models.craig3(), B0, np.zeros(3), 60.0, dt=1e-3, method="rk4", every=0.1)
     E = tr.total_energy
     assert np.max(np.abs(E - E[0])) < 1e-6 * abs(E[0])
-    assert tr.nfev == 4 * 2000
+    assert tr.nfev == 4 * 60000
     np.testing.assert_array_equal(tr.work_tau, 0)
     np.testing.assert_array_equal(tr.work_friction, 0)
 
