@@ -153,6 +153,7 @@ def float32_table(N, repeat):
 
 
 def plot(curve, sizes, pts, out_dir):
+    """Log-log plots of the cost per state against batch size and against DOF."""
     try:
         import matplotlib
 
@@ -160,26 +161,23 @@ def plot(curve, sizes, pts, out_dir):
         import matplotlib.pyplot as plt
     except ImportError:
         return []
-    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
-    for k, v in curve.items():
-        ax.loglog(sizes, np.array(v) * 1e6, "o-" if k.startswith("rne") else "s--", label=k)
-    ax.set(xlabel="batch size N [states]", ylabel="time per state [us]", title="UR5: cost per state vs batch size")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    p1 = Path(out_dir) / "batch_size.png"
-    fig.savefig(p1, dpi=110)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
-    n = [p[0] for p in pts]
-    for key, style in (("rnea", "o-"), ("mass_matrix", "o-"), ("pin rnea", "s--"), ("pin crba", "s--")):
-        ax.loglog(n, [p[1][key] * 1e6 for p in pts], style, label=("rne " if not key.startswith("pin") else "") + key)
-    ax.set(xlabel="degrees of freedom n", ylabel="time per state [us]", title="cost per state vs DOF")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend()
-    p2 = Path(out_dir) / "dof.png"
-    fig.savefig(p2, dpi=110)
-    plt.close(fig)
-    return [p1, p2]
+
+    def figure(name, x, series, xlabel, title):
+        fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+        for label, y in series.items():
+            ax.loglog(x, np.array(y) * 1e6, "o-" if label.startswith("rne") else "s--", label=label)
+        ax.set(xlabel=xlabel, ylabel="time per state [us]", title=title)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend()
+        path = Path(out_dir) / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+    by_dof = {("rne " + k if not k.startswith("pin") else k): [p[1][k] for p in pts]
+              for k in ("rnea", "mass_matrix", "pin rnea", "pin crba")}
+    return [figure("batch_size.png", sizes, curve, "batch size N [states]", "UR5: cost per state vs batch size"),
+            figure("dof.png", [p[0] for p in pts], by_dof, "degrees of freedom n", "cost per state vs DOF")]
 
 
 def main(argv=None):
