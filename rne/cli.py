@@ -9,7 +9,7 @@ import numpy as np
 
 from . import exercises, models
 from .exercises import CRAIG3_TESTS, programming_exercise, verdicts
-from .integrate import ADAPTIVE, METHODS, simulate
+from .integrate import ADAPTIVE, EVENT_DRIVEN, METHODS, simulate
 
 __all__ = ["main", "demo"]
 
@@ -122,7 +122,7 @@ def main(argv=None):
     p.add_argument("scene", help=f"one of {', '.join(SCENES)} or a robot of rne.models.available()")
     p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1)")
     p.add_argument("--dt", type=float, default=1e-3, help="integration step [s] (default 0.001)")
-    p.add_argument("--method", default="rk4", choices=sorted(METHODS) + list(ADAPTIVE))
+    p.add_argument("--method", default="rk4", choices=sorted(METHODS) + list(ADAPTIVE) + list(EVENT_DRIVEN))
     p.add_argument("--every", type=float, default=None, help="recording interval [s] (default every step)")
     p.add_argument("--q0", default="", help="initial joint positions, comma-separated [deg, or m for prismatic]; write --q0=-60,90,30 when the first is negative")
     p.add_argument("--qd0", default="", help="initial joint velocities, comma-separated [rad/s or m/s]")

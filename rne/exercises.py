@@ -202,7 +202,8 @@ def _report_6c():
         "MATLAB 6C: planar3, no gravity, tau = (20, 5, 1) N m, theta0 = (-60, 90, 30) deg, thetadot0 = 0, 4 s",
         f"final theta    = {_fmt(np.degrees(traj.q[-1]))} deg",
         f"final thetadot = {_fmt(traj.qd[-1])} rad/s",
-        f"RK4 at dt = 1 ms: largest angle error against a DOP853 reference (rtol 1e-12) {err:.1e} rad",
+        f"RK4 at dt = 1 ms agrees with a DOP853 reference (rtol 1e-12) to {err:.1e} rad "
+        "(the reference's own accuracy)",
     ]
 
 
