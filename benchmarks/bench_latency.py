@@ -295,7 +295,7 @@ def markdown(info, lat, sim, batch, goal_rows, corke=None):
     L = ["# Per-call latency: rne kernels against Pinocchio", ""]
     L += [f"- {line}" for line in info]
     L += ["", "Reproduce: `python benchmarks/bench_latency.py` (add `--quick` for a smoke run).", ""]
-    L += ["## Goals (issue 5)", "", "| goal | rne | reference | ratio | target | met |", "|---|---|---|---|---|---|"]
+    L += ["## Latency goals", "", "| goal | rne | reference | ratio | target | met |", "|---|---|---|---|---|---|"]
     L += ["| " + " | ".join(r) + " |" for r in goal_rows]
     if corke:
         L += ["", f"## Corke's toolbox (roboticstoolbox-python {corke['version']}, its Puma560, run in its own "

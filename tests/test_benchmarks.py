@@ -19,7 +19,7 @@ def test_bench_latency_quick(tmp_path):
     res = subprocess.run([sys.executable, script, "--quick", "--out", str(tmp_path)], env=env,
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
-    assert "## Goals" in res.stdout and "pin.rnea" in res.stdout
+    assert "## Latency goals" in res.stdout and "pin.rnea" in res.stdout
     md = (tmp_path / "latency.md").read_text()
     assert "forward_dynamics" in md and "simulate" in md
     assert (tmp_path / "latency.png").stat().st_size > 1000
