@@ -148,16 +148,9 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
         ``M qdd + C qd + g + F(qd)`` [N m or N], armature included.
     """
     out = _kernels.single("rnea", model, gravity, kernel, q, qd, qdd)
-    if out is not None:
-        return out
-    b = Batch(model, q=q, qd=qd, qdd=qdd)
-    k = model.constants(b.dtype)
-    g = _gravity(model, gravity, b.dtype)
-    out = _kernels.run("rnea", model, b, gravity, kernel, b["q"], b["qd"], b["qdd"])
-    if out is not None:
-        return b.joints(out)
-    return b.joints(chunked(lambda q, qd, qdd: newton_euler(model, k, q, qd, qdd, g) + _passive(k, qd, qdd),
-                            b["q"], b["qd"], b["qdd"]))
+    return out if out is not None else _batched(
+        "rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd),
+        lambda k, g, q, qd, qdd: newton_euler(model, k, q, qd, qdd, g) + _passive(k, qd, qdd))
 
 
 def bias_torques(model, q, qd, gravity=None, kernel=None):
@@ -175,16 +168,9 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
         [N m or N]
     """
     out = _kernels.single("bias", model, gravity, kernel, q, qd)
-    if out is not None:
-        return out
-    b = Batch(model, q=q, qd=qd)
-    k = model.constants(b.dtype)
-    g = _gravity(model, gravity, b.dtype)
-    out = _kernels.run("bias", model, b, gravity, kernel, b["q"], b["qd"])
-    if out is not None:
-        return b.joints(out)
-    return b.joints(chunked(lambda q, qd: newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None),
-                            b["q"], b["qd"]))
+    return out if out is not None else _batched(
+        "bias", model, gravity, kernel, dict(q=q, qd=qd),
+        lambda k, g, q, qd: newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None))
 
 
 def gravity_torques(model, q, gravity=None, kernel=None):
@@ -202,15 +188,8 @@ def gravity_torques(model, q, gravity=None, kernel=None):
         [N m or N]
     """
     out = _kernels.single("gravity", model, gravity, kernel, q)
-    if out is not None:
-        return out
-    b = Batch(model, q=q)
-    k = model.constants(b.dtype)
-    g = _gravity(model, gravity, b.dtype)
-    out = _kernels.run("gravity", model, b, gravity, kernel, b["q"])
-    if out is not None:
-        return b.joints(out)
-    return b.joints(chunked(lambda q: newton_euler(model, k, q, None, None, g), b["q"]))
+    return out if out is not None else _batched(
+        "gravity", model, gravity, kernel, dict(q=q), lambda k, g, q: newton_euler(model, k, q, None, None, g))
 
 
 def friction_torques(model, qd):
@@ -302,14 +281,8 @@ def mass_matrix(model, q, kernel=None):
         on the diagonal.
     """
     out = _kernels.single("mass", model, None, kernel, q)
-    if out is not None:
-        return out
-    b = Batch(model, q=q)
-    out = _kernels.run("mass", model, b, None, kernel, b["q"])
-    if out is not None:
-        return b.matrix(out)
-    k = model.constants(b.dtype)
-    return b.matrix(chunked(lambda q: _mass_matrix(model, k, q), b["q"]))
+    return out if out is not None else _batched(
+        "mass", model, None, kernel, dict(q=q), lambda k, g, q: _mass_matrix(model, k, q))
 
 
 def _mass_matrix(model, k, q):
@@ -388,18 +361,41 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
         out = None                                  # the generic path raises the error
     if out is not None:
         return out
-    b = Batch(model, q=q, qd=qd, tau=tau)
-    k = model.constants(b.dtype)
-    g = _gravity(model, gravity, b.dtype)
-    out = _kernels.run("fd", model, b, gravity, kernel, b["q"], b["qd"], None, b["tau"])
-    if out is not None:
-        return b.joints(out)
 
-    def fd(q, qd, tau):
+    def fd(k, g, q, qd, tau):
         h = newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None)
         return solve_spd(_mass_matrix(model, k, q), tau - h)
 
-    return b.joints(chunked(fd, b["q"], b["qd"], b["tau"]))
+    return _batched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), fd)
+
+
+def _batched(kind, model, gravity, kernel, arrays, generic):
+    """A checked call (after `rne.kernels.single` declined it): the model's
+    kernel on rows where it pays, else the generic path.
+
+    Parameters
+    ----------
+    kind : {'rnea', 'bias', 'gravity', 'mass', 'fd'}
+        The kernel (`rne.kernels`).
+    model, gravity, kernel
+        The caller's arguments.
+    arrays : dict of array_like, shape (..., n)
+        The joint arrays by name, in the kernel's argument order.
+    generic : callable
+        ``generic(constants, g, *rows) -> (n, N)`` (``(n, n, N)`` for ``'mass'``),
+        the reference algorithm on ``(n, N)`` rows; run in bounded chunks.
+
+    Returns
+    -------
+    ndarray, shape (..., n) or (..., n, n)
+    """
+    b = Batch(model, **arrays)
+    k, g = model.constants(b.dtype), _gravity(model, gravity, b.dtype)  # g checks the caller's gravity
+    rows = [b[name] for name in arrays]
+    out = _kernels.run(kind, model, b, gravity, kernel, *_kernels.slots(kind, rows))
+    if out is None:
+        out = chunked(lambda *r: generic(k, g, *r), *rows)
+    return b.matrix(out) if kind == "mass" else b.joints(out)
 
 
 def solve_spd(M, rhs):

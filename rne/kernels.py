@@ -758,12 +758,9 @@ def _runner(kind, model):
         return None
     names = [("q", "v", "a", "u")[slot] for slot in _SLOTS[kind]]
     checks = " and ".join(f"type({x}) is ndarray and {x}.dtype is F64 and {x}.shape == S" for x in names)
-    slots = ["None"] * 4
-    for slot, x in zip(_SLOTS[kind], names):
-        slots[slot] = x
     n = model.n
     src = _RUNNER.format(args=", ".join(names), checks=checks, lists="; ".join(f"{x} = {x}.tolist()" for x in names),
-                         sums=" + ".join(f"sum({x})" for x in names), call=", ".join(slots),
+                         sums=" + ".join(f"sum({x})" for x in names), call=", ".join(map(str, slots(kind, names))),
                          reshape=f".reshape({n}, {n})" if kind == "mass" else "")
     ns = {"ndarray": np.ndarray, "S": (n,), "F64": _F64, "isfinite": math.isfinite, "array": np.array,
           "fn": get(model, kind, _F64, "model").single}
@@ -843,6 +840,14 @@ def _single(kind, model, gravity, kernel, *arrays):
 
 #: Argument slots (q, v, a, u, g) of each kind's inputs.
 _SLOTS = {"rnea": (0, 1, 2), "bias": (0, 1), "gravity": (0,), "mass": (0,), "fd": (0, 1, 3)}
+
+
+def slots(kind, arrays):
+    """The kernel arguments ``(q, v, a, u)`` of ``kind`` from its joint arrays, None elsewhere."""
+    args = [None] * 4
+    for slot, x in zip(_SLOTS[kind], arrays):
+        args[slot] = x
+    return args
 
 
 def _model_g(model):
