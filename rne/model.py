@@ -109,6 +109,11 @@ def _screw_z(d, theta):
     return _pose(_rot_z(theta), (0.0, 0.0, d))
 
 
+def _is_rotation(R):
+    """``R`` is a proper rotation matrix (orthonormal to 1e-9, determinant +1)."""
+    return np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0
+
+
 def _real(name, value):
     if isinstance(value, (bool, np.bool_)) or not np.isscalar(value) or not np.isreal(value):
         raise TypeError(f"{name} must be a real number, got {value!r}")
@@ -272,8 +277,7 @@ class Model:
             if np.any(self.coulomb[i] < 0):
                 raise ValueError(f"link {i + 1}: coulomb magnitudes must be >= 0")
             for key in ("placement", "frame"):
-                R = getattr(self, key)[i, :3, :3]
-                if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+                if not _is_rotation(getattr(self, key)[i, :3, :3]):
                     raise ValueError(f"{key}[{i}] does not hold a rotation matrix")
             if self.check_inertia:
                 _inertia.check(self.inertia[i], name=f"link {i + 1} inertia")
@@ -302,8 +306,7 @@ class Model:
             if isinstance(body, (bool, np.bool_)) or not isinstance(body, (int, np.integer)) or not -1 <= body < n:
                 raise ValueError(f"frames[{key!r}]: body must be an int in -1..{n - 1}, got {body!r}")
             pose = _vector(f"frames[{key!r}] pose", pose, (4, 4))
-            R = pose[:3, :3]
-            if not np.allclose(R @ R.T, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+            if not _is_rotation(pose[:3, :3]):
                 raise ValueError(f"frames[{key!r}] pose does not hold a rotation matrix")
             frames[str(key)] = (int(body), _readonly(pose))
         set_("frames", frames)

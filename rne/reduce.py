@@ -11,12 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .inertia import parallel_axis
+
 __all__ = ["reduced", "combine_inertia"]
-
-
-def _shift(m, d):
-    """``m (|d|^2 E - d d^T)``: inertia of a point mass ``m`` at ``d`` [kg m^2]."""
-    return m * (d @ d * np.eye(3) - np.outer(d, d))
 
 
 def combine_inertia(m1, c1, I1, m2, c2, I2):
@@ -42,7 +39,7 @@ def combine_inertia(m1, c1, I1, m2, c2, I2):
     if m == 0:
         return 0.0, np.zeros(3), I1 + I2
     c = (m1 * c1 + m2 * c2) / m
-    return m, c, I1 + _shift(m1, c1 - c) + I2 + _shift(m2, c2 - c)
+    return m, c, parallel_axis(I1, m1, c1 - c) + parallel_axis(I2, m2, c2 - c)
 
 
 def _joint_index(model, key):

@@ -29,9 +29,9 @@ import warnings
 import numpy as np
 
 from . import inertia as _inertia
-from .model import Model
+from .model import Model, _pose
 
-__all__ = ["from_urdf", "from_pinocchio", "axis_rotation", "check_physical"]
+__all__ = ["from_urdf", "from_pinocchio", "to_pinocchio", "pinocchio_configuration", "axis_rotation", "check_physical"]
 
 _EXTRA = "pip install rne[robots]"
 
@@ -80,12 +80,6 @@ _KINDS = {
                      "JointModelRevoluteUnboundedUnaligned"], (False, True)),
     **dict.fromkeys(["JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"], (True, False)),
 }
-
-
-def _homogeneous(R, p=(0.0, 0.0, 0.0)):
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
-    return T
 
 
 def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", warn=True):
@@ -143,8 +137,8 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
         P = pin_model.jointPlacements[j].homogeneous
         cols["parent"].append(lam - 1)
         cols["prismatic"].append(prismatic)
-        cols["placement"].append(_homogeneous(rot[lam].T) @ P @ _homogeneous(A))
-        cols["frame"].append(_homogeneous(A.T))
+        cols["placement"].append(_pose(rot[lam].T) @ P @ _pose(A))
+        cols["frame"].append(_pose(A.T))
         Y = pin_model.inertias[j]
         cols["mass"].append(Y.mass)
         cols["com"].append(A.T @ Y.lever)
@@ -161,7 +155,7 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
         if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or f.name in link_names or f.name in frames:
             continue
         j = f.parentJoint
-        frames[f.name] = (j - 1, _homogeneous(rot[j].T) @ f.placement.homogeneous)
+        frames[f.name] = (j - 1, _pose(rot[j].T) @ f.placement.homogeneous)
     inertia = np.array(cols.pop("inertia"))
     strict = check_inertia is True
     if check_inertia == "warn":
@@ -317,8 +311,19 @@ def to_pinocchio(model):
     Returns
     -------
     pinocchio.Model
+
+    Raises
+    ------
+    ValueError
+        If the bodies are not numbered depth-first: Pinocchio's algorithms
+        would silently give wrong results for that tree.
     """
     pin = _pin()
+    for i in range(1, model.n):
+        if model.parent[i] != -1 and model.parent[i] not in model.ancestors(i - 1):
+            raise ValueError(
+                f"body {i} (parent {model.parent[i]}) breaks the depth-first numbering Pinocchio needs: "
+                "each body's parent must be on the path from the base to the body before it")
     pm = pin.Model()
     pm.name = model.name or "rne"
     ids = []

@@ -245,3 +245,15 @@ def test_high_speed_against_pinocchio():
         assert rel_err(rne.rnea(model, q, qd, qdd), pin.rnea(pm, d, q, qd, qdd)) < 1e-12
         Mp = pin.crba(pm, d, q)
         assert rel_err(rne.mass_matrix(model, q), np.triu(Mp) + np.triu(Mp, 1).T) < 1e-12
+
+
+def test_to_pinocchio_refuses_a_non_depth_first_tree():
+    pytest.importorskip("pinocchio")
+    from rne.urdf import to_pinocchio
+
+    rng = np.random.default_rng(5)
+    tree = random_tree(rng, 4)
+    tree = tree.replace(parent=np.array([-1, -1, 0, 1]))  # body 2 hangs on body 0 after body 1's branch
+    with pytest.raises(ValueError, match="depth-first"):
+        to_pinocchio(tree)
+    to_pinocchio(tree.replace(parent=np.array([-1, 0, 0, -1])))  # depth-first: accepted
