@@ -24,15 +24,13 @@ def plot_craig3(runs, path):
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
+        from . import plot
     except ImportError:
         return "matplotlib is not installed: no plot written (pip install 'rne[plot]')"
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     for ax, name in zip(axes.flat, "abc"):
-        run = runs[name]
-        for j in range(3):
-            ax.plot(run.t, np.degrees(run.q[:, j]), label=f"theta{j + 1}")
-        ax.set(title=f"test ({name})", xlabel="time [s]", ylabel="joint angle [deg]")
-        ax.legend()
+        plot.joints(runs[name], "q", ax).set_title(f"test ({name})")
     ax = axes[1, 1]
     for name in "bc":
         ax.plot(runs[name].t, runs[name].total_energy, label=f"test ({name})")
