@@ -122,7 +122,7 @@ class _Dynamics:
 
     def __init__(self, model, torque, method):
         self.model, self.torque, self.method = model, torque, method
-        self.friction = bool(np.any(model.viscous) or np.any(model.coulomb))
+        self.friction = model.constants(np.float64).has_friction
         self.nfev = 0
 
     def __call__(self, t, q, qd):

@@ -342,9 +342,8 @@ def link_kinematics(model, q, qd, qdd, link=None, point=None):
     xd = np.einsum("ajN,jN->aN", J, qd)
     xdd = np.einsum("ajN,jN->aN", J, qdd) + np.einsum("ajN,jN->aN", Jd, qd)
     # Jd in the moving tool frame is the derivative of components; the true
-    # accelerations written in that frame add w x (.) back
-    w = xd[3:]
-    wd = xdd[3:] + cross(w, xd[3:])
+    # acceleration written in that frame adds w x v back (w x w = 0 for wd)
+    w, wd = xd[3:], xdd[3:]
     vd = xdd[:3] + cross(w, xd[:3])
     pack = lambda x: x.T.reshape(b.shape + (3,))  # noqa: E731
     return pack(w), pack(wd), pack(xd[:3]), pack(vd)
