@@ -20,7 +20,7 @@ import re
 import numpy as np
 
 from ._checks import Batch, gravity as _gravity
-from .dynamics import _friction, _mass_matrix, newton_euler
+from .dynamics import _mass_matrix, _passive, newton_euler, solve_spd
 from .kinematics import tool_jacobians
 
 __all__ = ["cartesian_dynamics", "parse_axes"]
@@ -105,10 +105,8 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
     # joint-space terms
     M = _mass_matrix(model, k, q)
     G = newton_euler(model, k, q, None, None, _gravity(model, None, b.dtype))
-    V = newton_euler(model, k, q, qd, None, None)
-    if k.has_friction:
-        V = V + _friction(k, qd)
-    Jb, Mb = np.moveaxis(J, -1, 0), np.moveaxis(M, -1, 0)
+    V = newton_euler(model, k, q, qd, None, None) + _passive(k, qd, None)
+    Jb = np.moveaxis(J, -1, 0)
     m = len(rows)
     if damping is None:
         s = np.linalg.svd(Jb, compute_uv=False)
@@ -120,7 +118,8 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
                 f"max_cond = {max_cond:.3g}); Cartesian dynamics are undefined there. Pass damping=... for the "
                 "damped least-squares form, or choose fewer axes"
             )
-    MinvJt = np.linalg.solve(Mb, np.swapaxes(Jb, 1, 2))                       # M^-1 J^T, (N, n, m)
+    # M^-1 J^T, (N, n, m), by Cholesky: a singular M raises solve_spd's clear error
+    MinvJt = np.stack([solve_spd(M, J[a]) for a in range(len(rows))], axis=-1).transpose(1, 0, 2)
     A = Jb @ MinvJt                                                           # J M^-1 J^T
     if damping:
         A = A + damping**2 * np.eye(m, dtype=b.dtype)

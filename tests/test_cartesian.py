@@ -115,3 +115,9 @@ def test_singular_configuration():
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         rne.cartesian_dynamics(rne.models.two_link(), [0.1, 0.5], [0, 0], **kwargs)
+
+
+def test_singular_mass_matrix_is_a_clear_error():
+    massless = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    with pytest.raises(ValueError, match="mass matrix is singular"):
+        rne.cartesian_dynamics(massless, [0.1, 0.5], [0, 0], axes="xy", tool=(0.5, 0, 0))
