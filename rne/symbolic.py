@@ -53,7 +53,7 @@ except ImportError as exc:  # pragma: no cover
 
 from .model import Link
 
-__all__ = ["g", "derive", "Dynamics", "Cartesian", "compare", "Comparison", "abbreviate", "is_zero",
+__all__ = ["g", "derive", "newton_euler_steps", "Steps", "Dynamics", "Cartesian", "compare", "Comparison", "abbreviate", "is_zero",
            "box", "cylinder", "to_function"]
 
 _CONVENTIONS = ("mdh", "dh")
@@ -333,11 +333,12 @@ def _bodies(links, convention, q):
     return bodies
 
 
-def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
+def _newton_euler(bodies, q, qd, qdd, gravity, expand=True, record=None):
     """Rigid-body torques by Craig's recursive Newton-Euler (eqs. 6.45-6.53).
 
     With ``expand=False`` the expressions stay nested (each step refers to the
-    previous ones), which keeps large arms cheap.
+    previous ones), which keeps large arms cheap.  ``record``, a dict with lists
+    ``outward`` and ``inward``, receives the quantities of every step.
     """
     ex = sp.expand if expand else (lambda e: e)
     n = len(bodies)
@@ -358,6 +359,8 @@ def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
         F[i] = (b.mass * vcd).applyfunc(ex)                                       # 6.49
         N[i] = (b.inertia * wd + w.cross(b.inertia * w)).applyfunc(ex)            # 6.50
         w, wd, vd = (x.applyfunc(ex) for x in (w, wd, vd))
+        if record is not None:
+            record["outward"].append(dict(w=w, wd=wd, vd=vd, vcd=vcd.applyfunc(ex), F=F[i], N=N[i]))
     tau = [None] * n
     f, nn = sp.zeros(3, 1), sp.zeros(3, 1)
     for i in range(n - 1, -1, -1):                            # inward iteration
@@ -370,6 +373,8 @@ def _newton_euler(bodies, q, qd, qdd, gravity, expand=True):
             f, nn = F[i], N[i] + bodies[i].com.cross(F[i])
         f, nn = f.applyfunc(ex), nn.applyfunc(ex)
         tau[i] = f[2] if bodies[i].prismatic else nn[2]                           # 6.53
+        if record is not None:
+            record["inward"].insert(0, dict(f=f, n=nn, tau=tau[i]))
     return sp.Matrix(tau)
 
 
@@ -820,3 +825,101 @@ def compare(dyn, candidate):
                                got=abbreviate(sp.trigsimp(eb), dyn.q),
                                difference=abbreviate(sp.factor_terms(sp.trigsimp(ea - eb)), dyn.q)))
     return Comparison(not errors, errors, dyn.book_symbols())
+
+
+# ------------------------------------------------------------ the procedure
+@dataclass
+class Steps:
+    """Craig's recursive Newton-Euler procedure in symbols, step by step (made by `newton_euler_steps`).
+
+    Attributes
+    ----------
+    q, qd, qdd : tuple of Symbol
+        Joint variables, as in `derive`.
+    outward : list of dict
+        Per link ``i = 1..n`` (list index ``i - 1``), the outward iteration in
+        frame {i}: ``w`` (6.45), ``wd`` (6.46), ``vd`` (6.47: the frame origin's
+        acceleration, gravity included as a base acceleration), ``vcd`` (6.48:
+        the centre of mass), ``F`` (6.49) and ``N`` (6.50: about the centre of
+        mass); each a sympy Matrix (3, 1).
+    inward : list of dict
+        Per link ``i = 1..n``, the inward iteration in frame {i}: ``f`` (6.51),
+        ``n`` (6.52), each a Matrix (3, 1), and ``tau`` (6.53).
+    tau : Matrix, shape (n, 1)
+        The joint torques (rigid bodies: no friction, no armature).
+    prismatic : tuple of bool
+    """
+
+    q: tuple
+    qd: tuple
+    qdd: tuple
+    outward: list
+    inward: list
+    tau: sp.Matrix
+    prismatic: tuple
+
+    def book_symbols(self):
+        """``{q1: θ1, qd1: θ̇1, ...}`` (``d_i`` for a sliding joint), as `Dynamics.book_symbols`."""
+        out = {}
+        for i, p in enumerate(self.prismatic):
+            base = f"d{i + 1}" if p else f"θ{i + 1}"
+            out[self.q[i]] = sp.Symbol(base)
+            out[self.qd[i]] = sp.Symbol(base[0] + "\u0307" + base[1:])
+            out[self.qdd[i]] = sp.Symbol(base[0] + "\u0308" + base[1:])
+        return out
+
+    def pretty(self):
+        """The procedure as text, one line per equation, in Craig's notation."""
+        book = self.book_symbols()
+
+        def show(x):
+            x = sp.Matrix(x).applyfunc(lambda e: sp.factor_terms(sp.trigsimp(e)))
+            return str(list(abbreviate(x, self.q).xreplace(book)))
+
+        lines = ["Outward iteration, i = 1..n (Craig 6.45-6.50), in frame {i}:"]
+        names = dict(w="ω", wd="ω̇", vd="v̇", vcd="v̇_C", F="F", N="N")
+        for i, step in enumerate(self.outward, start=1):
+            for key, label in names.items():
+                lines.append(f"  {i}{label}{i} = {show(step[key])}".replace(f"  {i}", f"  ^{i}", 1))
+        lines.append("Inward iteration, i = n..1 (Craig 6.51-6.53), in frame {i}:")
+        for i in range(len(self.inward), 0, -1):
+            step = self.inward[i - 1]
+            lines.append(f"  ^{i}f{i} = {show(step['f'])}")
+            lines.append(f"  ^{i}n{i} = {show(step['n'])}")
+            tau = sp.factor_terms(sp.trigsimp(step["tau"]))
+            lines.append(f"  tau{i} = {abbreviate(tau, self.q).xreplace(book)}")
+        return "\n".join(lines)
+
+
+def newton_euler_steps(links, convention="mdh", gravity=None):
+    """Craig's recursive Newton-Euler procedure (sec. 6.5), every step in symbols.
+
+    The same recursion `derive` uses, with its intermediate quantities kept:
+    what a worked example by hand shows (Craig Example 6.6, exercise 6.15).
+
+    Parameters
+    ----------
+    links : sequence of rne.Link
+        As in `derive`.
+    convention : {'mdh', 'dh'}
+    gravity : sequence of 3, optional
+        Default ``(0, -g, 0)``.
+
+    Returns
+    -------
+    Steps
+    """
+    links = [links] if isinstance(links, Link) else list(links)
+    if not links:
+        raise ValueError("links must hold at least one Link")
+    if convention not in _CONVENTIONS:
+        raise ValueError(f"convention must be 'mdh' or 'dh', got {convention!r}")
+    gravity = _vec((0, -g, 0) if gravity is None else gravity, "gravity")
+    n = len(links)
+    q = sp.symbols(f"q1:{n + 1}", real=True)
+    qd = sp.symbols(f"qd1:{n + 1}", real=True)
+    qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
+    bodies = _bodies(links, convention, q)
+    record = {"outward": [], "inward": []}
+    tau = _newton_euler(bodies, q, qd, qdd, gravity, record=record)
+    return Steps(q, qd, qdd, record["outward"], record["inward"], tau, tuple(b.prismatic for b in bodies))
