@@ -12,7 +12,7 @@ from .dynamics import (
     mass_matrix,
     rnea,
 )
-from .integrate import StabilityWarning, Trajectory, simulate, update
+from .simulation import StabilityWarning, Trajectory, simulate, update
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
 

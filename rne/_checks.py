@@ -12,6 +12,7 @@ import numbers
 import numpy as np
 
 from .model import Model
+from .numbers import Singular
 
 
 def check_model(model):
@@ -89,12 +90,14 @@ class Batch:
         return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:2])
 
 
-def gravity(model, value, dtype):
-    """The gravity vector of a call as a ``(3, 1)`` column (None: the model's)."""
-    g = model.gravity if value is None else _finite("gravity", _numeric("gravity", value)).astype(float)
+def gravity(model, value):
+    """The gravity of a call as a tuple of 3 floats [m/s^2] (None: the model's)."""
+    if value is None:
+        return tuple(model.gravity.tolist())
+    g = _finite("gravity", _numeric("gravity", value)).astype(float)
     if g.shape != (3,):
         raise ValueError(f"gravity must be a 3-vector (x, y, z) [m/s^2], got shape {g.shape}")
-    return np.asarray(g, dtype=dtype)[:, None]
+    return tuple(g.tolist())
 
 
 def positive(name, value):
@@ -111,19 +114,33 @@ def choice(name, value, options):
     return value
 
 
-#: Largest batch the generic algorithms evaluate at once; a larger one runs in
-#: chunks, so temporaries stay bounded (about 1 MiB per joint per array).
-CHUNK = 8192
+#: Batches are evaluated in chunks of at most this many states, so that the
+#: ``(N,)`` temporaries of the row arithmetic stay in cache.
+CHUNK = 2048
 
 
 def chunked(fn, *rows):
     """``fn(*rows)`` evaluated on column chunks of at most `CHUNK` states.
 
     ``rows`` are ``(..., N)`` arrays (or None); the results, ``(..., N)``, are
-    joined along the last axis.
+    joined along the last axis.  A `rne.numbers.Singular` raised for a chunk
+    is raised again with the index of the state in the whole batch.
     """
     N = next(r.shape[-1] for r in rows if r is not None)
     if N <= CHUNK:
         return fn(*rows)
-    parts = [fn(*(None if r is None else r[..., s:s + CHUNK] for r in rows)) for s in range(0, N, CHUNK)]
+    parts = []
+    for s in range(0, N, CHUNK):
+        try:
+            parts.append(fn(*(None if r is None else r[..., s:s + CHUNK] for r in rows)))
+        except Singular as err:
+            raise Singular(s + (err.index or 0)) from None
     return np.concatenate(parts, axis=-1)
+
+
+def stack(values, N, dtype):
+    """Scalars (rows ``(N,)`` or plain numbers) -> an ``(len(values), N)`` array."""
+    out = np.empty((len(values), N), dtype)
+    for i, v in enumerate(values):
+        out[i] = v
+    return out

@@ -19,9 +19,11 @@ import re
 
 import numpy as np
 
-from ._checks import Batch, gravity as _gravity
-from .dynamics import _mass_matrix, _passive, newton_euler, solve_spd
+from ._checks import Batch, chunked, stack
+from .algorithms.ltdl import solve
+from .dynamics import reference, singular_error
 from .kinematics import tool_jacobians
+from .numbers import ROWS, Singular
 
 __all__ = ["cartesian_dynamics", "parse_axes"]
 
@@ -90,7 +92,7 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
         with the condition number and the hint to pass ``damping``.
     """
     b = Batch(model, q=q, qd=qd)
-    k = model.constants(b.dtype)
+    c = model.constants
     q, qd = b["q"], b["qd"]
     n, N = q.shape
     rows = parse_axes(axes, n)
@@ -99,13 +101,13 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
         raise ValueError("link must be a moving link (1..n), not the base frame")
     if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
-    J, Jd = tool_jacobians(model, k, q, qd, link, tool, frame)
+    J, Jd = tool_jacobians(model, q, qd, link, tool, frame)
     J, Jd = J[rows], Jd[rows]
     Jqd = np.einsum("ajN,jN->aN", Jd, qd)
     # joint-space terms
-    M = _mass_matrix(model, k, q)
-    G = newton_euler(model, k, q, None, None, _gravity(model, None, b.dtype))
-    V = newton_euler(model, k, q, qd, None, None) + _passive(k, qd, None)
+    M = reference("mass", c, None, [q], b.dtype).reshape(n, n, N)
+    G = reference("gravity", c, None, [q], b.dtype)
+    V = reference("bias", c, (0.0, 0.0, 0.0), [q, qd], b.dtype)
     Jb = np.moveaxis(J, -1, 0)
     m = len(rows)
     if damping is None:
@@ -118,8 +120,16 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
                 f"max_cond = {max_cond:.3g}); Cartesian dynamics are undefined there. Pass damping=... for the "
                 "damped least-squares form, or choose fewer axes"
             )
-    # M^-1 J^T, (N, n, m), by Cholesky: a singular M raises solve_spd's clear error
-    MinvJt = np.stack([solve_spd(M, J[a]) for a in range(len(rows))], axis=-1).transpose(1, 0, 2)
+    # M^-1 J^T, (N, n, m), by the sparse L^T D L: a singular M raises the clear error
+    eps = float(np.finfo(b.dtype).eps)
+
+    def solve_rows(M, rhs):
+        return stack(solve(c, [list(row) for row in M], list(rhs), ROWS, eps), rhs.shape[-1], b.dtype)
+
+    try:
+        MinvJt = np.stack([chunked(solve_rows, M, J[a]) for a in range(len(rows))], axis=-1).transpose(1, 0, 2)
+    except Singular as err:
+        raise singular_error(model, q[:, err.index or 0], err.index if N > 1 else None) from None
     A = Jb @ MinvJt                                                           # J M^-1 J^T
     if damping:
         A = A + damping**2 * np.eye(m, dtype=b.dtype)

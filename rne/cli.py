@@ -9,7 +9,7 @@ import numpy as np
 
 from . import exercises, models
 from .exercises import CRAIG3_TESTS, programming_exercise, verdicts
-from .integrate import ADAPTIVE, EVENT_DRIVEN, METHODS, simulate
+from .simulation import ADAPTIVE, EVENT_DRIVEN, METHODS, simulate
 
 __all__ = ["main", "demo"]
 

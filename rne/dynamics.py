@@ -1,4 +1,4 @@
-"""Inverse and forward dynamics: recursive Newton-Euler and composite rigid bodies.
+"""Inverse and forward dynamics: the public functions.
 
 The equations of motion are Craig's eq. 6.59 with friction and armature::
 
@@ -6,21 +6,36 @@ The equations of motion are Craig's eq. 6.59 with friction and armature::
 
 ``M`` includes the joint-side armature ``gear_ratio**2 * armature`` on its
 diagonal; ``F(qd) = viscous qd + coulomb sign(qd)`` (asymmetric magnitudes for
-``qd > 0`` and ``qd < 0``).  Gravity enters as a fictitious upward acceleration
-of the base, ``vd_0 = -g``.  Every function is batched: joint arrays have shape
-``(..., n)`` and results keep the leading shape.
+``qd > 0`` and ``qd < 0``).  Every function is batched: joint arrays have
+shape ``(..., n)`` and results keep the leading shape.
+
+Each call is *check, choose, run*: the arguments are checked
+(`rne._checks.Batch`), `rne.codegen.policy` chooses between the model's
+generated kernel and the reference path, and the chosen one runs.  The
+reference path (``kernel=False``) is the algorithm of `rne.algorithms`
+itself on NumPy rows; both agree to rounding.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import kernels as _kernels
-from ._checks import Batch, chunked, gravity as _gravity
-from ._vec import cross, dot
-from .kinematics import frame_velocities, joint_transforms, point_jacobians, world_frames
+from ._checks import Batch, chunked, gravity as _gravity, stack
+from ._vec import Vec
+from .algorithms import KINDS
+from .algorithms.coriolis import coriolis
+from .algorithms.energy import energy as _energy
+from .algorithms.kinematics import joint_transforms, world_frames
+from .algorithms.rnea import friction
+from .codegen import cache, policy
+from .model import Model
+from .numbers import FLOATS, ROWS, Singular
 
 __all__ = [
+    "reference",
+    "on_floats",
+    "on_rows",
+    "singular_error",
     "rnea",
     "bias_torques",
     "gravity_torques",
@@ -32,93 +47,98 @@ __all__ = [
 ]
 
 
-# ---------------------------------------------------------------- Newton-Euler
-def newton_euler(model, k, q, qd, qdd, g):
-    """Craig's iterative Newton-Euler algorithm (eqs. 6.45-6.54), rigid bodies only.
-
-    Extended to prismatic joints (Craig ex. 6.4) and to trees: each body's
-    force is accumulated into its parent.
+def _evaluate(kind, model, gravity, kernel, arrays):
+    """A checked call: the model's kernel where it pays, else the reference path.
 
     Parameters
     ----------
-    model : Model
-    k : model constants for the dtype (``Model.constants``)
-    q : ndarray, shape (n, N)
-    qd, qdd : ndarray, shape (n, N), or None
-        None is zero: ``qd = qdd = None`` is the static (gravity-only) case.
-    g : ndarray, shape (3, 1), or None
-        Gravity [m/s^2]; None is zero.
+    kind : str
+        A key of `rne.algorithms.KINDS`.
+    model, gravity, kernel
+        The caller's arguments.
+    arrays : dict of array_like, shape (..., n)
+        The joint arrays by name, in the kind's argument order.
 
     Returns
     -------
-    tau : ndarray, shape (n, N)
-        Joint torques [N m] or forces [N], without armature and friction.
+    ndarray, shape (..., n) or (..., n, n)
     """
-    n, N = q.shape
-    dt = q.dtype
-    zero = np.zeros((3, 1), dt)
-    static = qd is None and qdd is None
-    if not static:
-        qd = np.zeros_like(q) if qd is None else qd
-        qdd = np.zeros_like(q) if qdd is None else qdd
-    joints = joint_transforms(k, q)
-    w, wd, vd = [None] * n, [None] * n, [None] * n
-    f = [np.zeros((3, N), dt) for _ in range(n)]
-    nm = [np.zeros((3, N), dt) for _ in range(n)]
-    # outward iteration: velocities and accelerations of each body
-    for i, (R, p) in enumerate(joints):
-        lam = model.parent[i]
-        w_l, wd_l, vd_l = (w[lam], wd[lam], vd[lam]) if lam >= 0 else (zero, zero, zero if g is None else -g)
-        if static:  # w = wd = 0
-            vd[i] = R.apply_t(vd_l)
-            w[i] = wd[i] = zero
+    b = Batch(model, **arrays)
+    spec = KINDS[kind]
+    g = _gravity(model, gravity) if spec.gravity else None
+    rows = [b[name] for name in arrays]
+    store = cache.of(model)
+    try:
+        if policy.use_kernel(store, kernel, kind, b.size):
+            mode = "arg" if g is not None and g != store.gravity else "model"
+            args = rows + [g] if mode == "arg" else rows
+            out = store.get(kind, b.dtype, mode).rows(args, b.size, b.dtype)
         else:
-            vd[i] = R.apply_t(cross(wd_l, p) + cross(w_l, cross(w_l, p)) + vd_l)       # 6.47
-            w[i], wd[i] = R.apply_t(w_l), R.apply_t(wd_l)
-            if k.revolute[i]:
-                wd[i][0] += w[i][1] * qd[i]                                           # 6.46
-                wd[i][1] -= w[i][0] * qd[i]
-                wd[i][2] += qdd[i]
-                w[i][2] += qd[i]                                                      # 6.45
-            else:
-                vd[i][0] += 2 * w[i][1] * qd[i]                                       # + 2 w x d' Z
-                vd[i][1] -= 2 * w[i][0] * qd[i]
-                vd[i][2] += qdd[i]                                                    # + d'' Z
-        if k.mass[i] != 0:
-            c = k.com[i][:, None]
-            vcd = vd[i] if static else cross(wd[i], c) + cross(w[i], cross(w[i], c)) + vd[i]  # 6.48
-            F = k.mass[i] * vcd                                                       # 6.49
-            f[i] += F
-            nm[i] += cross(c, F)
-        if not static and k.has_inertia[i]:
-            I = k.inertia[i]
-            nm[i] += I @ wd[i] + cross(w[i], I @ w[i])                                # 6.50
-    # inward iteration: forces and torques exerted on each body by its parent
-    tau = np.empty((n, N), dt)
-    for i in range(n - 1, -1, -1):
-        R, p = joints[i]
-        tau[i] = f[i][2] if model.prismatic[i] else nm[i][2]                           # 6.53
-        lam = model.parent[i]
-        if lam >= 0:
-            fp = R.apply(f[i])
-            f[lam] += fp                                                              # 6.51
-            nm[lam] += R.apply(nm[i]) + cross(p, fp)                                  # 6.52
-    return tau
+            out = reference(kind, model.constants, g, rows, b.dtype)
+    except Singular as err:
+        raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
+    return b.matrix(out.reshape(model.n, model.n, b.size)) if spec.matrix else b.joints(out)
 
 
-def _friction(k, qd):
-    coulomb = np.where(qd > 0, k.coulomb[:, :1], 0) - np.where(qd < 0, k.coulomb[:, 1:], 0)
-    return k.viscous[:, None] * qd + coulomb.astype(qd.dtype)
+def reference(kind, c, g, rows, dtype):
+    """The reference path: the algorithm itself on ``(n, N)`` rows, in bounded chunks.
+
+    Parameters
+    ----------
+    kind : str
+        A key of `rne.algorithms.KINDS`.
+    c : rne.model.Constants
+    g : sequence of 3 floats or None
+        Gravity [m/s^2]; None is the model's.
+    rows : list of ndarray, shape (n, N)
+    dtype : numpy dtype
+
+    Returns
+    -------
+    ndarray, shape (size, N)
+    """
+    spec = KINDS[kind]
+    g = Vec(*(g if g is not None else c.gravity))
+    eps = float(np.finfo(dtype).eps)
+    return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps), r[0].shape[-1], dtype), *rows)
 
 
-def _passive(k, qd, qdd):
-    """Armature and friction torques, ``(n, N)``."""
-    out = 0
-    if qdd is not None and k.has_armature:
-        out = out + k.armature[:, None] * qdd
-    if qd is not None and k.has_friction:
-        out = out + _friction(k, qd)
-    return out
+def on_floats(kind, model, kernel=None):
+    """``fn(*lists) -> list``: one kind of one model for repeated one-state calls on floats.
+
+    The model's kernel on Python floats where the policy takes it, else the
+    algorithm itself on Python floats.  No argument checks (the caller's
+    job); a vanishing pivot raises `rne.numbers.Singular`.
+    """
+    store = cache.of(model)
+    if policy.use_kernel(store, kernel, kind, 1):
+        return store.get(kind).single
+    spec, c = KINDS[kind], model.constants
+    return lambda *x: spec.fn(c, FLOATS, c.gravity, *x)
+
+
+def on_rows(kind, model, size, dtype, kernel=None):
+    """``fn(*rows) -> (size, N)``: one kind for repeated batched calls on ``(n, N)`` rows.
+
+    Chosen once, by the policy, for batches of ``size`` states; no argument
+    checks; a vanishing pivot raises `rne.numbers.Singular`.
+    """
+    store = cache.of(model)
+    if policy.use_kernel(store, kernel, kind, size):
+        kern = store.get(kind, dtype)
+        return lambda *rows: kern.rows([np.asarray(r) for r in rows], len(rows[0][0]), dtype)
+    return lambda *rows: reference(kind, model.constants, None, [np.asarray(r) for r in rows], dtype)
+
+
+def singular_error(model, q, index=None):
+    """The error for a singular mass matrix at joint positions ``q`` (n,), state ``index`` of a batch."""
+    q = np.asarray(q, float)
+    M = reference("mass", model.constants, None, [q[:, None]], np.float64)
+    smallest = np.linalg.eigvalsh(M.reshape(model.n, model.n))[0]
+    where = "" if index is None else f"state {index} of the batch, "
+    return ValueError(
+        f"the mass matrix is singular to working precision at {where}q = {np.round(q, 6).tolist()} "
+        f"(smallest eigenvalue {smallest:.3g}); check for massless links or zero inertia about a joint axis")
 
 
 def rnea(model, q, qd, qdd, gravity=None, kernel=None):
@@ -133,13 +153,11 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     gravity : array_like, shape (3,), optional
         Gravity in the base frame [m/s^2]; None uses ``model.gravity``.
     kernel : bool, optional
-        None (default): run the model's specialized kernel (`rne.kernels`:
-        generated straight-line code, Python floats for one state, NumPy rows
-        for a batch) where it pays (`rne.kernels.use_kernel`: one state and
-        small batches always, large batches unless the model's geometry is
-        fully general, very large models never); False: the generic path
-        (the reference); True: always the kernel.
-        The results agree to rounding.  The same holds for `bias_torques`,
+        None (default): run the model's generated kernel (`rne.codegen`:
+        straight-line code, Python floats for one state, NumPy rows for a
+        batch) where it pays (`rne.codegen.policy`); False: the reference path
+        (the algorithm itself on NumPy rows); True: always the kernel.  The
+        results agree to rounding.  The same holds for `bias_torques`,
         `gravity_torques`, `mass_matrix` and `forward_dynamics`.
 
     Returns
@@ -147,10 +165,11 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     tau : ndarray, shape (..., n)
         ``M qdd + C qd + g + F(qd)`` [N m or N], armature included.
     """
-    out = _kernels.single("rnea", model, gravity, kernel, q, qd, qdd)
-    return out if out is not None else _batched(
-        "rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd),
-        lambda k, g, q, qd, qdd: newton_euler(model, k, q, qd, qdd, g) + _passive(k, qd, qdd))
+    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("rnea")(q, qd, qdd)
+        if out is not None:
+            return out
+    return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
 
 def bias_torques(model, q, qd, gravity=None, kernel=None):
@@ -161,16 +180,19 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
     model : Model
     q, qd : array_like, shape (..., n)
     gravity : array_like, shape (3,), optional
+    kernel : bool, optional
+        See `rnea`.
 
     Returns
     -------
     h : ndarray, shape (..., n)
         [N m or N]
     """
-    out = _kernels.single("bias", model, gravity, kernel, q, qd)
-    return out if out is not None else _batched(
-        "bias", model, gravity, kernel, dict(q=q, qd=qd),
-        lambda k, g, q, qd: newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None))
+    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("bias")(q, qd)
+        if out is not None:
+            return out
+    return _evaluate("bias", model, gravity, kernel, dict(q=q, qd=qd))
 
 
 def gravity_torques(model, q, gravity=None, kernel=None):
@@ -181,88 +203,19 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     model : Model
     q : array_like, shape (..., n)
     gravity : array_like, shape (3,), optional
+    kernel : bool, optional
+        See `rnea`.
 
     Returns
     -------
     g : ndarray, shape (..., n)
         [N m or N]
     """
-    out = _kernels.single("gravity", model, gravity, kernel, q)
-    return out if out is not None else _batched(
-        "gravity", model, gravity, kernel, dict(q=q), lambda k, g, q: newton_euler(model, k, q, None, None, g))
-
-
-def friction_torques(model, qd):
-    """Joint friction ``F(qd) = viscous qd + coulomb sign(qd)``.
-
-    The Coulomb magnitude is ``coulomb[:, 0]`` for ``qd > 0`` and
-    ``coulomb[:, 1]`` for ``qd < 0``; zero at ``qd = 0``.  The torque opposes
-    the motion, so it dissipates energy: ``qd . F(qd) >= 0``.
-
-    Parameters
-    ----------
-    model : Model
-    qd : array_like, shape (..., n)
-        Joint velocities [rad/s or m/s].
-
-    Returns
-    -------
-    F : ndarray, shape (..., n)
-        Friction torques [N m or N], to be *added* to the driving torque.
-    """
-    b = Batch(model, qd=qd)
-    return b.joints(_friction(model.constants(b.dtype), b["qd"]))
-
-
-# ------------------------------------------------------------- composite bodies
-def crba(model, k, q):
-    """Joint-space inertia matrix by the composite rigid body algorithm.
-
-    Featherstone's CRBA written with 3-vectors: composite bodies are folded into
-    their parents as (mass, first moment, rotational inertia about the joint
-    origin); the force of each composite body under a unit acceleration of its
-    joint is carried inward like Newton-Euler's ``f, n``.
-
-    Returns
-    -------
-    M : ndarray, shape (n, n, N)
-        Rigid-body part of the mass matrix (no armature) [kg m^2, kg m, kg].
-    """
-    n, N = q.shape
-    dt = q.dtype
-    joints = joint_transforms(k, q)
-    mc = k.mass.copy()
-    h = [np.repeat(k.mcom[i][:, None], N, axis=1) for i in range(n)]
-    Io = [np.repeat(k.inertia_o[i][:, :, None], N, axis=2) for i in range(n)]
-    for i in range(n - 1, -1, -1):                  # fold composite i into its parent
-        lam = model.parent[i]
-        if lam < 0:
-            continue
-        R, p = joints[i]
-        Rh = R.apply(h[i])
-        pp = np.broadcast_to(p, (3, N))
-        mc[lam] += mc[i]
-        h[lam] += Rh + mc[i] * pp
-        shift = (mc[i] * dot(pp, pp) + 2 * dot(pp, Rh)) * np.eye(3, dtype=dt)[:, :, None]
-        shift -= mc[i] * pp[:, None] * pp[None] + pp[:, None] * Rh[None] + Rh[:, None] * pp[None]
-        Io[lam] += R.congruence(Io[i]) + shift
-    M = np.zeros((n, n, N), dt)                    # zero where neither body supports the other (trees)
-    zero = np.zeros(N, dt)
-    for i in range(n):
-        hi = h[i]
-        if model.prismatic[i]:                      # S = (0, z): n = h x z, f = m z
-            nm, f = np.array([hi[1], -hi[0], zero]), np.array([zero, zero, np.full(N, mc[i], dt)])
-        else:                                       # S = (z, 0): n = I z, f = z x h
-            nm, f = Io[i][:, 2].copy(), np.array([-hi[1], hi[0], zero])
-        M[i, i] = f[2] if model.prismatic[i] else nm[2]
-        j = i
-        while model.parent[j] >= 0:
-            R, p = joints[j]
-            f = R.apply(f)
-            nm = R.apply(nm) + cross(p, f)
-            j = model.parent[j]
-            M[i, j] = M[j, i] = f[2] if model.prismatic[j] else nm[2]
-    return M
+    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("gravity")(q)
+        if out is not None:
+            return out
+    return _evaluate("gravity", model, gravity, kernel, dict(q=q))
 
 
 def mass_matrix(model, q, kernel=None):
@@ -273,6 +226,8 @@ def mass_matrix(model, q, kernel=None):
     model : Model
     q : array_like, shape (..., n)
         Joint positions [rad or m].
+    kernel : bool, optional
+        See `rnea`.
 
     Returns
     -------
@@ -280,15 +235,67 @@ def mass_matrix(model, q, kernel=None):
         Symmetric positive (semi-)definite; armature ``gear_ratio**2 * armature``
         on the diagonal.
     """
-    out = _kernels.single("mass", model, None, kernel, q)
-    return out if out is not None else _batched(
-        "mass", model, None, kernel, dict(q=q), lambda k, g, q: _mass_matrix(model, k, q))
+    if kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("mass")(q)
+        if out is not None:
+            return out
+    return _evaluate("mass", model, None, kernel, dict(q=q))
 
 
-def _mass_matrix(model, k, q):
-    M = crba(model, k, q)
-    M[np.arange(model.n), np.arange(model.n)] += k.armature[:, None]
-    return M
+def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
+    """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA and a sparse ``L^T D L``).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : array_like, shape (..., n)
+    tau : array_like, shape (..., n)
+        Applied joint torques [N m or N].
+    gravity : array_like, shape (3,), optional
+    kernel : bool, optional
+        See `rnea`.
+
+    Returns
+    -------
+    qdd : ndarray, shape (..., n)
+        [rad/s^2 or m/s^2]
+
+    Raises
+    ------
+    ValueError
+        If ``M`` is singular at some state (massless bodies behind a joint, zero
+        inertia about a joint axis); the message gives the joint positions.
+    """
+    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("fd")(q, qd, tau)
+        if out is not None:
+            return out
+    return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
+
+
+def friction_torques(model, qd):
+    """Joint friction ``F(qd) = viscous qd + coulomb sign(qd)``.
+
+    The Coulomb magnitude is ``coulomb[:, 0]`` for ``qd > 0`` and
+    ``coulomb[:, 1]`` for ``qd < 0``; zero at ``qd = 0``.  ``F`` is the torque
+    the joint's actuator spends on friction (it enters ``rnea`` with a plus
+    sign, and acts on the arm as ``-F``), so it dissipates energy:
+    ``qd . F(qd) >= 0``.
+
+    Parameters
+    ----------
+    model : Model
+    qd : array_like, shape (..., n)
+        Joint velocities [rad/s or m/s].
+
+    Returns
+    -------
+    F : ndarray, shape (..., n)
+        Friction torques [N m or N].
+    """
+    b = Batch(model, qd=qd)
+    c = model.constants
+    return b.joints(chunked(lambda v: stack(friction(c, v, ROWS), v.shape[-1], b.dtype), b["qd"]))
 
 
 def coriolis_matrix(model, q, qd):
@@ -299,7 +306,8 @@ def coriolis_matrix(model, q, qd):
         C = sum_k  m_k Jv_k^T dJv_k/dt + Jw_k^T (I_k dJw_k/dt + [w_k]x I_k Jw_k)
 
     so that ``C qd`` is the velocity term of ``rnea`` and ``dM/dt - 2 C`` is
-    skew-symmetric (Craig ex. 6.17).  Cost grows as ``n^3``.
+    skew-symmetric (Craig ex. 6.17).  ``C`` is not unique; this one need not
+    equal Pinocchio's entry by entry.  Cost grows as ``n^3``.
 
     Parameters
     ----------
@@ -312,131 +320,13 @@ def coriolis_matrix(model, q, qd):
         [kg m^2/s and the matching units for prismatic joints]
     """
     b = Batch(model, q=q, qd=qd)
-    k = model.constants(b.dtype)
-    return b.matrix(chunked(lambda q, qd: _coriolis(model, k, q, qd), b["q"], b["qd"]))
+    c, n = model.constants, model.n
 
+    def run(q, qd):
+        C = coriolis(c, world_frames(c, joint_transforms(c, q, ROWS)), qd)
+        return stack([x for row in C for x in row], q.shape[-1], b.dtype)
 
-def _coriolis(model, k, q, qd):
-    n, N = q.shape
-    R, o = world_frames(model, k, q)
-    w, od = frame_velocities(model, k, qd, R, o)
-    C = np.zeros((n, n, N), q.dtype)
-    for i in range(n):
-        c = o[i] + np.einsum("abN,b->aN", R[i], k.com[i])
-        Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, i, c)
-        C += k.mass[i] * np.einsum("aiN,ajN->ijN", Jv, Jvd)
-        if k.has_inertia[i]:
-            Iw = np.einsum("abN,bc,dcN->adN", R[i], k.inertia[i], R[i])  # R I R^T
-            IJ = np.einsum("abN,bjN->ajN", Iw, Jw)
-            A = np.einsum("abN,bjN->ajN", Iw, Jwd) + cross(w[i][:, None], IJ)
-            C += np.einsum("aiN,ajN->ijN", Jw, A)
-    return C
-
-
-def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
-    """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA + Cholesky).
-
-    Parameters
-    ----------
-    model : Model
-    q, qd : array_like, shape (..., n)
-    tau : array_like, shape (..., n)
-        Applied joint torques [N m or N].
-    gravity : array_like, shape (3,), optional
-
-    Returns
-    -------
-    qdd : ndarray, shape (..., n)
-        [rad/s^2 or m/s^2]
-
-    Raises
-    ------
-    ValueError
-        If ``M`` is singular or indefinite at some state (massless bodies behind
-        a joint, zero inertia about a joint axis); the message names the state.
-    """
-    try:
-        out = _kernels.single("fd", model, gravity, kernel, q, qd, tau)
-    except _kernels.Singular:
-        out = None                                  # the generic path raises the error
-    if out is not None:
-        return out
-
-    def fd(k, g, q, qd, tau):
-        h = newton_euler(model, k, q, qd, None, g) + _passive(k, qd, None)
-        return solve_spd(_mass_matrix(model, k, q), tau - h)
-
-    return _batched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), fd)
-
-
-def _batched(kind, model, gravity, kernel, arrays, generic):
-    """A checked call (after `rne.kernels.single` declined it): the model's
-    kernel on rows where it pays, else the generic path.
-
-    Parameters
-    ----------
-    kind : {'rnea', 'bias', 'gravity', 'mass', 'fd'}
-        The kernel (`rne.kernels`).
-    model, gravity, kernel
-        The caller's arguments.
-    arrays : dict of array_like, shape (..., n)
-        The joint arrays by name, in the kernel's argument order.
-    generic : callable
-        ``generic(constants, g, *rows) -> (n, N)`` (``(n, n, N)`` for ``'mass'``),
-        the reference algorithm on ``(n, N)`` rows; run in bounded chunks.
-
-    Returns
-    -------
-    ndarray, shape (..., n) or (..., n, n)
-    """
-    b = Batch(model, **arrays)
-    k, g = model.constants(b.dtype), _gravity(model, gravity, b.dtype)  # g checks the caller's gravity
-    rows = [b[name] for name in arrays]
-    out = _kernels.run(kind, model, b, gravity, kernel, *_kernels.slots(kind, rows))
-    if out is None:
-        out = chunked(lambda *r: generic(k, g, *r), *rows)
-    return b.matrix(out) if kind == "mass" else b.joints(out)
-
-
-def solve_spd(M, rhs):
-    """Solve ``M x = rhs`` for symmetric positive definite ``M`` by Cholesky.
-
-    Parameters
-    ----------
-    M : ndarray, shape (n, n, N)
-    rhs : ndarray, shape (n, N)
-
-    Returns
-    -------
-    x : ndarray, shape (n, N)
-    """
-    n, N = rhs.shape
-    Mb = np.moveaxis(M, -1, 0)
-    try:
-        L = np.linalg.cholesky(Mb)
-    except np.linalg.LinAlgError:
-        bad = next(j for j in range(N) if np.linalg.eigvalsh(Mb[j])[0] <= 0)
-        raise ValueError(
-            f"the mass matrix is singular or indefinite at state {bad} "
-            f"(smallest eigenvalue {np.linalg.eigvalsh(Mb[bad])[0]:.3g}); "
-            "check for massless links or zero inertia about a joint axis"
-        ) from None
-    d = np.diagonal(L, axis1=1, axis2=2) ** 2
-    tol = n * np.finfo(M.dtype).eps * np.max(np.abs(np.diagonal(Mb, axis1=1, axis2=2)), axis=1)
-    if np.any(d <= tol[:, None]):
-        bad = int(np.flatnonzero(np.any(d <= tol[:, None], axis=1))[0])
-        raise ValueError(
-            f"the mass matrix is singular to working precision at state {bad} "
-            "(a Cholesky pivot vanished); check for massless links or zero inertia about a joint axis"
-        )
-    L = np.moveaxis(L, 0, -1)
-    y = np.empty_like(rhs)
-    for i in range(n):                                  # L y = rhs
-        y[i] = (rhs[i] - np.einsum("jN,jN->N", L[i, :i], y[:i])) / L[i, i]
-    x = np.empty_like(rhs)
-    for i in range(n - 1, -1, -1):                      # L^T x = y
-        x[i] = (y[i] - np.einsum("jN,jN->N", L[i + 1:, i], x[i + 1:])) / L[i, i]
-    return x
+    return b.matrix(chunked(run, b["q"], b["qd"]).reshape(n, n, b.size))
 
 
 def energy(model, q, qd):
@@ -455,19 +345,12 @@ def energy(model, q, qd):
         ``-sum_k m_k g . c_k`` [J], zero at the base origin.
     """
     b = Batch(model, q=q, qd=qd)
-    k = model.constants(b.dtype)
-    g = model.gravity.astype(b.dtype)
+    c = model.constants
 
-    def energies(q, qd):
-        M = _mass_matrix(model, k, q)
-        kinetic = 0.5 * np.einsum("iN,ijN,jN->N", qd, M, qd)
-        R, o = world_frames(model, k, q)
-        potential = np.zeros(q.shape[1], q.dtype)
-        for i in range(model.n):
-            if k.mass[i] != 0:
-                c = o[i] + np.einsum("abN,b->aN", R[i], k.com[i])
-                potential -= k.mass[i] * (g @ c)
-        return np.stack([kinetic, potential])
+    def run(q, qd):
+        X = joint_transforms(c, q, ROWS)
+        return stack(_energy(c, X, world_frames(c, X), qd, c.gravity), q.shape[-1], b.dtype)
 
-    kinetic, potential = chunked(energies, b["q"], b["qd"])
+    kinetic, potential = chunked(run, b["q"], b["qd"])
     return kinetic.reshape(b.shape), potential.reshape(b.shape)
+

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import inertia, models
 from .dynamics import gravity_torques, mass_matrix, rnea
-from .integrate import simulate
+from .simulation import simulate
 from .kinematics import fkine, jacobian, jacobian_dot
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""Forward kinematics and Jacobians.
+"""Forward kinematics and Jacobians: the public functions.
 
 `fkine` and `jacobian` take a ``link``: None (the last body), a frame number
 ``0..n`` in Craig's numbering (0 is the base frame {0}, ``i`` the frame of link
@@ -11,131 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import Batch, choice
-from ._vec import JointRotation, cross
+from ._checks import Batch
+from ._vec import IDENTITY, ZERO, Vec, mat_mat, mat_vec
+from .algorithms.kinematics import frame_velocities, joint_transforms, point_jacobian, world_frames
+from .numbers import ROWS
 
-__all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics"]
-
-
-def joint_transforms(k, q):
-    """Per joint, its rotation into the parent and its origin in the parent.
-
-    Parameters
-    ----------
-    k : model constants (``Model.constants``)
-    q : ndarray, shape (n, N)
-
-    Returns
-    -------
-    list of (JointRotation, ndarray of shape (3, 1) or (3, N))
-    """
-    out = []
-    for i in range(q.shape[0]):
-        if k.revolute[i]:
-            rot = JointRotation(k.R[i], (np.cos(q[i]), np.sin(q[i])), k.identity_R[i])
-            p = k.p[i][:, None]
-        else:
-            rot = JointRotation(k.R[i], None, k.identity_R[i])
-            p = k.p[i][:, None] + k.axis[i][:, None] * q[i]
-        out.append((rot, p))
-    return out
+__all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics", "tool_pose", "check_frame", "tool_jacobians"]
 
 
-def world_frames(model, k, q):
-    """Rotations and origins of every joint frame in the base frame.
-
-    Returns
-    -------
-    R : list of ndarray, shape (3, 3, N)
-        ``^0_iR`` for each body.
-    o : list of ndarray, shape (3, N)
-        ``^0P_i`` for each body [m].
-    """
-    N = q.shape[1]
-    R, o = [], []
-    for i, (rot, p) in enumerate(joint_transforms(k, q)):
-        lam = model.parent[i]
-        if lam < 0:
-            Rl, ol = np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N)), np.zeros((3, 1), q.dtype)
-        else:
-            Rl, ol = R[lam], o[lam]
-        A = np.einsum("abN,bc->acN", Rl, k.R[i])
-        if rot.cs is not None:
-            c, s = rot.cs
-            A = np.stack([c * A[:, 0] + s * A[:, 1], c * A[:, 1] - s * A[:, 0], A[:, 2]], axis=1)
-        R.append(A)
-        o.append(ol + np.einsum("abN,bN->aN", Rl, np.broadcast_to(p, (3, N))))
-    return R, o
-
-
-def frame_velocities(model, k, qd, R, o):
-    """Angular velocity and origin velocity of every joint frame, base coordinates.
-
-    Parameters
-    ----------
-    qd : ndarray, shape (n, N)
-    R, o : the joint frames of `world_frames`
-
-    Returns
-    -------
-    w, od : list of ndarray, shape (3, N)
-        ``^0w_i`` [rad/s] and ``d/dt ^0P_i`` [m/s].
-    """
-    n, N = qd.shape
-    w, od = [], []
-    for i in range(n):
-        lam = model.parent[i]
-        if lam < 0:
-            wl, odl, ol = (np.zeros((3, 1), qd.dtype),) * 3
-        else:
-            wl, odl, ol = w[lam], od[lam], o[lam]
-        z = R[i][:, 2]
-        w.append(wl + z * qd[i] if k.revolute[i] else wl + np.zeros((3, N), qd.dtype))
-        od.append(odl + cross(wl, o[i] - ol) + (0 if k.revolute[i] else z * qd[i]))
-    return w, od
-
-
-def point_jacobians(model, R, o, w, od, body, p):
-    """Jacobians of a point fixed to ``body`` and their time derivatives.
-
-    Parameters
-    ----------
-    R, o : the joint frames of `world_frames`
-    w, od : the frame velocities of `frame_velocities`, or None (then the
-        derivatives are not computed and come back as None)
-    body : int
-    p : ndarray, shape (3, N)
-        The point in base coordinates [m].
-
-    Returns
-    -------
-    Jv, Jw, Jvd, Jwd : ndarray, shape (3, n, N)
-        ``v_p = Jv qd``, ``w = Jw qd`` (base coordinates) and ``dJ/dt``; the
-        columns of joints that do not move ``body`` are zero.
-    """
-    n, N = len(R), p.shape[1]
-    rates = w is not None
-    Jv, Jw = np.zeros((3, n, N), p.dtype), np.zeros((3, n, N), p.dtype)
-    Jvd, Jwd = (np.zeros((3, n, N), p.dtype), np.zeros((3, n, N), p.dtype)) if rates else (None, None)
-    if rates:
-        pd = od[body] + cross(w[body], p - o[body])
-    for a in model.ancestors(body):
-        z = R[a][:, 2]
-        if model.prismatic[a]:
-            Jv[:, a] = z
-        else:
-            Jv[:, a], Jw[:, a] = cross(z, p - o[a]), z
-        if rates:
-            wz = cross(w[a], z)                     # dz/dt: z is fixed in body a
-            if model.prismatic[a]:
-                Jvd[:, a] = wz
-            else:
-                Jvd[:, a] = cross(wz, p - o[a]) + cross(z, pd - od[a])
-                Jwd[:, a] = wz
-    return Jv, Jw, Jvd, Jwd
-
-
-def tool_pose(tool, dtype):
+def tool_pose(tool, dtype=float):
     """A tool given as None, a point ``(3,)`` or a pose ``(4, 4)`` -> ``(4, 4)``."""
     if tool is None:
         return np.eye(4, dtype=dtype)
@@ -152,22 +36,6 @@ def tool_pose(tool, dtype):
     return T
 
 
-def _link_pose(model, k, q, link, tool=None):
-    """A named frame (see `Model.link_frame`) times ``tool``: its body, rotation
-    ``(3, 3, N)``, origin ``(3, N)``, then the joint frames of `world_frames`."""
-    i, F = model.link_frame(link)
-    R, o = world_frames(model, k, q)
-    T = F.astype(q.dtype) @ tool_pose(tool, q.dtype)
-    if i < 0:
-        N = q.shape[1]
-        Rb = np.broadcast_to(np.eye(3, dtype=q.dtype)[:, :, None], (3, 3, N))
-    else:
-        Rb, o_i = R[i], o[i]
-    Rl = np.einsum("abN,bc->acN", Rb, T[:3, :3])
-    ol = np.einsum("abN,b->aN", Rb, T[:3, 3]) + (o_i if i >= 0 else 0)
-    return i, Rl, ol, R, o
-
-
 def check_frame(model, frame):
     """Validate a ``frame`` argument: 'base', 'tool', a frame number or a link name."""
     if frame in ("base", "tool"):
@@ -180,27 +48,63 @@ def check_frame(model, frame):
     return frame
 
 
-def _frame_rotation(model, frame, Rl, R, w_tool=None, w=None):
-    """Rotation (and angular velocity) of the frame results are written in."""
+def _pose(T):
+    """A 4x4 pose as ``(R, p)`` of plain floats."""
+    T = np.asarray(T, float)
+    return tuple(map(tuple, T[:3, :3].tolist())), Vec(*T[:3, 3].tolist())
+
+
+def _attached(frames, body, pose):
+    """Rotation and origin, base axes, of a frame given by its pose in joint frame {body}."""
+    R, p = pose
+    if body < 0:
+        return R, p
+    Rb, ob = frames[body]
+    return mat_mat(Rb, R), ob + mat_vec(Rb, p)
+
+
+def _array(x, N, dtype):
+    """Nested scalars (rows or plain numbers) -> an array ``x.shape + (N,)``."""
+    if isinstance(x, (tuple, list)):
+        return np.stack([_array(e, N, dtype) for e in x])
+    out = np.empty(N, dtype)
+    out[:] = x
+    return out
+
+
+def _link_pose(model, q, link, tool):
+    """The body, rotation and origin (base axes) of a link frame times a tool, and the joint frames."""
+    c = model.constants
+    body, F = model.link_frame(link)
+    frames = world_frames(c, joint_transforms(c, q, ROWS))
+    R, p = _attached(frames, body, _pose(np.asarray(F, float) @ tool_pose(tool)))
+    return body, R, p, frames
+
+
+def _frame_rotation(model, frame, R_tool, frames):
+    """Rotation (base axes) of the frame results are written in, and the body it moves with."""
     if frame == "base":
-        return None, None
+        return None, -1
     if frame == "tool":
-        return Rl, w_tool
-    i, F = model.link_frame(frame)
-    if i < 0:
-        if np.array_equal(F[:3, :3], np.eye(3)):
-            return None, None
-        N = R[0].shape[-1]
-        return np.broadcast_to(F[:3, :3, None].astype(R[0].dtype), (3, 3, N)), np.zeros((3, N), R[0].dtype)
-    Ri = np.einsum("abN,bc->acN", R[i], F[:3, :3].astype(R[i].dtype))
-    return Ri, (w[i] if w is not None else None)
+        return R_tool, None
+    body, F = model.link_frame(frame)
+    R = _attached(frames, body, _pose(F))[0]
+    return (None if body < 0 and R == IDENTITY else R), body
 
 
-def tool_jacobians(model, k, q, qd, link, tool, frame):
+def tool_jacobians(model, q, qd, link, tool, frame):
     """Jacobian of a tool on ``link`` and its time derivative, written in ``frame``.
 
     In a moving frame {f} the derivative is that of the components,
     ``d/dt (fR^T J) = fR^T (dJ/dt - [w_f] J)`` (Craig's convention in 6.101).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd : ndarray, shape (n, N)
+        Rows; ``qd`` None skips the derivative.
+    link, tool, frame
+        As in `jacobian`.
 
     Returns
     -------
@@ -208,24 +112,37 @@ def tool_jacobians(model, k, q, qd, link, tool, frame):
         Rows ``(v, w)``; ``Jd`` is None when ``qd`` is None.
     """
     check_frame(model, frame)
-    N = q.shape[1]
-    J = np.zeros((6, model.n, N), q.dtype)
+    c, (n, N), dtype = model.constants, q.shape, q.dtype
+    body, Rl, ol, frames = _link_pose(model, q, link, tool)
+    J = np.zeros((6, n, N), dtype)
     Jd = None if qd is None else np.zeros_like(J)
-    body, Rl, ol, R, o = _link_pose(model, k, q, link, tool)
     if body < 0:
         return J, Jd
-    w, od = frame_velocities(model, k, qd, R, o) if qd is not None else (None, None)
-    Jv, Jw, Jvd, Jwd = point_jacobians(model, R, o, w, od, body, ol)
-    J = np.concatenate([Jv, Jw])
-    Rf, wf = _frame_rotation(model, frame, Rl, R, None if w is None else w[body], w)
+    rates = None
     if qd is not None:
-        Jd = np.concatenate([Jvd, Jwd])
+        w, od = frame_velocities(c, frames, qd)
+        rates = (w, od, od[body] + w[body].cross(ol - frames[body][1]))
+    cols, dcols = point_jacobian(c, frames, body, ol, rates)
+    Rf, fbody = _frame_rotation(model, frame, Rl, frames)
+    wf = None
+    if qd is not None and Rf is not None:
+        wf = w[body] if fbody is None else (ZERO if fbody < 0 else w[fbody])
+    for j, col in enumerate(cols):
+        if col is None:
+            continue
+        v, om = col
+        if qd is not None:
+            dv, dom = dcols[j]
+            if wf is not None:
+                dv, dom = dv - wf.cross(v), dom - wf.cross(om)
         if Rf is not None:
-            Jd = Jd - np.concatenate([cross(wf[:, None], Jv), cross(wf[:, None], Jw)])
-    if Rf is not None:
-        rot = lambda X: np.concatenate([np.einsum("baN,bjN->ajN", Rf, X[:3]), np.einsum("baN,bjN->ajN", Rf, X[3:])])  # noqa: E731
-        J = rot(J)
-        Jd = None if Jd is None else rot(Jd)
+            rot = lambda x: Vec(*(Vec(Rf[0][k], Rf[1][k], Rf[2][k]).dot(x) for k in range(3)))  # noqa: E731  R^T x
+            v, om = rot(v), rot(om)
+            if qd is not None:
+                dv, dom = rot(dv), rot(dom)
+        J[:, j] = _array((*v, *om), N, dtype)
+        if qd is not None:
+            Jd[:, j] = _array((*dv, *dom), N, dtype)
     return J, Jd
 
 
@@ -248,10 +165,9 @@ def fkine(model, q, link=None, tool=None):
         Homogeneous transform ``^0_iT`` (times the tool pose).
     """
     b = Batch(model, q=q)
-    k = model.constants(b.dtype)
-    _, Rl, ol, _, _ = _link_pose(model, k, b["q"], link, tool)
+    _, R, p, _ = _link_pose(model, b["q"], link, tool)
     T = np.zeros((4, 4, b.size), b.dtype)
-    T[:3, :3], T[:3, 3], T[3, 3] = Rl, ol, 1
+    T[:3, :3], T[:3, 3], T[3, 3] = _array(R, b.size, b.dtype), _array(p, b.size, b.dtype), 1
     return b.matrix(T)
 
 
@@ -266,8 +182,9 @@ def jacobian(model, q, link=None, frame="base", tool=None):
     link : None, int or str
         Which frame (see the module docstring); default the last link.
     frame : 'base', 'tool', int or str
-        Write the rows in the base frame, in the link (tool) frame itself, or in
-        any link frame (a frame number ``0..n`` or a link name).
+        The axes the rows are written in: the base frame, the tool's own axes
+        (the link frame, or the axes of the ``tool`` pose when one is given),
+        or any link frame (a frame number ``0..n`` or a link name).
     tool : array_like, shape (3,) or (4, 4), optional
         A point [m] or pose in the link frame; default the link frame's origin.
 
@@ -279,7 +196,7 @@ def jacobian(model, q, link=None, frame="base", tool=None):
         that do not move the link are zero.
     """
     b = Batch(model, q=q)
-    return b.matrix(tool_jacobians(model, model.constants(b.dtype), b["q"], None, link, tool, frame)[0])
+    return b.matrix(tool_jacobians(model, b["q"], None, link, tool, frame)[0])
 
 
 def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
@@ -301,7 +218,7 @@ def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
     Jdot : ndarray, shape (..., 6, n)
     """
     b = Batch(model, q=q, qd=qd)
-    return b.matrix(tool_jacobians(model, model.constants(b.dtype), b["q"], b["qd"], link, tool, frame)[1])
+    return b.matrix(tool_jacobians(model, b["q"], b["qd"], link, tool, frame)[1])
 
 
 def link_kinematics(model, q, qd, qdd, link=None, point=None):
@@ -331,19 +248,18 @@ def link_kinematics(model, q, qd, qdd, link=None, point=None):
     i, F = model.link_frame(link)
     if i < 0:
         raise ValueError("link must be a moving link (1..n), not the base frame")
-    k = model.constants(b.dtype)
     if isinstance(point, str):
         if point != "com":
             raise ValueError(f"point must be 'com', None or a 3-vector, got {point!r}")
         # the centre of mass is stored in the joint frame; move it to the frame
         point = F[:3, :3].T @ (model.com[i] - F[:3, 3])
-    J, Jd = tool_jacobians(model, k, b["q"], b["qd"], link, point, "tool")
+    J, Jd = tool_jacobians(model, b["q"], b["qd"], link, point, "tool")
     qd, qdd = b["qd"], b["qdd"]
     xd = np.einsum("ajN,jN->aN", J, qd)
     xdd = np.einsum("ajN,jN->aN", J, qdd) + np.einsum("ajN,jN->aN", Jd, qd)
     # Jd in the moving tool frame is the derivative of components; the true
     # acceleration written in that frame adds w x v back (w x w = 0 for wd)
     w, wd = xd[3:], xdd[3:]
-    vd = xdd[:3] + cross(w, xd[:3])
+    vd = xdd[:3] + np.cross(w, xd[:3], axis=0)
     pack = lambda x: x.T.reshape(b.shape + (3,))  # noqa: E731
     return pack(w), pack(wd), pack(xd[:3]), pack(vd)

@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, Sequence
 
 import numpy as np
 
 from . import inertia as _inertia
+from ._vec import IDENTITY, ZERO, Vec, add, compose, is_plain, mul, rot_x, rot_z, sub
+from .numbers import FLOATS
 
-__all__ = ["Link", "Model"]
+__all__ = ["Link", "Model", "Constants", "dh_frames"]
 
 
 @dataclass
@@ -83,30 +86,43 @@ class Link:
     name: str | None = None
 
 
-def _rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def _pose(R=np.eye(3), p=(0.0, 0.0, 0.0)):
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, p
     return T
 
 
-def _screw_x(a, alpha):
-    """``Tx(a) Rx(alpha)``: the x-screw of a DH row (the two factors commute)."""
-    return _pose(_rot_x(alpha), (a, 0.0, 0.0))
+def dh_frames(rows, modified, num):
+    """Joint frames of a chain of DH rows, over any number type.
 
+    Parameters
+    ----------
+    rows : sequence of (a, alpha, d, theta)
+        The DH parameters of each row (floats, or sympy expressions).
+    modified : bool
+        Craig's modified DH (row ``i = (alpha_{i-1}, a_{i-1}, d_i, theta_i)``:
+        the x-screw of the row then its z-screw lead into joint frame {i},
+        which is the link frame) or standard DH (row ``i = (d_i, theta_i, a_i,
+        alpha_i)``: the z-screw leads into the joint frame, the x-screw on to
+        the link frame {i}; joint ``i`` moves about ``z_{i-1}``).
+    num : rne.numbers.Numbers
+        Supplies cos and sin.
 
-def _screw_z(d, theta):
-    """``Rz(theta) Tz(d)``: the z-screw of a DH row (the two factors commute)."""
-    return _pose(_rot_z(theta), (0.0, 0.0, d))
+    Returns
+    -------
+    list of ((R, p), (R, p))
+        Per row, the placement of joint frame {i} in the previous joint frame at
+        zero joint variable, and the pose of the link frame in joint frame {i};
+        rotations as row tuples, origins as `rne._vec.Vec`.
+    """
+    out, before = [], (IDENTITY, ZERO)  # the previous link frame in the previous joint frame
+    for a, alpha, d, theta in rows:
+        x = (rot_x(alpha, num), Vec(a, 0.0, 0.0))       # Tx(a) Rx(alpha): the two factors commute
+        z = (rot_z(theta, num), Vec(0.0, 0.0, d))       # Rz(theta) Tz(d)
+        to_joint, to_link = (compose(x, z), (IDENTITY, ZERO)) if modified else (z, x)
+        out.append((compose(before, to_joint), to_link))
+        before = to_link
+    return out
 
 
 def _is_rotation(R):
@@ -205,7 +221,7 @@ class Model:
     frames: Any = None
     name: str | None = None
     check_inertia: bool = field(default=True, repr=False)
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _constants: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -352,47 +368,40 @@ class Model:
         links = list(links)
         if not links:
             raise ValueError("links must hold at least one Link (got an empty list)")
-        placement, frame, com, inertia, cols = [], [], [], [], {k: [] for k in (
-            "prismatic", "mass", "armature", "gear_ratio", "viscous", "coulomb", "qlim")}
-        before = np.eye(4)  # the previous link frame in the previous joint frame
+        rows, cols = [], {k: [] for k in (
+            "prismatic", "mass", "com", "inertia", "armature", "gear_ratio", "viscous", "coulomb", "qlim")}
         for i, link in enumerate(links, start=1):
             if not isinstance(link, Link):
                 raise TypeError(f"links[{i - 1}] must be an rne.Link, got {type(link).__name__}")
             kind = str(link.joint).upper()
             if kind not in _JOINTS:
                 raise ValueError(f"link {i}: joint must be 'R' (revolute) or 'P' (prismatic), got {link.joint!r}")
-            a, alpha, d, theta = (_real(f"link {i}: {k}", getattr(link, k)) for k in ("a", "alpha", "d", "theta"))
-            x, z = _screw_x(a, alpha), _screw_z(d, theta)
-            # modified DH: x-screw then z-screw into the joint frame; standard DH:
-            # z-screw into the joint frame, x-screw out to the link frame.
-            to_joint, to_link = (x @ z, np.eye(4)) if modified else (z, x)
-            placement.append(before @ to_joint)
-            frame.append(to_link)
-            before = to_link
-            mass = _real(f"link {i}: mass", link.mass)
-            c = _vector(f"link {i}: com", link.com, (3,))
-            I = np.zeros((3, 3)) if link.inertia is None else _vector(f"link {i}: inertia", link.inertia, (3, 3))
-            R, p = to_link[:3, :3], to_link[:3, 3]
-            com.append(R @ c + p)
-            inertia.append(R @ I @ R.T)
+            rows.append(tuple(_real(f"link {i}: {k}", getattr(link, k)) for k in ("a", "alpha", "d", "theta")))
+            cols["mass"].append(_real(f"link {i}: mass", link.mass))
+            cols["com"].append(_vector(f"link {i}: com", link.com, (3,)))
+            cols["inertia"].append(np.zeros((3, 3)) if link.inertia is None
+                                   else _vector(f"link {i}: inertia", link.inertia, (3, 3)))
             coulomb = np.asarray(link.coulomb, dtype=float)
-            coulomb = np.broadcast_to(coulomb, (2,)) if coulomb.shape in ((), (1,), (2,)) else None
-            if coulomb is None:
+            if coulomb.shape not in ((), (1,), (2,)):
                 raise ValueError(f"link {i}: coulomb must be a number or a pair (qd > 0, qd < 0)")
-            qlim = (-np.inf, np.inf) if link.qlim is None else _vector(f"link {i}: qlim", link.qlim, (2,))
+            cols["coulomb"].append(np.abs(np.broadcast_to(coulomb, (2,))))
+            cols["qlim"].append((-np.inf, np.inf) if link.qlim is None else _vector(f"link {i}: qlim", link.qlim, (2,)))
             cols["prismatic"].append(_JOINTS[kind])
-            cols["mass"].append(mass)
-            cols["coulomb"].append(np.abs(coulomb))
-            cols["qlim"].append(qlim)
             for k in ("armature", "gear_ratio", "viscous"):
                 cols[k].append(_real(f"link {i}: {k}", getattr(link, k)))
+        placement, frame = [], []
+        for i, ((R0, p0), (Rf, pf)) in enumerate(dh_frames(rows, modified, FLOATS)):
+            placement.append(_pose(R0, p0))
+            frame.append(_pose(Rf, pf))
+            # the link's data are given in its link frame: move them to the joint frame
+            Rf = np.array(Rf)
+            cols["com"][i] = Rf @ cols["com"][i] + np.array(pf)
+            cols["inertia"][i] = Rf @ cols["inertia"][i] @ Rf.T
         n = len(links)
         return cls(
             parent=np.arange(n) - 1,
             placement=np.array(placement),
             frame=np.array(frame),
-            com=np.array(com),
-            inertia=np.array(inertia),
             gravity=gravity,
             link_names=[link.name or f"link{i}" for i, link in enumerate(links, start=1)],
             name=name,
@@ -529,43 +538,149 @@ class Model:
             i = self.parent[i]
         return tuple(reversed(chain))
 
-    def constants(self, dtype):
-        """The model's arrays cast to ``dtype`` (cached; used by the algorithms)."""
-        dtype = np.dtype(dtype)
-        consts = self._cache.get(dtype)
-        if consts is None:
-            consts = _Constants(self, dtype)
-            self._cache[dtype] = consts
-        return consts
+    @property
+    def constants(self) -> "Constants":
+        """The numbers the algorithms read (`Constants`), derived once and kept."""
+        c = self._constants
+        if c is None:
+            c = Constants.of(self)
+            object.__setattr__(self, "_constants", c)
+        return c
+
+    def __getstate__(self):                      # derived data does not travel
+        state = dict(self.__dict__)
+        state["_constants"] = None
+        return state
 
     def __repr__(self):
         kinds = "".join("P" if p else "R" for p in self.prismatic)
         return f"Model(name={self.name!r}, n={self.n}, joints={kinds!r}, gravity={self.gravity.tolist()})"
 
 
-class _Constants:
-    """Per-dtype arrays the algorithms read, decided once per model."""
+#: Entries of a placement, centre of mass or inertia this small relative to
+#: the largest entry of the same vector or matrix are rounding noise of the
+#: DH or URDF conversion (``cos(pi/2) = 6e-17``) and are set to zero.
+SNAP = 1e-15
 
-    def __init__(self, m: Model, dtype):
-        cast = lambda a: np.ascontiguousarray(a, dtype=dtype)  # noqa: E731
-        self.dtype = dtype
-        self.R = cast(m.placement[:, :3, :3])
-        self.p = cast(m.placement[:, :3, 3])
-        self.axis = cast(m.placement[:, :3, 2])  # joint axis z_i in the parent frame
-        self.mass = cast(m.mass)
-        self.com = cast(m.com)
-        self.mcom = cast(m.mass[:, None] * m.com)
-        self.inertia = cast(m.inertia)
-        # rotational inertia about the joint-frame origin
-        c = m.com
-        self.inertia_o = cast(m.inertia + m.mass[:, None, None] * (
-            np.einsum("ij,ij->i", c, c)[:, None, None] * np.eye(3) - np.einsum("ij,ik->ijk", c, c)))
-        self.armature = cast(m.armature_inertia)
-        self.viscous = cast(m.viscous)
-        self.coulomb = cast(m.coulomb)
-        self.has_friction = bool(np.any(m.viscous) or np.any(m.coulomb))
-        self.has_armature = bool(np.any(self.armature))
-        self.has_inertia = [bool(np.any(I)) for I in m.inertia]
-        self.revolute = ~m.prismatic
-        self.children = [tuple(int(j) for j in np.flatnonzero(m.parent == i)) for i in range(m.n)]
-        self.identity_R = [bool(np.array_equal(R, np.eye(3))) for R in m.placement[:, :3, :3]]
+
+def _snap(a):
+    """``a`` as nested tuples of Python floats, conversion noise set to zero."""
+    a = np.array(a, dtype=float)
+    scale = np.max(np.abs(a)) if a.size else 0.0
+    a[np.abs(a) <= SNAP * scale] = 0.0
+    return tuple(map(tuple, a.tolist())) if a.ndim == 2 else Vec(*a.tolist()) if a.shape == (3,) else tuple(a.tolist())
+
+
+@dataclass(frozen=True, eq=False)
+class Constants:
+    """The numbers the algorithms read, per body, as scalars of one number type.
+
+    Derived once from a `Model` (`Model.constants`: Python floats with
+    conversion noise set to zero), or built from symbols by `rne.symbolic`;
+    `replace` swaps the inertial and joint parameters (the regressor runs the
+    algorithms with them as linear forms).  Rotations are 3x3 row tuples,
+    vectors `rne._vec.Vec`.
+
+    Attributes
+    ----------
+    parent : tuple of int
+        ``-1`` for the base.
+    revolute : tuple of bool
+    R, p : tuple
+        Placement of joint frame {i} in its parent's at ``q_i = 0``.
+    frame : tuple of (R, p)
+        The user's link frame in joint frame {i}.
+    mass : tuple
+        [kg]
+    h : tuple of Vec
+        First moments ``m c`` in the joint frames [kg m].
+    Io : tuple
+        Rotational inertias about the joint-frame origins [kg m^2].
+    com, Ic : tuple
+        Centres of mass [m] and rotational inertias about them [kg m^2] (None
+        after `replace` with other inertial parameters).
+    armature : tuple
+        Joint-side (reflected) armature ``gear_ratio**2 * armature``.
+    viscous : tuple
+    coulomb : tuple of (cp, cn)
+        Coulomb magnitudes for ``qd > 0`` and ``qd < 0``.
+    gravity : Vec
+        Gravity in the base frame [m/s^2].
+    """
+
+    parent: tuple
+    revolute: tuple
+    R: tuple
+    p: tuple
+    frame: tuple
+    mass: tuple
+    h: tuple
+    Io: tuple
+    com: tuple
+    Ic: tuple
+    armature: tuple
+    viscous: tuple
+    coulomb: tuple
+    gravity: Vec
+
+    @classmethod
+    def build(cls, parent, revolute, R, p, frame, mass, com, inertia, armature, viscous, coulomb, gravity):
+        """From centres of mass and inertias about them (scalars of any number type).
+
+        ``h = m c`` and ``Io = I + m (c.c E - c c^T)`` (Craig eq. 6.25).
+        """
+        h, Io = [], []
+        for m, c, I in zip(mass, com, inertia):
+            c = Vec(*c)
+            cc = c.dot(c)
+            h.append(c.scale(m))
+            Io.append(tuple(tuple(add(I[a][b], mul(m, sub(cc if a == b else 0.0, mul(c[a], c[b]))))
+                                  for b in range(3)) for a in range(3)))
+        return cls(tuple(parent), tuple(revolute), tuple(R), tuple(Vec(*x) for x in p), tuple(frame),
+                   tuple(mass), tuple(h), tuple(Io), tuple(Vec(*x) for x in com), tuple(inertia),
+                   tuple(armature), tuple(viscous),
+                   tuple(tuple(x) for x in coulomb), Vec(*gravity))
+
+    @classmethod
+    def of(cls, model):
+        """A model's constants as Python floats (see `SNAP`)."""
+        c = cls.build(
+            [int(x) for x in model.parent], [not x for x in model.prismatic],
+            [_snap(P[:3, :3]) for P in model.placement], [_snap(P[:3, 3]) for P in model.placement],
+            [(_snap(F[:3, :3]), _snap(F[:3, 3])) for F in model.frame],
+            model.mass.tolist(), [_snap(x) for x in model.com], [_snap(x) for x in model.inertia],
+            model.armature_inertia.tolist(), model.viscous.tolist(), model.coulomb.tolist(), model.gravity.tolist())
+        return dataclasses.replace(c, h=tuple(_snap(x) for x in c.h), Io=tuple(_snap(x) for x in c.Io))
+
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def n(self):
+        return len(self.parent)
+
+    @cached_property
+    def axis(self):
+        """Joint axis ``z_i`` in the parent frame (the third column of ``R``)."""
+        return tuple(Vec(R[0][2], R[1][2], R[2][2]) for R in self.R)
+
+    @cached_property
+    def identity(self):
+        """Placements without rotation."""
+        return tuple(R == IDENTITY for R in self.R)
+
+    @cached_property
+    def children(self):
+        return tuple(tuple(j for j in range(self.n) if self.parent[j] == i) for i in range(self.n))
+
+    @cached_property
+    def has_friction(self):
+        return any(not (is_plain(x) and x == 0) for x in (*self.viscous, *(c for pair in self.coulomb for c in pair)))
+
+    @cached_property
+    def has_coulomb(self):
+        return any(not (is_plain(c) and c == 0) for pair in self.coulomb for c in pair)
+
+    @cached_property
+    def has_armature(self):
+        return any(not (is_plain(x) and x == 0) for x in self.armature)

@@ -242,11 +242,14 @@ def check_physical(model, rtol=1e-10, stacklevel=2):
     list of str
         The joint names reported (empty when ``M`` is regular).
     """
-    from .dynamics import crba
+    from .algorithms.crba import crba
+    from .algorithms.kinematics import joint_transforms
+    from .numbers import FLOATS
 
     lo, hi = np.clip(model.qlim[:, 0], -np.pi, np.pi), np.clip(model.qlim[:, 1], -np.pi, np.pi)
     q = lo + (hi - lo) * np.random.default_rng(0).random(model.n)
-    d = np.diagonal(crba(model, model.constants(np.float64), q[:, None])[:, :, 0]).copy()
+    c = model.constants
+    d = np.array([row[i] for i, row in enumerate(crba(c, joint_transforms(c, q.tolist(), FLOATS)))], float)
     d += model.armature_inertia
     scale = max(np.max(np.abs(d)), np.finfo(float).tiny)
     sub = model.mass.copy()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import rne
-from rne.integrate import METHODS, TABLEAUS
+from rne.simulation import METHODS, TABLEAUS
 
 B0 = np.radians([30.0, 30.0, 10.0])
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import rne
-from rne.integrate import ADAPTIVE, METHODS, STABILITY, StabilityWarning, _coordinate_descent, damping_rate, solve_stick_slip
+from rne.simulation import ADAPTIVE, METHODS, STABILITY, StabilityWarning, damping_rate, solve_stick_slip
+from rne.simulation.implicit import _coordinate_descent
 
 B0 = np.radians([30.0, 30.0, 10.0])
 Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])

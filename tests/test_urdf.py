@@ -112,17 +112,16 @@ def test_robot_agrees_with_pinocchio(name):
 def test_forward_dynamics_accuracy_ill_conditioned():
     """On the iCub (cond(M) ~ 5e7) rne and Pinocchio differ by ~1e-10 in qdd; against
     a long-double evaluation of the same equations rne is the more accurate."""
-    from rne.dynamics import crba, newton_euler
+    from rne.dynamics import reference as rne_reference
 
     L = np.longdouble
     if np.finfo(L).eps >= np.finfo(float).eps:
         pytest.skip("no extended precision on this platform")
     model, pm = _load("icub")
     q, qd, _, tau = _state(model, 0)
-    k = model.constants(L)
-    M = crba(model, k, q.astype(L)[:, None])[:, :, 0]
-    b = tau - newton_euler(model, k, q.astype(L)[:, None], qd.astype(L)[:, None], None,
-                           model.gravity.astype(L)[:, None])[:, 0] - rne.friction_torques(model, qd)
+    c, n = model.constants, model.n
+    M = rne_reference("mass", c, None, [q.astype(L)[:, None]], L).reshape(n, n)
+    b = tau - rne_reference("bias", c, None, [q.astype(L)[:, None], qd.astype(L)[:, None]], L)[:, 0]
     x = np.linalg.solve(M.astype(float), b.astype(float))
     for _ in range(5):  # iterative refinement with long-double residuals
         x = x + np.linalg.solve(M.astype(float), (b - M @ x.astype(L)).astype(float))

@@ -1,0 +1,96 @@
+"""The algorithms, each written once over the number protocol (`rne.numbers`).
+
+One file per algorithm, named as in the books:
+
+* `kinematics` -- joint transforms, forward kinematics, frame velocities, Jacobians;
+* `rnea` -- Craig's recursive Newton-Euler (eqs. 6.45-6.53), friction, armature;
+* `crba` -- the composite rigid body algorithm for ``M(q)``;
+* `ltdl` -- Featherstone's sparse ``L^T D L`` factorization of ``M`` and its solve;
+* `coriolis`, `energy`.
+
+They read a model's `rne.model.Constants` and take their variables as
+sequences of scalars, one per joint: Python floats, NumPy rows, traced symbols
+(`rne.codegen`), sympy expressions (`rne.symbolic`).  `KINDS` composes them
+into the computations the public functions offer, with one signature, so that
+the reference path (NumPy rows) and the code generator run the very same
+lines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from .._vec import add, sub
+from .crba import mass_matrix
+from .kinematics import joint_transforms
+from .ltdl import solve
+from .rnea import newton_euler, passive
+
+__all__ = ["Kind", "KINDS", "inverse_dynamics", "bias", "gravity_load", "inertia_matrix", "forward_dynamics"]
+
+
+def inverse_dynamics(c, num, g, q, qd, qdd, eps=None):
+    """``tau = M qdd + C qd + g + F(qd)``, armature included (Craig eq. 6.59)."""
+    tau = newton_euler(c, joint_transforms(c, q, num), qd, qdd, g)
+    return [add(x, y) for x, y in zip(tau, passive(c, qd, qdd, num))]
+
+
+def bias(c, num, g, q, qd, eps=None):
+    """``h = C qd + g + F(qd)``: `inverse_dynamics` at ``qdd = 0``."""
+    return inverse_dynamics(c, num, g, q, qd, None)
+
+
+def gravity_load(c, num, g, q, eps=None):
+    """``g(q)``: the torques that hold the arm still (no friction)."""
+    return newton_euler(c, joint_transforms(c, q, num), None, None, g)
+
+
+def inertia_matrix(c, num, g, q, eps=None):
+    """``M(q)`` row-major, armature on the diagonal (``n * n`` scalars)."""
+    return [x for row in mass_matrix(c, joint_transforms(c, q, num)) for x in row]
+
+
+def forward_dynamics(c, num, g, q, qd, tau, eps=2.220446049250313e-16):
+    """``qdd = M^-1 (tau - h)``: CRBA, then the sparse factorization (FDcrb).
+
+    ``eps`` is the working precision's machine epsilon (the pivot tolerance).
+    """
+    X = joint_transforms(c, q, num)
+    h = newton_euler(c, X, qd, None, g)
+    h = [add(x, y) for x, y in zip(h, passive(c, qd, None, num))]
+    return solve(c, mass_matrix(c, X), [sub(u, x) for u, x in zip(tau, h)], num, eps)
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One computation on joint arrays.
+
+    Attributes
+    ----------
+    name : str
+    inputs : tuple of str
+        The joint arrays it takes, each ``(..., n)``: ``q``, ``qd``, ``qdd``, ``tau``.
+    matrix : bool
+        The result is ``(..., n, n)`` (else ``(..., n)``).
+    gravity : bool
+        It depends on gravity.
+    fn : callable
+        ``fn(constants, numbers, gravity, *inputs, eps=...) -> list`` of
+        ``n`` (or ``n * n``, row-major) scalars.
+    """
+
+    name: str
+    inputs: tuple
+    matrix: bool
+    gravity: bool
+    fn: Callable
+
+
+KINDS = {k.name: k for k in (
+    Kind("rnea", ("q", "qd", "qdd"), False, True, inverse_dynamics),
+    Kind("bias", ("q", "qd"), False, True, bias),
+    Kind("gravity", ("q",), False, True, gravity_load),
+    Kind("mass", ("q",), True, False, inertia_matrix),
+    Kind("fd", ("q", "qd", "tau"), False, True, forward_dynamics),
+)}

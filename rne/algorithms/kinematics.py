@@ -1,0 +1,139 @@
+"""Joint transforms, forward kinematics, velocities and Jacobians, over any numbers.
+
+Every joint frame {i} turns about (revolute) or slides along (prismatic) its
+own z axis.  Its pose in the parent frame is the constant placement
+``(R0, p0)`` times ``Rz(q_i)`` or ``Tz(q_i)`` (Craig's ``^{i-1}_i T``).
+"""
+
+from __future__ import annotations
+
+from .._vec import ZERO, Vec, add, congruence, mat_mat, mat_t_vec, mat_vec, mul, sub
+
+__all__ = ["Joint", "joint_transforms", "world_frames", "frame_velocities", "point_jacobian"]
+
+
+class Joint:
+    """The rotation ``R = R0 Rz(q)`` and origin ``p`` of a joint frame in its parent.
+
+    ``cs`` is ``(cos q, sin q)`` of a revolute joint, None for a prismatic one
+    (``Rz`` the identity, ``p = p0 + q z``).
+    """
+
+    __slots__ = ("R0", "cs", "p", "identity")
+
+    def __init__(self, R0, cs, p, identity):
+        self.R0, self.cs, self.p, self.identity = R0, cs, p, identity
+
+    def to_parent(self, v):
+        """``R v``: child-frame components to parent-frame components."""
+        if self.cs is not None:
+            c, s = self.cs
+            v = Vec(sub(mul(c, v[0]), mul(s, v[1])), add(mul(s, v[0]), mul(c, v[1])), v[2])
+        return v if self.identity else mat_vec(self.R0, v)
+
+    def to_child(self, v):
+        """``R^T v``: parent-frame components to child-frame components."""
+        if not self.identity:
+            v = mat_t_vec(self.R0, v)
+        if self.cs is not None:
+            c, s = self.cs
+            v = Vec(add(mul(c, v[0]), mul(s, v[1])), sub(mul(c, v[1]), mul(s, v[0])), v[2])
+        return v
+
+    def congruence(self, S):
+        """``R S R^T`` of a symmetric 3x3 ``S`` (child axes to parent axes)."""
+        if self.cs is not None:                  # Rz S Rz^T in double angles
+            c, s = self.cs
+            c2, s2 = sub(mul(c, c), mul(s, s)), mul(2.0, mul(c, s))
+            a, b, d, e, f = S[0][0], S[0][1], S[1][1], S[0][2], S[1][2]
+            tr, half = add(a, d), mul(0.5, sub(a, d))
+            xx = add(mul(0.5, tr), sub(mul(half, c2), mul(b, s2)))
+            xy = add(mul(half, s2), mul(b, c2))
+            xz, yz = sub(mul(c, e), mul(s, f)), add(mul(s, e), mul(c, f))
+            S = ((xx, xy, xz), (xy, sub(tr, xx), yz), (xz, yz, S[2][2]))
+        return S if self.identity else congruence(self.R0, S)
+
+
+def joint_transforms(c, q, num):
+    """The `Joint` of every body at joint positions ``q`` (n scalars)."""
+    out = []
+    for i in range(c.n):
+        if c.revolute[i]:
+            out.append(Joint(c.R[i], (num.cos(q[i]), num.sin(q[i])), c.p[i], c.identity[i]))
+        else:
+            out.append(Joint(c.R[i], None, c.p[i] + c.axis[i].scale(q[i]), c.identity[i]))
+    return out
+
+
+def world_frames(c, X):
+    """Rotation ``^0_i R`` (row tuples) and origin ``^0 P_i`` of every joint frame.
+
+    Parameters
+    ----------
+    c : rne.model.Constants
+    X : list of Joint
+        From `joint_transforms`.
+
+    Returns
+    -------
+    list of (R, o)
+    """
+    out = []
+    for i, J in enumerate(X):
+        lam = c.parent[i]
+        Rl, ol = out[lam] if lam >= 0 else (None, ZERO)
+        A = J.R0 if Rl is None else mat_mat(Rl, J.R0)
+        if J.cs is not None:                     # A Rz(q): columns 0 and 1 turn
+            cq, sq = J.cs
+            A = tuple((add(mul(cq, r[0]), mul(sq, r[1])), sub(mul(cq, r[1]), mul(sq, r[0])), r[2]) for r in A)
+        out.append((A, ol + (J.p if Rl is None else mat_vec(Rl, J.p))))
+    return out
+
+
+def frame_velocities(c, frames, qd):
+    """Angular velocity ``w_i`` and origin velocity ``d/dt P_i`` of every joint frame, base axes."""
+    w, od = [], []
+    for i, (R, o) in enumerate(frames):
+        lam = c.parent[i]
+        wl, odl, ol = (w[lam], od[lam], frames[lam][1]) if lam >= 0 else (ZERO, ZERO, ZERO)
+        z = Vec(R[0][2], R[1][2], R[2][2])
+        w.append(wl + z.scale(qd[i]) if c.revolute[i] else wl)
+        od.append(odl + wl.cross(o - ol) + (ZERO if c.revolute[i] else z.scale(qd[i])))
+    return w, od
+
+
+def point_jacobian(c, frames, body, point, rates=None):
+    """Geometric Jacobian of a point fixed to ``body`` and, optionally, its rate.
+
+    Parameters
+    ----------
+    c : rne.model.Constants
+    frames : from `world_frames`
+    body : int
+    point : Vec
+        The point in base coordinates.
+    rates : (w, od, point_velocity), optional
+        From `frame_velocities` and the point's velocity; with them the time
+        derivatives of the columns are returned too.
+
+    Returns
+    -------
+    cols : list of (Vec, Vec) or None
+        Column ``j``: the point's velocity and the body's angular velocity per
+        unit ``qd_j`` (base axes); None for joints that do not move ``body``.
+    dcols : list of (Vec, Vec) or None
+        Their time derivatives (None without ``rates``).
+    """
+    cols, dcols = [None] * c.n, [None] * c.n
+    a = body
+    while a >= 0:
+        R, o = frames[a]
+        z = Vec(R[0][2], R[1][2], R[2][2])
+        r = point - o
+        cols[a] = (z, ZERO) if not c.revolute[a] else (z.cross(r), z)
+        if rates is not None:
+            w, od, pd = rates
+            wz = w[a].cross(z)                   # dz/dt: z is fixed in body a
+            dcols[a] = (wz, ZERO) if not c.revolute[a] else (wz.cross(r) + z.cross(pd - od[a]), wz)
+        a = c.parent[a]
+    return cols, (dcols if rates is not None else None)

@@ -1,0 +1,91 @@
+"""Inverse dynamics by the recursive Newton-Euler algorithm (Craig sec. 6.5).
+
+The equations of motion, Craig's eq. 6.59 with joint friction and armature::
+
+    tau = M(q) qdd + C(q, qd) qd + g(q) + F(qd)
+
+Gravity enters as a fictitious upward acceleration of the base, ``vd_0 = -g``
+(Craig's trick after eq. 6.54).
+"""
+
+from __future__ import annotations
+
+from .._vec import ZERO, Z, add, gyroscopic, mat_vec, mul
+
+__all__ = ["newton_euler", "passive", "friction"]
+
+
+def newton_euler(c, X, qd, qdd, g):
+    """Craig's iterative Newton-Euler equations (6.45-6.53), on a tree of bodies.
+
+    Outward, each body's velocities and accelerations from its parent's; then
+    inward, the force and torque each body's parent exerts on it.  Prismatic
+    joints use the sliding forms of Craig's exercise 6.4; on a tree, each body's
+    force is added into its parent's.  The body's inertial parameters enter
+    through its mass ``m``, first moment ``h = m ^iP_C`` and rotational inertia
+    about the frame origin ``I_o`` (`rne.model.Constants`), which makes every
+    step linear in them (the torque regressor runs this very function with the
+    parameters as linear forms).
+
+    Parameters
+    ----------
+    c : rne.model.Constants
+    X : list of rne.algorithms.kinematics.Joint
+        The joint transforms at ``q``.
+    qd, qdd : sequence of n scalars, or None (zero)
+        Joint velocities and accelerations.
+    g : Vec
+        Gravity in the base frame [m/s^2].
+
+    Returns
+    -------
+    list of n scalars
+        Joint torques [N m] or forces [N] of the rigid bodies (no friction,
+        no armature).
+    """
+    n = c.n
+    qd = qd if qd is not None else (0.0,) * n
+    qdd = qdd if qdd is not None else (0.0,) * n
+    w, wd, vd, f, nm = [None] * n, [None] * n, [None] * n, [None] * n, [None] * n
+    for i, J in enumerate(X):                                               # outward iteration
+        lam = c.parent[i]
+        w0, wd0, vd0 = (w[lam], wd[lam], vd[lam]) if lam >= 0 else (ZERO, ZERO, -g)
+        vd[i] = J.to_child(wd0.cross(J.p) + w0.cross(w0.cross(J.p)) + vd0)         # 6.47
+        w[i], wd[i] = J.to_child(w0), J.to_child(wd0)
+        if c.revolute[i]:
+            wd[i] = wd[i] + w[i].cross(Z.scale(qd[i])) + Z.scale(qdd[i])          # 6.46
+            w[i] = w[i] + Z.scale(qd[i])                                          # 6.45
+        else:
+            vd[i] = vd[i] + w[i].cross(Z.scale(qd[i])).scale(2.0) + Z.scale(qdd[i])  # 6.47, sliding
+        m, h, Io = c.mass[i], c.h[i], c.Io[i]
+        f[i] = vd[i].scale(m) + wd[i].cross(h) + w[i].cross(w[i].cross(h))         # F = m vd_C: 6.48, 6.49
+        nm[i] = mat_vec(Io, wd[i]) + gyroscopic(Io, w[i]) + h.cross(vd[i])   # N + P_C x F: 6.50
+    tau = [None] * n
+    for i in range(n - 1, -1, -1):                                           # inward iteration
+        tau[i] = nm[i][2] if c.revolute[i] else f[i][2]                             # 6.53
+        lam = c.parent[i]
+        if lam >= 0:
+            J = X[i]
+            fp = J.to_parent(f[i])
+            f[lam] = f[lam] + fp                                                    # 6.51
+            nm[lam] = nm[lam] + J.to_parent(nm[i]) + J.p.cross(fp)                  # 6.52
+    return tau
+
+
+def friction(c, qd, num):
+    """Joint friction ``F(qd) = viscous qd + coulomb(qd)``, per joint.
+
+    The Coulomb magnitude is ``coulomb[i][0]`` for ``qd > 0`` and
+    ``coulomb[i][1]`` for ``qd < 0``, zero at ``qd = 0`` (`Numbers.coulomb`).
+    """
+    return [add(mul(c.viscous[i], qd[i]), num.coulomb(qd[i], *c.coulomb[i])) for i in range(c.n)]
+
+
+def passive(c, qd, qdd, num):
+    """Armature and friction torques ``armature qdd + F(qd)``, per joint (None: zero)."""
+    out = [0.0] * c.n
+    if qdd is not None and c.has_armature:
+        out = [add(x, mul(a, y)) for x, a, y in zip(out, c.armature, qdd)]
+    if qd is not None and c.has_friction:
+        out = [add(x, y) for x, y in zip(out, friction(c, qd, num))]
+    return out

@@ -1,0 +1,104 @@
+"""The kernels of each model, kept apart from the model.
+
+A `rne.model.Model` is immutable and holds no derived data but its own
+`~rne.model.Model.constants`; the kernels generated for it live here, in one
+`ModelKernels` per model, found by the model's identity and dropped when the
+model is.  Generation is guarded by a per-model lock, so threads sharing a
+model build each kernel once and never see a half-built one.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import weakref
+
+import numpy as np
+
+from ..numbers import Singular
+from .kernels import Kernel
+
+__all__ = ["ModelKernels", "of"]
+
+_STORE = {}
+_LOCK = threading.Lock()
+_F64 = np.dtype(np.float64)
+
+
+class ModelKernels:
+    """The kernels of one model, generated on first use.
+
+    Attributes
+    ----------
+    constants : rne.model.Constants
+    n : int
+    pairs : int
+        Number of (joint, ancestor) pairs: what ``mass`` and ``fd`` grow with.
+    gravity : tuple of float
+        The model's gravity.
+    """
+
+    def __init__(self, model):
+        self.constants = model.constants
+        self.n = model.n
+        self.pairs = sum(len(model.ancestors(i)) for i in range(model.n))
+        self.gravity = tuple(float(x) for x in model.gravity)
+        self._kernels, self._fast, self._lock = {}, {}, threading.Lock()
+
+    def get(self, kind, dtype=_F64, gravity="model"):
+        """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``)."""
+        dtype = np.dtype(dtype)
+        key = (kind, dtype.char if kind == "fd" else "d", gravity)
+        kern = self._kernels.get(key)
+        if kern is None:
+            with self._lock:
+                kern = self._kernels.get(key)
+                if kern is None:
+                    kern = self._kernels[key] = Kernel(self.constants, kind, gravity, float(np.finfo(dtype).eps))
+        return kern
+
+    def one_state(self, kind):
+        """``run(*arrays)``: one float64 state through the Python-float kernel.
+
+        Returns the result array, or None for anything but exactly
+        ``ndarray``, dtype float64, shape ``(n,)`` and finite (checked before
+        any conversion, so that a large batch costs nothing here), and for a
+        vanishing pivot: the caller's checked path then raises the clear error.
+        """
+        run = self._fast.get(kind)
+        if run is None:
+            run = self._fast[kind] = _one_state(self.get(kind).single, self.n, kind == "mass")
+        return run
+
+
+def _one_state(fn, n, matrix):
+    shape, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
+
+    def run(*arrays):
+        lists = []
+        for x in arrays:
+            if type(x) is not ndarray or x.dtype is not f64 or x.shape != shape:
+                return None
+            x = x.tolist()
+            if not isfinite(sum(x)):
+                return None
+            lists.append(x)
+        try:
+            out = array(fn(*lists))
+        except Singular:
+            return None
+        return out.reshape(n, n) if matrix else out
+
+    return run
+
+
+def of(model):
+    """The `ModelKernels` of ``model``."""
+    store = _STORE.get(id(model))
+    if store is None:
+        with _LOCK:
+            store = _STORE.get(id(model))
+            if store is None:
+                store = _STORE[id(model)] = ModelKernels(model)
+                weakref.finalize(model, _STORE.pop, id(model), None)
+    return store

@@ -1,0 +1,230 @@
+"""Simulation: Craig's UPDATE procedure and `simulate`, with integrators as data.
+
+The package: `methods` (the methods as data and the one explicit step),
+`loop` (the one fixed-step loop), `system` (the arm as ``qdd = f(t, q, qd)``),
+`implicit` (``implicit_damping``), `events` (``stick_slip``), `adaptive`
+(scipy), `guards` (stability), `trajectory`.
+
+The state is ``(q, qd)``; the dynamics are ``qdd = forward_dynamics(q, qd, tau)``.
+Fixed-step methods:
+
+* ``"euler"`` -- Craig sec. 6.12: ``qd' = qd + qdd h``, ``q' = q + qd h + qdd h^2 / 2``
+  (first order);
+* ``"semi_implicit_euler"`` -- ``qd' = qd + qdd h``, ``q' = q + qd' h``
+  (first order; symplectic only when ``M`` is constant -- for an arm the
+  velocity terms break that and the energy drifts: see
+  benchmarks/results/integrators.md);
+* ``"midpoint"``, ``"rk4"`` -- explicit Runge-Kutta methods given by their
+  Butcher tableaus (`TABLEAUS`), orders 2 and 4, run by one generic step
+  (`methods.step`);
+* ``"implicit_damping"`` -- semi-implicit Euler with the friction taken at the
+  *new* velocity (first order)::
+
+      (M + h B) qd' = M qd + h (tau - C qd - g) - h f_c,     q' = q + h qd'
+
+  ``M``, ``C qd + g`` at the start of the step, ``B = diag(viscous)``, and
+  ``f_c`` the Coulomb torque: ``coulomb[:, 0]`` if ``qd' > 0``,
+  ``-coulomb[:, 1]`` if ``qd' < 0``, and if ``qd' = 0`` any torque between
+  them -- the joint *sticks* while the torque needed to hold it stays within
+  its Coulomb limits and *slips* otherwise.  The viscous term is stable for any
+  coefficient and the Coulomb term never chatters (`solve_stick_slip` solves the
+  step's small complementarity problem exactly).
+
+`simulate` also takes scipy's adaptive methods (``"RK45"``, ``"DOP853"``,
+``"Radau"``, ``"BDF"``, ``"LSODA"``) through `scipy.integrate.solve_ivp`, and
+``"stick_slip"``: event-driven Coulomb friction, DOP853 between the instants
+where a slipping joint stops or a stuck joint breaks free (in between, every
+joint is stuck or slips one way, so the motion is smooth); the next mode is the
+acceleration-level stick-slip problem.  Accurate to the tolerance, for one arm
+(no batch).
+
+Every run also integrates, with the same method and steps, the work done on the
+arm by the applied torques and by friction, so that ``E(t) - E(0) = W_tau -
+W_friction`` closes to the integrator's error (`Trajectory.work`).  Explicit
+methods check their step against the damping of the arm (`STABILITY`) and warn
+with a `StabilityWarning`; a run that blows up raises `FloatingPointError`
+naming a stable method instead of returning inf or NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import Batch, check_model, choice, positive
+from .adaptive import ADAPTIVE, simulate_adaptive
+from .events import simulate_events
+from .guards import StabilityWarning, check_stability, damping_rate, warn_adaptive_coulomb
+from .implicit import implicit_step, solve_stick_slip
+from .loop import fixed_steps
+from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor, step as explicit_step
+from .system import System
+from .trajectory import Trajectory
+
+__all__ = [
+    "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
+    "update", "simulate", "Trajectory", "damping_rate", "solve_stick_slip",
+]
+
+#: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
+EVENT_DRIVEN = ("stick_slip",)
+
+
+def _state(model, q0, qd0, names):
+    b = Batch(model, **{names[0]: q0, names[1]: qd0})
+    return b.joints(b[names[0]]).copy(), b.joints(b[names[1]]).copy(), b.shape, b.dtype
+
+
+def _steps(span, dt):
+    """Number of equal steps of at most ``dt`` that cover ``span``."""
+    return max(int(np.ceil(span / dt - 1e-9)), 1)
+
+
+def _fixed(system, method, q, qd, steps, h, stride):
+    """Run a fixed-step method through `fixed_steps`.
+
+    Returns the final ``(q, qd, w)``, the records ``(t, (q, qd, w), (qdd, tau))``
+    and the number of dynamics evaluations of the steps.
+    """
+    if method == "implicit_damping":
+        one = implicit_step
+    else:
+        rule = TAYLOR.get(method) or TABLEAUS[method]
+        one = lambda s, t, q, qd, w, h: explicit_step(rule, s, t, q, qd, w, h)  # noqa: E731
+
+    def step(t, state, h):
+        *new, start = one(system, t, *state, h)
+        return new, start
+
+    def evaluate(t, state):
+        count.append(system.nfev)             # the last sample's evaluation is not the run's
+        acc, tau, _ = system(t, state[0], state[1])
+        return acc, tau
+
+    rec, count = [], []
+    state = (system._scalars(q), system._scalars(qd), system._scalars(np.zeros(system.shape + (2,))))
+    with np.errstate(over="ignore", invalid="ignore"):
+        final = fixed_steps(step, evaluate, state, h, steps, stride, lambda t, s, start: rec.append((t, s, start)))
+        system.check(steps * h, final[0], final[1])
+    return final, rec, (count or [system.nfev])[0]
+
+
+def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
+    """Craig's ``UPDATE(tau, period, theta, thetadot)``: advance the arm by ``period``.
+
+    ``tau`` is held constant over the period, which is covered by equal steps
+    of at most ``dt`` (exactly ``dt`` when it divides ``period``).
+
+    Parameters
+    ----------
+    model : Model
+    tau : array_like, shape (..., n)
+        Joint torques [N m or N], constant over the period.
+    period : float
+        Time to advance [s], > 0.
+    theta, thetadot : array_like, shape (..., n)
+        Joint positions [rad or m] and velocities [rad/s or m/s] at the start.
+    dt : float
+        Largest integration step [s], > 0.
+    method : {'euler', 'semi_implicit_euler', 'midpoint', 'rk4', 'implicit_damping'}
+
+    Returns
+    -------
+    theta, thetadot : ndarray, shape (..., n)
+        The state after ``period`` seconds.
+
+    Warns
+    -----
+    StabilityWarning
+        An explicit method's step exceeds the stability limit of the damping.
+
+    Raises
+    ------
+    FloatingPointError
+        The integration blew up; the message names a stable method.
+    """
+    check_model(model)
+    period, dt = positive("period", period), positive("dt", dt)
+    choice("method", method, set(METHODS))
+    q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"))
+    system = System(model, tau, shape, dtype, method, "tau")
+    steps = _steps(period, dt)
+    h = period / steps
+    check_stability(model, method, q, h)
+    (q, qd, _), _, _ = _fixed(system, method, q, qd, steps, h, 0)
+    return system.array(q), system.array(qd)
+
+
+def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12):
+    """Simulate the arm from ``(q0, qd0)`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    model : Model
+    q0, qd0 : array_like, shape (..., n)
+        Initial joint positions [rad or m] and velocities [rad/s or m/s].
+    duration : float
+        Simulated time [s], > 0.
+    torque : None, array_like of shape (..., n), or callable
+        Zero, a constant torque, or ``torque(t, q, qd) -> tau`` evaluated at
+        every stage of every step.
+    dt : float
+        Integration step [s] of the fixed-step methods; the output step of the
+        adaptive ones when ``every`` is None.
+    method : str
+        A fixed-step method (``'euler'``, ``'semi_implicit_euler'``,
+        ``'midpoint'``, ``'rk4'``, ``'implicit_damping'``) or an adaptive one of
+        scipy's `solve_ivp` (``'RK45'``, ``'DOP853'``, ``'Radau'``, ``'BDF'``,
+        ``'LSODA'``), or ``'stick_slip'`` (event-driven Coulomb friction with
+        DOP853, accurate to ``rtol``; one arm, no batch).  For stiff viscous
+        friction or Coulomb friction use ``'implicit_damping'`` (fast, first
+        order) or ``'stick_slip'`` (accurate).
+    every : float, optional
+        Recording interval [s], a multiple of ``dt``; default every step.
+    rtol, atol : float
+        Tolerances of the adaptive and event-driven methods.
+
+    Returns
+    -------
+    Trajectory
+
+    Warns
+    -----
+    StabilityWarning
+        An explicit method's step exceeds the stability limit of the damping
+        (``dt * damping_rate(model, q0) > STABILITY[method]``).
+    RuntimeWarning
+        An adaptive method on a model with Coulomb friction (it may crawl).
+
+    Raises
+    ------
+    FloatingPointError
+        The integration blew up; the message names a stable method.
+    """
+    check_model(model)
+    duration, dt = positive("duration", duration), positive("dt", dt)
+    choice("method", method, set(METHODS) | set(ADAPTIVE) | set(EVENT_DRIVEN))
+    q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
+    system = System(model, torque, shape, dtype, method)
+    steps = _steps(duration, dt)
+    h = duration / steps
+    stride = 1
+    if every is not None:
+        every = positive("every", every)
+        stride = int(round(every / h))
+        if stride < 1 or abs(stride * h - every) > 1e-9 * every:
+            raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
+    if method in ADAPTIVE or method in EVENT_DRIVEN:
+        rtol, atol = positive("rtol", rtol), positive("atol", atol)
+        if method == "stick_slip":
+            return simulate_events(system, q, qd, shape, steps, h, stride, rtol, atol)
+        warn_adaptive_coulomb(model, method)
+        return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
+    check_stability(model, method, q, h)
+    _, rec, nfev = _fixed(system, method, q, qd, steps, h, stride)
+    arr = system.array
+    t = np.array([r[0] for r in rec])
+    w = np.array([arr(r[1][2]) for r in rec])
+    return Trajectory(
+        t=t, q=np.array([arr(r[1][0]) for r in rec]), qd=np.array([arr(r[1][1]) for r in rec]),
+        qdd=np.array([arr(r[2][0]) for r in rec]), tau=np.array([arr(r[2][1]) for r in rec]),
+        model=model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev)

@@ -1,0 +1,145 @@
+"""The arm as a dynamical system: ``qdd = f(t, q, qd)`` for the integrators.
+
+`System` evaluates the applied torque (None, constant, or a callback), the
+forward dynamics (chosen once by the policy: the model's kernel or the
+reference path), and the powers the work integrals need, on sequences of
+scalars: Python floats for one float64 arm (no NumPy call per evaluation
+beyond the torque callback's arrays), NumPy rows ``(N,)`` for a batch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._checks import Batch
+from ..algorithms.rnea import friction
+from ..dynamics import on_floats, on_rows, singular_error
+from ..numbers import FLOATS, ROWS, Singular
+
+__all__ = ["System"]
+
+
+class System:
+    """``(t, q, qd) -> (qdd, tau, power)`` of one model under one torque law.
+
+    Parameters
+    ----------
+    model : Model
+    torque : None, array_like of shape (..., n), or callable
+        ``torque(t, q, qd) -> tau`` gets arrays of shape ``shape + (n,)``.
+    shape : tuple
+        Batch shape of the state (``()`` for one arm).
+    dtype : numpy dtype
+    method : str
+        For the messages.
+    name : str
+        The torque argument's name, for the messages.
+
+    Attributes
+    ----------
+    floats : bool
+        One float64 arm: scalars are Python floats; else NumPy rows.
+    nfev : int
+        Dynamics evaluations so far.
+    """
+
+    def __init__(self, model, torque, shape, dtype, method, name="torque"):
+        self.model, self.shape, self.dtype, self.method = model, shape, np.dtype(dtype), method
+        self.n = n = model.n
+        self.size = int(np.prod(shape, dtype=np.int64))
+        self.floats = shape == () and self.dtype == np.float64
+        self.numbers = FLOATS if self.floats else ROWS
+        self.constants = model.constants
+        self.friction = self.constants.has_friction
+        self.nfev = 0
+        self.callback = callable(torque)
+        if self.callback:
+            self._user = torque
+        else:
+            if torque is None:
+                tau = np.zeros(shape + (n,), self.dtype)
+            else:
+                given = Batch(model, **{name: torque})
+                try:
+                    ok = np.broadcast_shapes(given.shape, shape) == shape
+                except ValueError:
+                    ok = False
+                if not ok:
+                    raise ValueError(f"{name} must have shape ({n},) or {shape + (n,)}, got {np.shape(torque)}")
+                tau = np.broadcast_to(np.asarray(torque, self.dtype), shape + (n,))
+            self._constant = self._scalars(tau)
+        self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
+
+    # ------------------------------------------------------------------ layout
+    def _scalars(self, x):
+        """``(..., n)`` array -> n scalars (floats, or rows of the flattened batch)."""
+        x = np.asarray(x, self.dtype)
+        return x.tolist() if self.floats else list(np.ascontiguousarray(x.reshape(self.size, -1).T))
+
+    def array(self, xs):
+        """n scalars -> an array of shape ``shape + (n,)``."""
+        if self.floats:
+            return np.array(xs, float)
+        out = np.empty((len(xs), self.size), self.dtype)
+        for i, x in enumerate(xs):
+            out[i] = x
+        return out.T.reshape(self.shape + (len(xs),))
+
+    # ------------------------------------------------------------------ evaluation
+    def torque(self, t, q, qd):
+        """The applied torque, n scalars (a callback gets and returns arrays, checked)."""
+        if not self.callback:
+            return self._constant
+        n, full = self.n, self.shape + (self.n,)
+        tau = np.asarray(self._user(t, self.array(q), self.array(qd)))
+        if tau.dtype == object or tau.dtype.kind not in "iuf":
+            raise TypeError(f"torque callback must return a real array, got dtype {tau.dtype}")
+        if tau.shape != full and tau.shape not in ((), (1,), (n,)):
+            raise ValueError(f"torque callback must return shape {full}, got {tau.shape}")
+        if not np.all(np.isfinite(tau)):
+            raise ValueError(f"torque callback returned NaN or inf at t = {t:g}")
+        return self._scalars(np.broadcast_to(tau, full))
+
+    def __call__(self, t, q, qd):
+        """``(qdd, tau, power)`` with ``power = (qd . tau, qd . F(qd))`` [W]."""
+        self.check(t, q, qd)
+        tau = self.torque(t, q, qd)
+        try:
+            acc = self._fd(q, qd, tau)
+        except Singular as err:
+            raise singular_error(self.model, self.array(q).reshape(-1, self.n)[err.index or 0]) from None
+        self.nfev += 1
+        if not self.floats:
+            acc = list(acc)
+        return acc, tau, self.power(qd, tau)
+
+    def arrays(self, t, q, qd):
+        """`__call__` on arrays ``shape + (n,)``: ``(qdd, tau, power)``, power ``shape + (2,)``."""
+        acc, tau, power = self(t, self._scalars(q), self._scalars(qd))
+        return self.array(acc), self.array(tau), self.array(power)
+
+    def torque_array(self, t, q, qd):
+        """`torque` on arrays ``shape + (n,)``."""
+        return self.array(self.torque(t, self._scalars(q), self._scalars(qd)))
+
+    def power(self, qd, tau, F=None):
+        """``(qd . tau, qd . F)`` [W]; ``F`` defaults to the friction torque at ``qd``."""
+        p_tau = sum(v * u for v, u in zip(qd, tau))
+        if F is None and not self.friction:
+            return [p_tau, 0.0 * p_tau]
+        F = friction(self.constants, qd, self.numbers) if F is None else F
+        return [p_tau, sum(v * f for v, f in zip(qd, F))]
+
+    def check(self, t, q, qd):
+        """Raise FloatingPointError when the state is no longer finite (a blow-up)."""
+        if self.floats:
+            if math.isfinite(sum(q) + sum(qd)):
+                return
+        elif all(np.all(np.isfinite(x)) for x in (*q, *qd)):
+            return
+        raise FloatingPointError(
+            f"the {self.method!r} integration blew up (non-finite state at t = {float(t):.4g} s): "
+            "its step is beyond the stability limit of this arm's damping or stiffness; "
+            "use method='implicit_damping' (stable for any viscous friction) or a smaller dt")
