@@ -1,6 +1,6 @@
 """Work-precision of every integrator of `rne.simulate`, and the energy drift of craig3 (b).
 
-Scenes (SCENES.md):
+Scenes (`rne.models`):
 
 * craig3 (b): the passive triple pendulum from (30, 30, 10) deg, no friction;
 * MATLAB 6C: planar3, no gravity, tau = (20, 5, 1) N m from (-60, 90, 30) deg;
@@ -32,7 +32,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's rne
 
 import rne  # noqa: E402
-from rne.integrate import ADAPTIVE, EVENT_DRIVEN, METHODS  # noqa: E402
+from rne.simulation import ADAPTIVE, EVENT_DRIVEN, METHODS  # noqa: E402
 
 FIXED = tuple(METHODS)
 B0 = np.radians([30.0, 30.0, 10.0])

@@ -10,7 +10,7 @@ Measures, side by side in one run:
 * ``rne.simulate`` of the UR5 for 1 s (RK4, dt = 1 ms) against the same RK4
   loop written in Python around ``pin.aba``;
 * the cost per state against batch size N for the kernel and the generic path
-  (the kernel runs a batch in chunks of `rne.kernels.CHUNK` states).
+  (a batch runs in chunks of `rne._checks.CHUNK` states).
 
 Every time is the minimum over many repeats, ours and Pinocchio's interleaved,
 so that load from other processes hits both alike.  Prints the tables and
@@ -35,7 +35,7 @@ sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)), os.path.dirname(os.p
 
 import rne  # noqa: E402
 from common import machine, pinocchio_model  # noqa: E402
-from rne import kernels  # noqa: E402
+from rne.codegen import cache, kernels, policy  # noqa: E402
 
 try:
     import pinocchio as pin
@@ -105,7 +105,7 @@ def latency_table(models, pms, quick):
             fns = [ours, gen] + ([p] if p else [])
             t = best(fns, number, repeat)
             rows.append({"scene": name, "n": m.n, "algo": algo, "ours": t[0], "generic": t[1],
-                         "pin": t[2] if p else None, "ops": kernels.get(m, _KIND[algo]).ops})
+                         "pin": t[2] if p else None, "ops": cache.of(m).get(_KIND[algo]).ops})
     return rows
 
 
@@ -215,7 +215,7 @@ def batch_table(models, pms, quick):
                 t = best(fns, number, 2 if quick else 7)
                 out.append({"scene": name, "algo": algo, "N": N, "kernel": t[0] / N, "generic": t[1] / N,
                             "pin": t[2] / N if len(t) > 2 else None,
-                            "auto": "kernel" if kernels.use_kernel(m, None, kind, N) else "generic"})
+                            "auto": "kernel" if policy.use_kernel(cache.of(m), None, kind, N) else "generic"})
     return out
 
 

@@ -7,6 +7,7 @@ contiguous row: joint arrays are ``(n, N)``, 3-vectors ``(3, N)``.
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -32,7 +33,7 @@ def _numeric(name, value):
 
 
 def _finite(name, arr):
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or inf")
     return arr
 
@@ -65,18 +66,20 @@ class Batch:
             if arr.ndim == 0 or arr.shape[-1] != n:
                 raise ValueError(f"{name} must have shape (..., {n}) for this {n}-joint model, got {arr.shape}")
             given[name] = _finite(name, arr)
+        shapes = {a.shape[:-1] for a in given.values()}
         try:
-            self.shape = np.broadcast_shapes(*(a.shape[:-1] for a in given.values()))
+            self.shape = shapes.pop() if len(shapes) == 1 else np.broadcast_shapes(*shapes)
         except ValueError:
-            shapes = ", ".join(f"{k}{v.shape}" for k, v in given.items())
-            raise ValueError(f"batch shapes do not broadcast: {shapes}") from None
+            listed = ", ".join(f"{k}{v.shape}" for k, v in given.items())
+            raise ValueError(f"batch shapes do not broadcast: {listed}") from None
         self.dtype = result_dtype(*given.values())
         self.n = n
-        self.size = int(np.prod(self.shape, dtype=np.int64))
+        self.size = math.prod(self.shape)
         self.rows = {}
         for name, arr in given.items():
-            arr = np.broadcast_to(arr, self.shape + (n,)).reshape(self.size, n)
-            self.rows[name] = np.ascontiguousarray(arr.T, dtype=self.dtype)
+            if arr.shape[:-1] != self.shape:
+                arr = np.broadcast_to(arr, self.shape + (n,))
+            self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, n).T, dtype=self.dtype)
 
     def __getitem__(self, name):
         return self.rows[name]
@@ -126,13 +129,13 @@ def chunked(fn, *rows):
     joined along the last axis.  A `rne.numbers.Singular` raised for a chunk
     is raised again with the index of the state in the whole batch.
     """
-    N = next(r.shape[-1] for r in rows if r is not None)
-    if N <= CHUNK:
+    N, size = next(r.shape[-1] for r in rows if r is not None), CHUNK
+    if N <= size:
         return fn(*rows)
     parts = []
-    for s in range(0, N, CHUNK):
+    for s in range(0, N, size):
         try:
-            parts.append(fn(*(None if r is None else r[..., s:s + CHUNK] for r in rows)))
+            parts.append(fn(*(None if r is None else r[..., s:s + size] for r in rows)))
         except Singular as err:
             raise Singular(s + (err.index or 0)) from None
     return np.concatenate(parts, axis=-1)

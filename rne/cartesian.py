@@ -35,16 +35,26 @@ def parse_axes(axes, n):
 
     ``axes`` is a string of ``x, y, z`` (translation) and ``rx, ry, rz``
     (rotation) tokens, e.g. ``"xy"`` for a planar 2R, ``"xyrz"`` for a planar
-    3R, ``"xyz"`` for position only; None means all six (arms with 6 or more
-    joints).
+    3R, ``"xyz"`` for position only, or a sequence of such tokens
+    (``("x", "y", "rz")``); None means all six (arms with 6 or more joints).
+    At most ``n`` distinct coordinates.
     """
     if axes is None:
         if n < 6:
             raise ValueError(f"axes must be given for a {n}-joint arm, e.g. 'xy' or 'xyrz' (at most {n} of x, y, z, rx, ry, rz)")
         return list(range(6))
-    if not isinstance(axes, str) or not re.fullmatch(r"(r?[xyz])+", axes):
+    if isinstance(axes, str):
+        tokens = re.findall(r"r?[xyz]", axes.lower()) if re.fullmatch(r"(r?[xyz])+", axes.lower()) else None
+    else:
+        try:
+            tokens = [str(a).lower() for a in axes]
+        except TypeError:
+            tokens = None
+        if tokens is not None and not all(t in _ROWS for t in tokens):
+            tokens = None
+    if not tokens:
         raise ValueError(f"axes must be a string of x, y, z, rx, ry, rz, e.g. 'xyrz'; got {axes!r}")
-    rows = [_ROWS[t] for t in re.findall(r"r?[xyz]", axes)]
+    rows = [_ROWS[t] for t in tokens]
     if len(set(rows)) != len(rows) or len(rows) > n:
         raise ValueError(f"axes {axes!r} must name distinct coordinates, at most {n} for this arm")
     return rows

@@ -67,12 +67,11 @@ def _evaluate(kind, model, gravity, kernel, arrays):
     spec = KINDS[kind]
     g = _gravity(model, gravity) if spec.gravity else None
     rows = [b[name] for name in arrays]
-    store = cache.of(model)
     try:
-        if policy.use_kernel(store, kernel, kind, b.size):
+        store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
+        if store is not None and policy.use_kernel(store, kernel, kind, b.size):
             mode = "arg" if g is not None and g != store.gravity else "model"
-            args = rows + [g] if mode == "arg" else rows
-            out = store.get(kind, b.dtype, mode).rows(args, b.size, b.dtype)
+            out = store.get(kind, b.dtype, mode).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
         else:
             out = reference(kind, model.constants, g, rows, b.dtype)
     except Singular as err:

@@ -1,4 +1,4 @@
-"""The worked exercises of Craig's chapter 6 (data: SCENES.md).
+"""The worked exercises of Craig's chapter 6 (the arms: `rne.models.craig`).
 
 Each ``matlab_6x`` / ``programming_exercise`` function computes an exercise's
 answer and returns it as arrays; `report` prints the answer of one exercise by

@@ -3,7 +3,8 @@
 Every tensor is a 3x3 array in kg m^2 about the body's centre of mass, in the
 axes of the frame it is written in (Craig's ``^{C}I``), unless a function says
 otherwise.  The solids are homogeneous; their symmetry axis (rod, cylinder) or
-edges (box) can be laid along any axis of the frame.
+edges (box) can be laid along any axis of the frame.  Their dimensions may be
+sympy symbols: the result is then a sympy Matrix (as `rne.symbolic` uses them).
 """
 
 from __future__ import annotations
@@ -25,7 +26,22 @@ __all__ = [
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
+def _symbolic(value):
+    """A sympy expression (the solids' formulas also serve `rne.symbolic`)."""
+    return hasattr(value, "free_symbols") and not isinstance(value, (int, float))
+
+
+def _diag(values):
+    """``diag(values)``: a sympy Matrix if any entry is symbolic, else an ndarray [kg m^2]."""
+    if any(_symbolic(v) for v in values):
+        import sympy as sp
+        return sp.diag(*values)
+    return np.diag(np.asarray(values, dtype=float))
+
+
 def _positive(name, value, allow_zero=True):
+    if _symbolic(value):
+        return value
     if isinstance(value, bool) or not np.isscalar(value) or not np.isreal(value):
         raise TypeError(f"{name} must be a real number, got {value!r}")
     value = float(value)
@@ -43,9 +59,9 @@ def _axis(axis):
 
 def _axisymmetric(along, across, axis):
     k = _axis(axis)
-    diag = np.full(3, across)
+    diag = [across] * 3
     diag[k] = along
-    return np.diag(diag)
+    return _diag(diag)
 
 
 def point_mass():
@@ -78,7 +94,7 @@ def rod(mass, length, axis="x"):
         ``m L^2 / 12`` about the two transverse axes, 0 about the rod [kg m^2].
     """
     m, L = _positive("mass", mass), _positive("length", length)
-    return _axisymmetric(0.0, m * L**2 / 12, axis)
+    return _axisymmetric(0, m * L**2 / 12, axis)
 
 
 def box(mass, lx, ly, lz):
@@ -98,7 +114,7 @@ def box(mass, lx, ly, lz):
     """
     m = _positive("mass", mass)
     x, y, z = (_positive(n, v) for n, v in (("lx", lx), ("ly", ly), ("lz", lz)))
-    return np.diag([y**2 + z**2, x**2 + z**2, x**2 + y**2]) * (m / 12)
+    return _diag([m * (y**2 + z**2) / 12, m * (x**2 + z**2) / 12, m * (x**2 + y**2) / 12])
 
 
 def cylinder(mass, radius, length, axis="z"):
@@ -129,7 +145,7 @@ def cylinder(mass, radius, length, axis="z"):
 def sphere(mass, radius):
     """Solid homogeneous sphere: ``2 m r^2 / 5`` about every axis [kg m^2]."""
     m, r = _positive("mass", mass), _positive("radius", radius)
-    return np.eye(3) * (2 * m * r**2 / 5)
+    return _diag([2 * m * r**2 / 5] * 3)
 
 
 def parallel_axis(inertia, mass, offset):

@@ -1,25 +1,51 @@
-"""Smoke tests of the benchmark scripts (``--quick``; no timing assertions)."""
+"""Smoke tests of the benchmark scripts in ``--quick`` mode (they run end to end; no timing assertions)."""
 
+import importlib.util
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_bench_latency_quick(tmp_path):
-    pytest.importorskip("pinocchio")
-    pytest.importorskip("matplotlib")
+def run(script, tmp_path, timeout=600):
     env = dict(os.environ)
     env.pop("RNE_RTB_PYTHON", None)
-    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
-    script = os.path.join(ROOT, "benchmarks", "bench_latency.py")
-    res = subprocess.run([sys.executable, script, "--quick", "--out", str(tmp_path)], env=env,
-                         capture_output=True, text=True, timeout=300)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--quick", "--out", str(tmp_path)],
+                         env=env, capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, res.stderr
-    assert "## Latency goals" in res.stdout and "pin.rnea" in res.stdout
+    return res.stdout
+
+
+def test_bench_latency(tmp_path):
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("matplotlib")
+    out = run("bench_latency.py", tmp_path)
+    assert "## Latency goals" in out and "pin.rnea" in out
     md = (tmp_path / "latency.md").read_text()
     assert "forward_dynamics" in md and "simulate" in md
     assert (tmp_path / "latency.png").stat().st_size > 1000
+
+
+def test_bench_batch(tmp_path):
+    pytest.importorskip("pinocchio")
+    run("bench_batch.py", tmp_path)
+    text = (tmp_path / "batch.md").read_text()
+    assert "pinocchio loop" in text and "float32" in text and "CPU:" in text
+
+
+def test_bench_integrators(tmp_path):
+    spec = importlib.util.spec_from_file_location("bench_integrators", ROOT / "benchmarks" / "bench_integrators.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    bench.main(["--quick", "--out", str(tmp_path)])
+    report = (tmp_path / "integrators.md").read_text()
+    for heading in ("craig3 (b)", "MATLAB 6C", "Puma 560 + friction", "Fastest method", "Energy drift"):
+        assert heading in report
+    for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau", "stick_slip"):
+        assert f"| {method} |" in report
+    assert len(list(tmp_path.glob("wp_*.png"))) == 3

@@ -41,7 +41,7 @@ def crba(c, X):
         h[lam] = h[lam] + Rh + p.scale(m)
         pp, pRh = p.dot(p), p.dot(Rh)
         RI = J.congruence(Io[i])
-        shift = add(mul(m, pp), mul(2.0, pRh))              # parallel axes: m (p.p E - p p^T) + ...
+        shift = add(mul(m, pp), mul(2, pRh))              # parallel axes: m (p.p E - p p^T) + ...
         Io[lam] = tuple(tuple(
             add(Io[lam][a][b], sub(add(RI[a][b], shift if a == b else 0.0),
                                    add(mul(m, mul(p[a], p[b])), add(mul(p[a], Rh[b]), mul(Rh[a], p[b])))))

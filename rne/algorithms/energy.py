@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .._vec import add, lin, mat_vec, mul
+from .._vec import add, div, lin, mat_vec
 from .crba import mass_matrix
 
 __all__ = ["energy"]
@@ -21,7 +21,7 @@ def energy(c, X, frames, qd, g):
         Gravity in the base frame [m/s^2]; the potential is zero at the base origin.
     """
     M = mass_matrix(c, X)
-    kinetic = mul(0.5, lin(qd, [lin(row, qd) for row in M]))
+    kinetic = div(lin(qd, [lin(row, qd) for row in M]), 2)
     potential = 0.0
     for i, (R, o) in enumerate(frames):
         mc = o.scale(c.mass[i]) + mat_vec(R, c.h[i])        # m (P_i + R P_C) = m times the COM

@@ -7,7 +7,7 @@ own z axis.  Its pose in the parent frame is the constant placement
 
 from __future__ import annotations
 
-from .._vec import ZERO, Vec, add, congruence, mat_mat, mat_t_vec, mat_vec, mul, sub
+from .._vec import ZERO, Vec, add, congruence, div, mat_mat, mat_t_vec, mat_vec, mul, sub
 
 __all__ = ["Joint", "joint_transforms", "world_frames", "frame_velocities", "point_jacobian"]
 
@@ -44,10 +44,10 @@ class Joint:
         """``R S R^T`` of a symmetric 3x3 ``S`` (child axes to parent axes)."""
         if self.cs is not None:                  # Rz S Rz^T in double angles
             c, s = self.cs
-            c2, s2 = sub(mul(c, c), mul(s, s)), mul(2.0, mul(c, s))
+            c2, s2 = sub(mul(c, c), mul(s, s)), mul(2, mul(c, s))
             a, b, d, e, f = S[0][0], S[0][1], S[1][1], S[0][2], S[1][2]
-            tr, half = add(a, d), mul(0.5, sub(a, d))
-            xx = add(mul(0.5, tr), sub(mul(half, c2), mul(b, s2)))
+            tr, half = add(a, d), div(sub(a, d), 2)
+            xx = add(div(tr, 2), sub(mul(half, c2), mul(b, s2)))
             xy = add(mul(half, s2), mul(b, c2))
             xz, yz = sub(mul(c, e), mul(s, f)), add(mul(s, e), mul(c, f))
             S = ((xx, xy, xz), (xy, sub(tr, xx), yz), (xz, yz, S[2][2]))

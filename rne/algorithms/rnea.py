@@ -15,7 +15,7 @@ from .._vec import ZERO, Z, add, gyroscopic, mat_vec, mul
 __all__ = ["newton_euler", "passive", "friction"]
 
 
-def newton_euler(c, X, qd, qdd, g):
+def newton_euler(c, X, qd, qdd, g, record=None):
     """Craig's iterative Newton-Euler equations (6.45-6.53), on a tree of bodies.
 
     Outward, each body's velocities and accelerations from its parent's; then
@@ -36,6 +36,11 @@ def newton_euler(c, X, qd, qdd, g):
         Joint velocities and accelerations.
     g : Vec
         Gravity in the base frame [m/s^2].
+    record : list, optional
+        Receives, per body, a dict of the step's quantities in its frame:
+        ``w, wd, vd`` (outward), ``F`` (= m vd_C) and ``N`` (the moment of the
+        body's inertia forces about its frame origin, Craig's ``N + P_C x F``),
+        then ``f, n`` (inward) -- what a worked example by hand shows.
 
     Returns
     -------
@@ -46,7 +51,7 @@ def newton_euler(c, X, qd, qdd, g):
     n = c.n
     qd = qd if qd is not None else (0.0,) * n
     qdd = qdd if qdd is not None else (0.0,) * n
-    w, wd, vd, f, nm = [None] * n, [None] * n, [None] * n, [None] * n, [None] * n
+    w, wd, vd, F, N, f, nm = ([None] * n for _ in range(7))
     for i, J in enumerate(X):                                               # outward iteration
         lam = c.parent[i]
         w0, wd0, vd0 = (w[lam], wd[lam], vd[lam]) if lam >= 0 else (ZERO, ZERO, -g)
@@ -56,10 +61,10 @@ def newton_euler(c, X, qd, qdd, g):
             wd[i] = wd[i] + w[i].cross(Z.scale(qd[i])) + Z.scale(qdd[i])          # 6.46
             w[i] = w[i] + Z.scale(qd[i])                                          # 6.45
         else:
-            vd[i] = vd[i] + w[i].cross(Z.scale(qd[i])).scale(2.0) + Z.scale(qdd[i])  # 6.47, sliding
+            vd[i] = vd[i] + w[i].cross(Z.scale(qd[i])).scale(2) + Z.scale(qdd[i])    # 6.47, sliding
         m, h, Io = c.mass[i], c.h[i], c.Io[i]
-        f[i] = vd[i].scale(m) + wd[i].cross(h) + w[i].cross(w[i].cross(h))         # F = m vd_C: 6.48, 6.49
-        nm[i] = mat_vec(Io, wd[i]) + gyroscopic(Io, w[i]) + h.cross(vd[i])   # N + P_C x F: 6.50
+        f[i] = F[i] = vd[i].scale(m) + wd[i].cross(h) + w[i].cross(w[i].cross(h))  # m vd_C: 6.48, 6.49
+        nm[i] = N[i] = mat_vec(Io, wd[i]) + gyroscopic(Io, w[i]) + h.cross(vd[i])  # N + P_C x F: 6.50
     tau = [None] * n
     for i in range(n - 1, -1, -1):                                           # inward iteration
         tau[i] = nm[i][2] if c.revolute[i] else f[i][2]                             # 6.53
@@ -69,6 +74,8 @@ def newton_euler(c, X, qd, qdd, g):
             fp = J.to_parent(f[i])
             f[lam] = f[lam] + fp                                                    # 6.51
             nm[lam] = nm[lam] + J.to_parent(nm[i]) + J.p.cross(fp)                  # 6.52
+    if record is not None:
+        record.extend(dict(w=w[i], wd=wd[i], vd=vd[i], F=F[i], N=N[i], f=f[i], n=nm[i]) for i in range(n))
     return tau
 
 

@@ -16,7 +16,8 @@ import weakref
 import numpy as np
 
 from ..numbers import Singular
-from .kernels import Kernel
+from .kernels import LOOP, Kernel
+from .policy import use_kernel
 
 __all__ = ["ModelKernels", "of"]
 
@@ -58,36 +59,61 @@ class ModelKernels:
         return kern
 
     def one_state(self, kind):
-        """``run(*arrays)``: one float64 state through the Python-float kernel.
+        """``run(*arrays)``: one float64 state, or a few, through the Python-float kernel.
 
-        Returns the result array, or None for anything but exactly
-        ``ndarray``, dtype float64, shape ``(n,)`` and finite (checked before
-        any conversion, so that a large batch costs nothing here), and for a
-        vanishing pivot: the caller's checked path then raises the clear error.
+        Takes arrays of exactly type ``ndarray``, dtype float64 and one shape:
+        ``(n,)``, or ``(..., n)`` with at most `rne.codegen.kernels.LOOP`
+        states, all finite (the type and shape are checked before any
+        conversion, so that a large batch costs nothing here).  Returns the
+        result array, or None for anything else and for a vanishing pivot: the
+        caller's checked path then takes the call and raises the clear errors.
         """
         run = self._fast.get(kind)
         if run is None:
-            run = self._fast[kind] = _one_state(self.get(kind).single, self.n, kind == "mass")
+            run = _one_state(self.get(kind).single, self.n, kind == "mass") if use_kernel(self, None) else _declined
+            self._fast[kind] = run
         return run
 
 
+def _declined(*arrays):
+    return None
+
+
 def _one_state(fn, n, matrix):
-    shape, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
+    shape1, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
+    most = LOOP * n
 
     def run(*arrays):
-        lists = []
+        shape = arrays[0].shape if type(arrays[0]) is ndarray else None
+        if shape == shape1:                              # one state
+            lists = []
+            for x in arrays:
+                if type(x) is not ndarray or x.dtype is not f64 or x.shape != shape1:
+                    return None
+                x = x.tolist()
+                if not isfinite(sum(x)):
+                    return None
+                lists.append(x)
+            try:
+                out = array(fn(*lists))
+            except Singular:
+                return None
+            return out.reshape(n, n) if matrix else out
+        if shape is None or len(shape) < 2 or shape[-1] != n or arrays[0].size > most:
+            return None
+        cols = []                                        # a few states, one by one on floats
         for x in arrays:
             if type(x) is not ndarray or x.dtype is not f64 or x.shape != shape:
                 return None
-            x = x.tolist()
-            if not isfinite(sum(x)):
+            x = x.reshape(-1, n).tolist()
+            if not isfinite(sum(map(sum, x))):
                 return None
-            lists.append(x)
+            cols.append(x)
         try:
-            out = array(fn(*lists))
+            out = array([fn(*state) for state in zip(*cols)])
         except Singular:
             return None
-        return out.reshape(n, n) if matrix else out
+        return out.reshape(shape[:-1] + ((n, n) if matrix else (n,)))
 
     return run
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from .trace import Sym
 
-__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "emit", "live_ops"]
+__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops"]
 
 #: Arithmetic operations (counted by `live_ops`).
 ARITHMETIC = ("add", "sub", "mul", "scale", "offset", "div", "rdiv", "cos", "sin")
@@ -66,6 +66,7 @@ PYTHON = Target("python", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else
 ROWS = Target("rows", "gt0({0})", "lt0({0})", "absmax({args})", "pivot({0}, {1})", "tuple", "return")
 NUMBA = Target("numba", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else 0.0)", None,
                "if not {0} > {1}: return False", "index", "out")
+TARGETS = {t.name: t for t in (PYTHON, ROWS, NUMBA)}
 
 
 def _live(graph, outputs):

@@ -16,20 +16,17 @@ import math
 
 import numpy as np
 
+from .. import _checks
 from ..algorithms import KINDS
 from ..numbers import Singular
 from .._vec import Vec
-from .emit import PYTHON, ROWS, emit, live_ops
+from .emit import PYTHON, ROWS, TARGETS, emit, live_ops
 from .trace import Graph
 
-__all__ = ["Kernel", "trace", "GROUPS", "CHUNK", "LOOP"]
+__all__ = ["Kernel", "trace", "GROUPS", "LOOP"]
 
 #: Scalar names of each joint-array input: ``q0..``, ``v0..``, ``a0..``, ``u0..``.
 GROUPS = {"q": "q", "qd": "v", "qdd": "a", "tau": "u"}
-
-#: A batch runs through a kernel in chunks of this many states, so that its
-#: ``(N,)`` temporaries stay in cache.
-CHUNK = 2048
 
 #: Batches of up to this many states run state by state on Python floats:
 #: below about 30 states (3- and 6-joint arms) the float arithmetic beats the
@@ -132,32 +129,34 @@ class Kernel:
 
     def source(self, target="python"):
         """The generated code for a target (``'python'``, ``'rows'``, ``'numba'``)."""
-        from .emit import NUMBA
-        return emit(self.graph, self.outputs, self.signature, {"python": PYTHON, "rows": ROWS, "numba": NUMBA}[target])
+        return emit(self.graph, self.outputs, self.signature, TARGETS[target])
 
     def rows(self, args, N, dtype):
         """Run on ``(n, N)`` arrays (and gravity as a 3-sequence, if an input).
 
         Up to `LOOP` states run state by state on Python floats, a larger
-        batch on rows in chunks of `CHUNK`.  Returns ``(size, N)``; a vanishing
-        pivot raises `rne.numbers.Singular` with the state's index.
+        batch on rows in chunks of `rne._checks.CHUNK` states.  Returns ``(size, N)``;
+        a vanishing pivot raises `rne.numbers.Singular` with the state's index.
         """
+        rows = [x for x in args if isinstance(x, np.ndarray) and x.ndim == 2]
+        extra = args[len(rows):]                         # gravity, when it is an input
         out = np.empty((self.size, N), dtype)
-        if N <= LOOP:
-            cols = [x.T.tolist() if isinstance(x, np.ndarray) and x.ndim == 2 else [list(x)] * N for x in args]
-            single = self.single
-            for j in range(N):
+        if N > LOOP:
+            step = _checks.CHUNK
+            for s in range(0, N, step):
+                part = slice(s, s + step)
                 try:
-                    out[:, j] = single(*(col[j] for col in cols))
-                except Singular:
-                    raise Singular(j) from None
+                    res = self.batch(*(x[:, part] for x in rows), *extra)
+                except Singular as err:
+                    raise Singular(s + (err.index or 0)) from None
+                for i, r in enumerate(res):
+                    out[i, part] = r
             return out
-        for s in range(0, N, CHUNK):
-            part = slice(s, s + CHUNK)
+        cols = [x.T.tolist() for x in rows]
+        single = self.single
+        for j in range(N):
             try:
-                res = self.batch(*(x[:, part] if isinstance(x, np.ndarray) and x.ndim == 2 else x for x in args))
-            except Singular as err:
-                raise Singular(s + (err.index or 0)) from None
-            for i, r in enumerate(res):
-                out[i, part] = r
+                out[:, j] = single(*(col[j] for col in cols), *extra)
+            except Singular:
+                raise Singular(j) from None
         return out

@@ -139,8 +139,8 @@ class Sym:
         g = self.graph
         if not isinstance(o, Sym):
             o = float(o)
-            if abs(o) == 1.0:
-                return self if o > 0 else -self
+            if math.frexp(o)[0] in (0.5, -0.5):              # a power of two: x / o == x * (1 / o) exactly
+                return self * (1.0 / o)
             return g.node("div", self._unsigned(), abs(o), sign=self.sign if o > 0 else -self.sign)
         return g.node("div", self._unsigned(), o._unsigned(), sign=self.sign * o.sign)
 

@@ -1,4 +1,4 @@
-"""Built-in scenes: the robots of SCENES.md as functions returning Models.
+"""Built-in scenes: the arms of Craig's chapter 6 and the Puma 560, as functions returning Models.
 
 ``craig3``, ``planar2_steel``, ``planar3``, ``two_link`` (Craig's chapter 6),
 ``puma560`` (Corke's table), and ``load(name)`` for the URDF robots shipped by

@@ -1,4 +1,6 @@
-"""The arms of Craig's chapter 6 (data: SCENES.md)."""
+"""The arms of Craig's *Introduction to Robotics*, chapter 6: the Programming Exercise's
+three-link planar arm (part 6), the MATLAB exercises' planar arms (6A: steel links;
+6B, 6C), and the two-link arm of section 6.7 (eq. 6.60)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The Puma 560 as tabulated in Corke's toolbox (standard DH, data: SCENES.md)."""
+"""The Puma 560 as tabulated in Corke's Robotics Toolbox (``mdl_puma560``: standard DH, Armstrong's
+kinematics, Corke's dynamic parameters with motor inertia, gearing and friction)."""
 
 from __future__ import annotations
 

@@ -82,29 +82,28 @@ def _steps(span, dt):
 def _fixed(system, method, q, qd, steps, h, stride):
     """Run a fixed-step method through `fixed_steps`.
 
-    Returns the final ``(q, qd, w)``, the records ``(t, (q, qd, w), (qdd, tau))``
-    and the number of dynamics evaluations of the steps.
+    Returns the final flat state ``(q, qd, w)``, the records ``(t, state,
+    (qdd, tau))`` and the number of dynamics evaluations of the steps.
     """
+    n = system.n
     if method == "implicit_damping":
-        one = implicit_step
+        def step(t, x, h):
+            return implicit_step(system, t, x, h)
     else:
         rule = TAYLOR.get(method) or TABLEAUS[method]
-        one = lambda s, t, q, qd, w, h: explicit_step(rule, s, t, q, qd, w, h)  # noqa: E731
 
-    def step(t, state, h):
-        *new, start = one(system, t, *state, h)
-        return new, start
+        def step(t, x, h):
+            return explicit_step(rule, system, t, x, h, n)
 
-    def evaluate(t, state):
+    def evaluate(t, x):
         count.append(system.nfev)             # the last sample's evaluation is not the run's
-        acc, tau, _ = system(t, state[0], state[1])
-        return acc, tau
+        return system(t, x)[1]
 
     rec, count = [], []
-    state = (system._scalars(q), system._scalars(qd), system._scalars(np.zeros(system.shape + (2,))))
     with np.errstate(over="ignore", invalid="ignore"):
-        final = fixed_steps(step, evaluate, state, h, steps, stride, lambda t, s, start: rec.append((t, s, start)))
-        system.check(steps * h, final[0], final[1])
+        final = fixed_steps(step, evaluate, system.state(q, qd), h, steps, stride,
+                            lambda t, x, start: rec.append((t, x, start)))
+        system.check(steps * h, final)
     return final, rec, (count or [system.nfev])[0]
 
 
@@ -150,8 +149,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     steps = _steps(period, dt)
     h = period / steps
     check_stability(model, method, q, h)
-    (q, qd, _), _, _ = _fixed(system, method, q, qd, steps, h, 0)
-    return system.array(q), system.array(qd)
+    x, _, _ = _fixed(system, method, q, qd, steps, h, 0)
+    return system.array(x[:model.n]), system.array(x[model.n:2 * model.n])
 
 
 def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12):
@@ -221,10 +220,9 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
     check_stability(model, method, q, h)
     _, rec, nfev = _fixed(system, method, q, qd, steps, h, stride)
-    arr = system.array
-    t = np.array([r[0] for r in rec])
-    w = np.array([arr(r[1][2]) for r in rec])
+    n, arr = model.n, system.array
+    x = np.array([arr(r[1]) for r in rec])
     return Trajectory(
-        t=t, q=np.array([arr(r[1][0]) for r in rec]), qd=np.array([arr(r[1][1]) for r in rec]),
+        t=np.array([r[0] for r in rec]), q=x[..., :n], qd=x[..., n:2 * n],
         qdd=np.array([arr(r[2][0]) for r in rec]), tau=np.array([arr(r[2][1]) for r in rec]),
-        model=model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev)
+        model=model, method=method, work_tau=x[..., 2 * n], work_friction=x[..., 2 * n + 1], nfev=nfev)

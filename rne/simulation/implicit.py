@@ -22,15 +22,16 @@ from ..dynamics import bias_torques, friction_torques, mass_matrix
 __all__ = ["implicit_step", "solve_stick_slip"]
 
 
-def implicit_step(system, t, q, qd, w, h):
+def implicit_step(system, t, x, h):
     """One ``implicit_damping`` step of a `rne.simulation.system.System`.
 
     Same interface as `rne.simulation.methods.step`; the start value of
     ``qdd`` is the step's mean acceleration ``(qd' - qd) / h`` (zero for a
     stuck joint).
     """
-    system.check(t, q, qd)
-    model = system.model
+    n, model = system.n, system.model
+    system.check(t, x)
+    q, qd, w = x[:n], x[n:2 * n], x[2 * n:]
     tau = system.torque(t, q, qd)
     Q, V, U = system.array(q), system.array(qd), system.array(tau)
     M = mass_matrix(model, Q)
@@ -43,8 +44,8 @@ def implicit_step(system, t, q, qd, w, h):
     F = model.viscous * v + fc / h                          # the torque friction applied [N m]
     vs = system._scalars(v)
     power = system.power(vs, tau, system._scalars(F))
-    return ([a + h * b for a, b in zip(q, vs)], vs, [a + h * b for a, b in zip(w, power)],
-            (system._scalars((v - V) / h), tau))
+    new = [a + h * b for a, b in zip(q, vs)] + vs + [a + h * b for a, b in zip(w, power)]
+    return new, (system._scalars((v - V) / h), tau)
 
 
 def solve_stick_slip(A, r, cp, cm, sign=None):

@@ -86,49 +86,50 @@ METHODS = {**{k: m.order for k, m in TAYLOR.items()}, **{k: t.order for k, t in 
 STABILITY = {k: m.stability for k, m in {**TAYLOR, **TABLEAUS}.items()}
 
 
-def _axpy(y, a, x):
-    """``y + a x`` elementwise over sequences of scalars."""
-    return [yi + a * xi for yi, xi in zip(y, x)]
-
-
-def step(method, f, t, q, qd, w, h):
-    """One step of an explicit method, on sequences of scalars.
+def step(method, f, t, x, h, n):
+    """One step of an explicit method, on a flat state of scalars.
 
     Parameters
     ----------
     method : Taylor or Tableau
     f : callable
-        ``f(t, q, qd) -> (qdd, tau, power)``: the dynamics, the applied torque
-        and the powers ``(qd . tau, qd . F)`` [W].
+        ``f(t, x) -> (dx, start)``: the state's rate ``dx = (qd, qdd, power)``
+        and ``start = (qdd, tau)``, the dynamics and the applied torque; the
+        powers are ``(qd . tau, qd . F)`` [W].
     t, h : float
         Time and step [s].
-    q, qd : sequence of n scalars
-    w : sequence of 2 scalars
-        The work integrals ``(W_tau, W_friction)`` [J].
+    x : list of 2 n + 2 scalars
+        The state ``(q, qd, w)``, ``w`` the work integrals ``(W_tau, W_friction)`` [J].
+    n : int
+        Number of joints.
 
     Returns
     -------
-    q, qd, w : lists
+    x : list
         After the step.
     start : (qdd, tau)
-        The dynamics at the start of the step.
+        At the start of the step.
     """
     if isinstance(method, Taylor):
-        acc, tau, power = f(t, q, qd)
-        return (_axpy(q, h, _axpy(qd, method.theta * h, acc)), _axpy(qd, h, acc), _axpy(w, h, power),
-                (acc, tau))
+        dx, start = f(t, x)
+        new = [xi + h * di for xi, di in zip(x, dx)]
+        th = method.theta * h * h                      # q' = q + h qd + theta h^2 qdd
+        new[:n] = [qi + th * ai for qi, ai in zip(new[:n], start[0])]
+        return new, start
     ks = []
     for i, ci in enumerate(method.c):
-        y = (q, qd, w)
+        y = x
         for j, a in enumerate(method.A[i][:i]):
             if a:
-                y = tuple(_axpy(yi, h * a, kj) for yi, kj in zip(y, ks[j]))
-        acc, tau, power = f(t + ci * h, y[0], y[1])
+                ha = h * a
+                y = [yi + ha * ki for yi, ki in zip(y, ks[j])]
+        dx, s = f(t + ci * h, y)
         if i == 0:
-            start = (acc, tau)
-        ks.append((y[1], acc, power))
-    new = [yi for yi in (q, qd, w)]
+            start = s
+        ks.append(dx)
+    new = x
     for bi, k in zip(method.b, ks):
         if bi:
-            new = [_axpy(yi, h * bi, kj) for yi, kj in zip(new, k)]
-    return (*new, start)
+            hb = h * bi
+            new = [yi + hb * ki for yi, ki in zip(new, k)]
+    return new, start

@@ -102,23 +102,30 @@ class System:
             raise ValueError(f"torque callback returned NaN or inf at t = {t:g}")
         return self._scalars(np.broadcast_to(tau, full))
 
-    def __call__(self, t, q, qd):
-        """``(qdd, tau, power)`` with ``power = (qd . tau, qd . F(qd))`` [W]."""
-        self.check(t, q, qd)
+    def __call__(self, t, x):
+        """The rate of the flat state ``x = (q, qd, w)``: ``(dx, (qdd, tau))``.
+
+        ``dx = (qd, qdd, power)`` with ``power = (qd . tau, qd . F(qd))`` [W].
+        """
+        n = self.n
+        q, qd = x[:n], x[n:2 * n]
+        self.check(t, x)
         tau = self.torque(t, q, qd)
         try:
             acc = self._fd(q, qd, tau)
         except Singular as err:
-            raise singular_error(self.model, self.array(q).reshape(-1, self.n)[err.index or 0]) from None
+            raise singular_error(self.model, self.array(q).reshape(-1, n)[err.index or 0]) from None
         self.nfev += 1
-        if not self.floats:
-            acc = list(acc)
-        return acc, tau, self.power(qd, tau)
+        return [*qd, *acc, *self.power(qd, tau)], (acc, tau)
+
+    def state(self, q, qd):
+        """The flat state ``(q, qd, w = 0)`` of arrays ``shape + (n,)``."""
+        return [*self._scalars(q), *self._scalars(qd), *self._scalars(np.zeros(self.shape + (2,)))]
 
     def arrays(self, t, q, qd):
         """`__call__` on arrays ``shape + (n,)``: ``(qdd, tau, power)``, power ``shape + (2,)``."""
-        acc, tau, power = self(t, self._scalars(q), self._scalars(qd))
-        return self.array(acc), self.array(tau), self.array(power)
+        dx, (acc, tau) = self(t, self.state(q, qd))
+        return self.array(acc), self.array(tau), self.array(dx[2 * self.n:])
 
     def torque_array(self, t, q, qd):
         """`torque` on arrays ``shape + (n,)``."""
@@ -132,12 +139,12 @@ class System:
         F = friction(self.constants, qd, self.numbers) if F is None else F
         return [p_tau, sum(v * f for v, f in zip(qd, F))]
 
-    def check(self, t, q, qd):
-        """Raise FloatingPointError when the state is no longer finite (a blow-up)."""
+    def check(self, t, x):
+        """Raise FloatingPointError when the state ``x`` is no longer finite (a blow-up)."""
         if self.floats:
-            if math.isfinite(sum(q) + sum(qd)):
+            if math.isfinite(sum(x)):
                 return
-        elif all(np.all(np.isfinite(x)) for x in (*q, *qd)):
+        elif all(np.all(np.isfinite(xi)) for xi in x):
             return
         raise FloatingPointError(
             f"the {self.method!r} integration blew up (non-finite state at t = {float(t):.4g} s): "
