@@ -89,8 +89,8 @@ class Batch:
         return x.T.reshape(self.shape + (self.n,))
 
     def matrix(self, x):
-        """``(a, b, N)`` -> ``(..., a, b)``."""
-        return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:2])
+        """``(a, b, ..., N)`` -> ``(..., a, b, ...)``."""
+        return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:-1])
 
 
 def gravity(model, value):

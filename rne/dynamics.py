@@ -76,7 +76,7 @@ def _evaluate(kind, model, gravity, kernel, arrays):
             out = reference(kind, model.constants, g, rows, b.dtype)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
-    return b.matrix(out.reshape(model.n, model.n, b.size)) if spec.matrix else b.joints(out)
+    return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
 
 
 def reference(kind, c, g, rows, dtype):

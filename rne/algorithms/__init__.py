@@ -27,7 +27,7 @@ from .kinematics import joint_transforms
 from .ltdl import solve
 from .rnea import newton_euler, passive
 
-__all__ = ["Kind", "KINDS", "inverse_dynamics", "bias", "gravity_load", "inertia_matrix", "forward_dynamics"]
+__all__ = ["Kind", "KINDS", "INPUTS", "inverse_dynamics", "bias", "gravity_load", "inertia_matrix", "forward_dynamics"]
 
 
 def inverse_dynamics(c, num, g, q, qd, qdd, eps=None):
@@ -62,6 +62,16 @@ def forward_dynamics(c, num, g, q, qd, tau, eps=2.220446049250313e-16):
     return solve(c, mass_matrix(c, X), [sub(u, x) for u, x in zip(tau, h)], num, eps)
 
 
+#: The arrays a kind may take: name -> (prefix of its scalars in generated
+#: code, number of scalars for an ``n``-joint model).
+INPUTS = {
+    "q": ("q", lambda n: n),
+    "qd": ("v", lambda n: n),
+    "qdd": ("a", lambda n: n),
+    "tau": ("u", lambda n: n),
+}
+
+
 @dataclass(frozen=True)
 class Kind:
     """One computation on joint arrays.
@@ -70,27 +80,37 @@ class Kind:
     ----------
     name : str
     inputs : tuple of str
-        The joint arrays it takes, each ``(..., n)``: ``q``, ``qd``, ``qdd``, ``tau``.
-    matrix : bool
-        The result is ``(..., n, n)`` (else ``(..., n)``).
+        The arrays it takes (keys of `INPUTS`), each ``(..., size)``.
+    shape : callable
+        ``shape(n)``: the shape of one state's result, e.g. ``(n,)`` or ``(n, n)``.
     gravity : bool
         It depends on gravity.
     fn : callable
-        ``fn(constants, numbers, gravity, *inputs, eps=...) -> list`` of
-        ``n`` (or ``n * n``, row-major) scalars.
+        ``fn(constants, numbers, gravity, *inputs, eps=..., **options) -> list``
+        of ``prod(shape(n))`` scalars, row-major.  ``options`` are constants of
+        the call a kernel is generated for (a link, a tool pose ...): hashable
+        values, part of the kernel's key.
     """
 
     name: str
     inputs: tuple
-    matrix: bool
+    shape: Callable
     gravity: bool
     fn: Callable
 
 
+def _joints(n):
+    return (n,)
+
+
+def _square(n):
+    return (n, n)
+
+
 KINDS = {k.name: k for k in (
-    Kind("rnea", ("q", "qd", "qdd"), False, True, inverse_dynamics),
-    Kind("bias", ("q", "qd"), False, True, bias),
-    Kind("gravity", ("q",), False, True, gravity_load),
-    Kind("mass", ("q",), True, False, inertia_matrix),
-    Kind("fd", ("q", "qd", "tau"), False, True, forward_dynamics),
+    Kind("rnea", ("q", "qd", "qdd"), _joints, True, inverse_dynamics),
+    Kind("bias", ("q", "qd"), _joints, True, bias),
+    Kind("gravity", ("q",), _joints, True, gravity_load),
+    Kind("mass", ("q",), _square, False, inertia_matrix),
+    Kind("fd", ("q", "qd", "tau"), _joints, True, forward_dynamics),
 )}

@@ -15,6 +15,7 @@ import weakref
 
 import numpy as np
 
+from ..algorithms import KINDS
 from ..numbers import Singular
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
@@ -46,16 +47,21 @@ class ModelKernels:
         self.gravity = tuple(float(x) for x in model.gravity)
         self._kernels, self._fast, self._lock = {}, {}, threading.Lock()
 
-    def get(self, kind, dtype=_F64, gravity="model"):
-        """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``)."""
+    def get(self, kind, dtype=_F64, gravity="model", options=()):
+        """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``).
+
+        ``options``: the kind's options as a tuple of ``(name, hashable value)``
+        pairs (see `rne.algorithms.Kind`).
+        """
         dtype = np.dtype(dtype)
-        key = (kind, dtype.char if kind == "fd" else "d", gravity)
+        key = (kind, dtype.char if kind == "fd" else "d", gravity, options)
         kern = self._kernels.get(key)
         if kern is None:
             with self._lock:
                 kern = self._kernels.get(key)
                 if kern is None:
-                    kern = self._kernels[key] = Kernel(self.constants, kind, gravity, float(np.finfo(dtype).eps))
+                    kern = Kernel(self.constants, kind, gravity, float(np.finfo(dtype).eps), options)
+                    self._kernels[key] = kern
         return kern
 
     def one_state(self, kind):
@@ -70,7 +76,8 @@ class ModelKernels:
         """
         run = self._fast.get(kind)
         if run is None:
-            run = _one_state(self.get(kind).single, self.n, kind == "mass") if use_kernel(self, None) else _declined
+            run = (_one_state(self.get(kind).single, self.n, KINDS[kind].shape(self.n)) if use_kernel(self, None)
+                   else _declined)
             self._fast[kind] = run
         return run
 
@@ -79,7 +86,7 @@ def _declined(*arrays):
     return None
 
 
-def _one_state(fn, n, matrix):
+def _one_state(fn, n, shape_out):
     shape1, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
     most = LOOP * n
 
@@ -98,7 +105,7 @@ def _one_state(fn, n, matrix):
                 out = array(fn(*lists))
             except Singular:
                 return None
-            return out.reshape(n, n) if matrix else out
+            return out.reshape(shape_out)
         if shape is None or len(shape) < 2 or shape[-1] != n or arrays[0].size > most:
             return None
         cols = []                                        # a few states, one by one on floats
@@ -113,7 +120,7 @@ def _one_state(fn, n, matrix):
             out = array([fn(*state) for state in zip(*cols)])
         except Singular:
             return None
-        return out.reshape(shape[:-1] + ((n, n) if matrix else (n,)))
+        return out.reshape(shape[:-1] + shape_out)
 
     return run
 

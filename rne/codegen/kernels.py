@@ -17,16 +17,13 @@ import math
 import numpy as np
 
 from .. import _checks
-from ..algorithms import KINDS
+from ..algorithms import INPUTS, KINDS
 from ..numbers import Singular
 from .._vec import Vec
 from .emit import PYTHON, ROWS, TARGETS, emit, live_ops
 from .trace import Graph
 
-__all__ = ["Kernel", "trace", "GROUPS", "LOOP"]
-
-#: Scalar names of each joint-array input: ``q0..``, ``v0..``, ``a0..``, ``u0..``.
-GROUPS = {"q": "q", "qd": "v", "qdd": "a", "tau": "u"}
+__all__ = ["Kernel", "trace", "LOOP"]
 
 #: Batches of up to this many states run state by state on Python floats:
 #: below about 30 states (3- and 6-joint arms) the float arithmetic beats the
@@ -34,7 +31,7 @@ GROUPS = {"q": "q", "qd": "v", "qdd": "a", "tau": "u"}
 LOOP = 24
 
 
-def trace(constants, kind, gravity="model", eps=np.finfo(np.float64).eps):
+def trace(constants, kind, gravity="model", eps=np.finfo(np.float64).eps, options=()):
     """Trace one kind on a model's constants.
 
     Parameters
@@ -46,24 +43,26 @@ def trace(constants, kind, gravity="model", eps=np.finfo(np.float64).eps):
         Fold the model's gravity, or make it the input group ``g``.
     eps : float
         Machine epsilon of the working precision (``fd``'s pivot tolerance).
+    options : tuple of (str, value)
+        The kind's options (see `rne.algorithms.Kind`).
 
     Returns
     -------
     graph : Graph
     outputs : list of Sym or float
     signature : list of str
-        The input groups in argument order.
+        The input groups in argument order (the `rne.algorithms.INPUTS` prefixes).
     """
     spec = KINDS[kind]
     graph = Graph()
     n = constants.n
-    signature = [GROUPS[name] for name in spec.inputs]
-    inputs = [graph.input(group, n) for group in signature]
+    signature = [INPUTS[name][0] for name in spec.inputs]
+    inputs = [graph.input(INPUTS[name][0], INPUTS[name][1](n)) for name in spec.inputs]
     g = constants.gravity
     if gravity == "arg" and spec.gravity:
         g = Vec(*graph.input("g", 3))
         signature.append("g")
-    return graph, spec.fn(constants, graph.numbers, g, *inputs, eps=eps), signature
+    return graph, spec.fn(constants, graph.numbers, g, *inputs, eps=eps, **dict(options)), signature
 
 
 def _gt0(x):
@@ -109,7 +108,7 @@ class Kernel:
     signature : list of str
         Input groups in argument order (``q, v, a, u`` and ``g``).
     size : int
-        Number of outputs (``n``, or ``n * n`` for ``mass``).
+        Number of outputs (``prod(shape(n))``: ``n``, or ``n * n`` for ``mass``).
     ops : int
         Arithmetic operations left after folding.
     single : callable
@@ -118,9 +117,9 @@ class Kernel:
         The same on NumPy rows -> tuple of rows (or floats for constant outputs).
     """
 
-    def __init__(self, constants, kind, gravity="model", eps=np.finfo(np.float64).eps):
+    def __init__(self, constants, kind, gravity="model", eps=np.finfo(np.float64).eps, options=()):
         self.kind = kind
-        self.graph, self.outputs, self.signature = trace(constants, kind, gravity, eps)
+        self.graph, self.outputs, self.signature = trace(constants, kind, gravity, eps, options)
         self.size = len(self.outputs)
         self.ops = live_ops(self.graph, self.outputs)
         label = f"{kind}, n = {constants.n}"
