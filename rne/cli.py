@@ -11,7 +11,7 @@ from . import exercises, models
 from .exercises import CRAIG3_TESTS, programming_exercise, verdicts
 from .integrate import ADAPTIVE, EVENT_DRIVEN, METHODS, simulate
 
-__all__ = ["main", "demo"]
+__all__ = ["main", "demo", "exercise"]
 
 #: Scenes `rne simulate` knows besides the robots of ``rne.models.available()``.
 SCENES = {"craig3": models.craig3, "planar2_steel": models.planar2_steel, "planar3": models.planar3,
@@ -108,14 +108,31 @@ def simulate_scene(args, out=sys.stdout):
     return traj
 
 
+def exercise(args, parser, out=sys.stdout):
+    """``rne exercise ID`` / ``rne exercise --list``: print an answer, or the list of exercises."""
+    if args.list:
+        print("\n".join(exercises.listing()), file=out)
+        return
+    if not args.name:
+        parser.exit(2, "rne exercise: give an exercise ID (rne exercise --list shows them)\n")
+    try:
+        lines = exercises.report(args.name)
+    except ValueError as exc:
+        parser.exit(2, f"rne exercise: {exc}\n")
+    except ImportError as exc:
+        parser.exit(1, f"rne exercise {args.name}: {exc}\n")
+    print("\n".join(lines), file=out)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="rne", description="Robot manipulator dynamics by recursive Newton-Euler.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="Craig's Programming Exercise 6 on the three-link arm: tests (a), (b), (c)")
     p.add_argument("--plot", default="craig3_demo.png", help="PNG file to write ('' for none)")
     p = sub.add_parser("exercise", help="print the answer of one of Craig's chapter 6 exercises")
-    p.add_argument("name", choices=list(exercises.EXERCISES), metavar="NAME",
-                   help="one of " + ", ".join(exercises.EXERCISES))
+    p.add_argument("name", nargs="?", metavar="ID",
+                   help="an exercise id, in any case: " + ", ".join(exercises.EXERCISES))
+    p.add_argument("--list", action="store_true", help="list the exercises, their titles and notebooks")
     p = sub.add_parser("simulate", help="simulate a scene and write its trajectory (CSV) and a plot")
     p.add_argument("scene", help=f"one of {', '.join(SCENES)} or a robot of rne.models.available()")
     p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1)")
@@ -131,7 +148,7 @@ def main(argv=None):
     if args.command == "demo":
         demo(args.plot)
     elif args.command == "exercise":
-        print("\n".join(exercises.report(args.name)))
+        exercise(args, parser)
     elif args.command == "simulate":
         try:
             simulate_scene(args)
