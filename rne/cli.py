@@ -108,8 +108,9 @@ def simulate_scene(args, out=sys.stdout):
     return traj
 
 
-def exercise(args, parser, out=sys.stdout):
+def exercise(args, parser, out=None):
     """``rne exercise ID`` / ``rne exercise --list``: print an answer, or the list of exercises."""
+    out = sys.stdout if out is None else out
     if args.list:
         print("\n".join(exercises.listing()), file=out)
         return

@@ -462,6 +462,14 @@ def numeric_model(name, values):
     sp, symbolic = _symbolic()
     links, gravity = symbolic_arm(name)
     subs = {sp.Symbol(k, positive=True) if isinstance(k, str) else k: v for k, v in values.items()}
+    used = set().union(*(sp.sympify(getattr(k, f)).free_symbols for k in links
+                         for f in ("a", "alpha", "d", "theta", "mass", "viscous")),
+                       *(sp.Matrix(k.com).free_symbols for k in links),
+                       *(sp.Matrix(k.inertia).free_symbols for k in links if k.inertia is not None),
+                       sp.Matrix(gravity).free_symbols)
+    missing = sorted(str(s) for s in used - set(subs))
+    if missing:
+        raise ValueError(f"numeric_model({name!r}): no value for {', '.join(missing)}")
 
     def num(x, shape=None):
         if x is None:
@@ -1127,4 +1135,6 @@ def report(name):
     key = _key(name)
     if key not in EXERCISES:
         raise ValueError(f"unknown exercise {name!r}; known: {', '.join(EXERCISES)}")
+    if EXERCISES[key].symbolic:
+        _symbolic()                      # a clear error without sympy, even for a cached closed form
     return EXERCISES[key].answer()

@@ -32,15 +32,91 @@ def test_console_help():
     assert res.returncode == 0 and "demo" in res.stdout
 
 
+def _dalembert_6b(qd, qdd):
+    """MATLAB 6B's planar 3R by d'Alembert's principle, written out [N m] (independent of rne)."""
+    q = np.radians([10.0, 20.0, 30.0])
+    L, m, Izz = (4.0, 3.0, 2.0), (20.0, 15.0, 10.0), (0.5, 0.2, 0.1)
+    phi, phid, phidd = np.cumsum(q), np.cumsum(qd), np.cumsum(qdd)
+    u = lambda a: np.array([np.cos(a), np.sin(a)])     # noqa: E731
+    du = lambda a: np.array([-np.sin(a), np.cos(a)])   # noqa: E731
+    joints = [np.zeros(2), L[0] * u(phi[0]), L[0] * u(phi[0]) + L[1] * u(phi[1])]
+    tau = np.zeros(3)
+    for i in range(3):
+        ell = list(L[:i]) + [L[i] / 2]
+        p = sum(ell[k] * u(phi[k]) for k in range(i + 1))
+        a = sum(ell[k] * (phidd[k] * du(phi[k]) - phid[k] ** 2 * u(phi[k])) for k in range(i + 1))
+        f = m[i] * (a - np.array([0.0, -9.81]))
+        for j in range(i + 1):
+            r = p - joints[j]
+            tau[j] += r[0] * f[1] - r[1] * f[0] + Izz[i] * phidd[i]
+    return tau
+
+
+def test_exercise_6b_prints_the_independent_numbers(capsys):
+    assert cli.main(["exercise", "6b"]) == 0
+    out = capsys.readouterr().out
+    tau, G = _dalembert_6b([1.0, 2.0, 3.0], [0.5, 1.0, 1.5]), _dalembert_6b(np.zeros(3), np.zeros(3))
+    assert "tau = (" + ", ".join(f"{x:.4f}" for x in tau) + ") N m" in out
+    assert "G   = (" + ", ".join(f"{x:.4f}" for x in G) + ") N m" in out
+
+
 @pytest.mark.parametrize("name, expected", [
-    ("6B", "tau = (853.6032, 637.2026, 296.8187) N m"),
-    ("6.7", "3 * 16^9"),
-    ("6.11", "0.0101 kg m^2 at the motor"),
     ("6.1", "Izz = m r^2 / 2"),
+    ("6.4", "τ_i = ^if_i^T ^iẐ_i"),
+    ("6.7", f"16^2 * 24 + 16^3 * 3 = {16**2 * 24 + 16**3 * 3}"),
+    ("6.11", "0.0101 kg m^2 at the motor"),
+    ("6.12", "θ̇1(0) = b = 0"),
+    ("6.18", "it opposes the motion: True; it dissipates: True"),
+    ("6a", "with gravity: peak |tau|"),
+    ("6C", "final theta"),
 ])
-def test_exercise_answers(capsys, name, expected):
+def test_numeric_exercise_answers(capsys, name, expected):
     assert cli.main(["exercise", name]) == 0
     assert expected in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name, expected", [
+    ("6.2", "Lagrange's equations give the same: identical"),
+    ("6.3", "G1 = 0 (gravity is along joint 1's axis), M12 = M13 = 0"),
+    ("6.5", "F1 = v1*θ̇1"),
+    ("6.6", "identical to the derived forms"),
+    ("6.8", "G2 = c2*g*l2*m2"),
+    ("6.9", "M22 = m2 + m3"),
+    ("6.10", "Mx11 = m2"),
+    ("6.13", "Fx2 = -v1*θ̇1/(c2*l2 + l1)"),
+    ("6.14", "Removing the wrong terms found above leaves exactly the true equations: yes"),
+    ("6.15", "The recursion's τ1, τ2 equal it term by term."),
+    ("6.16", "G2 = -g*l2*m2*s2"),
+    ("6.17", "S + Sᵀ = 0: yes"),
+    ("6.19", "identical term by term"),
+    ("6.20", "Against eq. 6.60 term by term: all equations agree"),
+    ("pe", "returns to its initial 10 deg"),
+])
+def test_symbolic_exercise_answers(capsys, name, expected):
+    pytest.importorskip("sympy")
+    assert cli.main(["exercise", name]) == 0
+    assert expected in capsys.readouterr().out
+
+
+def test_exercise_list_and_errors(capsys):
+    assert cli.main(["exercise", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()] == [f"6.{k}" for k in range(1, 21)] + ["PE", "6A", "6B", "6C"]
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["exercise", "6.21"])
+    assert exc.value.code == 2 and "unknown exercise '6.21'; known: 6.1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["exercise"])
+    assert exc.value.code == 2 and "--list" in capsys.readouterr().err
+
+
+def test_exercise_without_sympy(capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "sympy", None)
+    monkeypatch.delitem(sys.modules, "rne.symbolic", raising=False)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["exercise", "6.14"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 1 and "needs sympy: pip install 'rne[symbolic]'" in err and "Traceback" not in err
 
 
 def test_simulate_writes_csv_and_plot(tmp_path, capsys):
