@@ -152,8 +152,8 @@ def verdicts(runs):
         f"    theta3 = {th3:.4f} deg {'returns to' if back else 'is NOT back at'} its initial {th30:g} deg: "
         f"joint 3's row is I3 (thdd1 + thdd2 + thdd3) = -v thd3, so I3 phi3' + v theta3 is conserved "
         f"(I3 = {CRAIG3_I3:g} kg m^2, v = {v:g} N m s/rad, phi3 = theta1 + theta2 + theta3); "
-        f"it changed by {Q[-1] - Q[0]:+.2e} N m s, the {c.method} step's exact balance predicts "
-        f"{predicted[-1]:+.2e} N m s ({'held' if held else 'NOT held'} to {residual:.0e}); "
+        f"over the run it changed by {Q[-1] - Q[0]:+.2e} N m s, which is exactly what the {c.method} update "
+        f"itself makes of it ({predicted[-1]:+.2e} N m s; {'held' if held else 'NOT held'} to {residual:.0e}); "
         f"at rest phi3' = 0, so theta3 = Q / v"
     )
     return lines
