@@ -21,7 +21,29 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
 def test_notebooks_exist():
-    assert len(NOTEBOOKS) >= 10, [p.name for p in NOTEBOOKS]
+    assert len(NOTEBOOKS) >= 11, [p.name for p in NOTEBOOKS]
+
+
+def _names(key, text):
+    """Whether a notebook's first cell names exercise ``key`` (6.1 is not 6.10)."""
+    import re
+
+    if key == "PE":
+        return "Programming Exercise" in text
+    if key[1:2].isalpha():
+        return f"MATLAB {key}" in text
+    return re.search(re.escape(key) + r"(?!\d)", text) is not None
+
+
+def test_every_exercise_is_worked_in_a_named_notebook():
+    from rne import exercises
+
+    for key, ex in exercises.EXERCISES.items():
+        path = ROOT / "notebooks" / f"{ex.notebook}.ipynb"
+        assert path in NOTEBOOKS, (key, path)
+        first = nbformat.read(path, as_version=4).cells[0].source
+        assert "worked here" in first.lower() or "touched here" in first.lower(), path.name
+        assert _names(key, first), (key, path.name)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
