@@ -31,8 +31,8 @@ __all__ = [
     "CRAIG3_TESTS", "HANGING", "programming_exercise", "verdicts", "conserved_6c",
     "ResolvedRate", "matlab_6a", "matlab_6b", "matlab_6c", "table_memory", "one_link_6_12",
     "ARMS", "symbolic_arm", "closed_form", "numeric_model", "cartesian_form", "base_frame_6_6",
-    "claimed_6_14", "check_6_14", "steps_6_15", "skew_6_17",
-    "report", "EXERCISES", "listing",
+    "claimed_6_14", "check_6_14", "steps_6_15", "skew_6_17", "example_6_5", "eq_6_60", "PE_VALUES", "CRAIG3_I3",
+    "Exercise", "report", "EXERCISES", "listing",
 ]
 
 HANGING = np.radians([-90.0, 0.0, 0.0])
@@ -153,7 +153,7 @@ def verdicts(runs):
         f"joint 3's row is I3 (thdd1 + thdd2 + thdd3) = -v thd3, so I3 phi3' + v theta3 is conserved "
         f"(I3 = {CRAIG3_I3:g} kg m^2, v = {v:g} N m s/rad, phi3 = theta1 + theta2 + theta3); "
         f"over the run it changed by {Q[-1] - Q[0]:+.2e} N m s, which is exactly what the {c.method} update "
-        f"itself makes of it ({predicted[-1]:+.2e} N m s; {'held' if held else 'NOT held'} to {residual:.0e}); "
+        f"itself makes of it ({predicted[-1] + 0.0:+.2e} N m s; {'held' if held else 'NOT held'} to {residual:.0e}); "
         f"at rest phi3' = 0, so theta3 = Q / v"
     )
     return lines

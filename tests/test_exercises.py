@@ -142,7 +142,7 @@ def test_demo_verdict_states_the_conserved_quantity():
     lines = exercises.verdicts(runs)
     text = "\n".join(lines)
     assert "I3 phi3' + v theta3 is conserved" in text and "returns to its initial 10 deg" in text
-    assert "(held to" in text and "NOT" not in text
+    assert "; held to" in text and "NOT" not in text
 
 
 # ------------------------------------------------------------------ closed forms
@@ -367,3 +367,18 @@ def test_symbolic_answer_without_sympy(monkeypatch):
     with pytest.raises(ImportError, match=r"needs sympy: pip install 'rne\[symbolic\]'"):
         exercises.report("6.3")
     assert "MATLAB 6B" in exercises.report("6B")[0]      # the numeric answers still work
+
+
+def test_exercises_import_and_numeric_answers_without_sympy():
+    """rne.exercises needs only NumPy and SciPy until a closed form is asked for."""
+    import subprocess
+
+    code = ("import sys; sys.modules['sympy'] = None\n"
+            "from rne import exercises\n"
+            "assert 'sympy' not in [m for m in sys.modules if sys.modules[m] is not None]\n"
+            "print(exercises.report('6B')[2]); print(exercises.report('6.12')[-1][:60]); print(exercises.report('6.4')[0])\n"
+            "try:\n    exercises.report('PE')\nexcept ImportError as exc:\n    print('ImportError:', exc)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "joint torques by Newton-Euler" in res.stdout and "by rne.link_kinematics" in res.stdout
+    assert "ImportError: this answer is a closed form and needs sympy" in res.stdout
