@@ -250,10 +250,11 @@ class Dynamics:
         if isinstance(frame, bool) or not isinstance(frame, int) or not 0 <= frame <= self.n:
             raise ValueError(f"frame must be an int in 0..{self.n}, got {frame!r}")
         c = self._constants
-        frames = [(sp.Matrix(R), sp.Matrix(o)) for R, o in world_frames(c, joint_transforms(c, self.q, SYMPY))]
+        mat = lambda x: exact(sp.Matrix(x))  # noqa: E731  (plain 0.0 / 1.0 entries written exactly)
+        frames = [(mat(R), mat(o)) for R, o in world_frames(c, joint_transforms(c, self.q, SYMPY))]
         (R_last, o_last), (Rl, pl) = frames[-1], c.frame[-1]
         tip = sp.Matrix(vec3((0, 0, 0) if tool is None else tool, "tool"))
-        p = o_last + R_last * (sp.Matrix(pl) + sp.Matrix(Rl) * tip)
+        p = o_last + R_last * (mat(pl) + mat(Rl) * tip)
         Jv = p.jacobian(sp.Matrix(self.q))
         Jw = sp.zeros(3, self.n)
         for j, (R, _) in enumerate(frames):
@@ -261,7 +262,7 @@ class Dynamics:
                 Jw[:, j] = R[:, 2]
         J6 = Jv.col_join(Jw)
         if frame:
-            Rk = (frames[frame - 1][0] * sp.Matrix(c.frame[frame - 1][0])).T
+            Rk = (frames[frame - 1][0] * mat(c.frame[frame - 1][0])).T
             J6 = sp.diag(Rk, Rk) * J6
         J = sp.Matrix([list(J6.row(r)) for r in rows]).applyfunc(sp.trigsimp)
         Jd = sum((J.diff(qk) * qdk for qk, qdk in zip(self.q, self.qd)), sp.zeros(self.n, self.n))
