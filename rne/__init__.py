@@ -3,6 +3,7 @@
 from . import inertia, models
 from .cartesian import cartesian_dynamics
 from .dynamics import (
+    compile_kernels as compile,
     bias_torques,
     coriolis_matrix,
     energy,
@@ -36,6 +37,7 @@ __all__ = [
     "inertia",
     "models",
     "rnea",
+    "compile",
     "mass_matrix",
     "bias_torques",
     "gravity_torques",

@@ -75,14 +75,24 @@ class Batch:
         self.dtype = result_dtype(*given.values())
         self.n = n
         self.size = math.prod(self.shape)
-        self.rows = {}
-        for name, arr in given.items():
-            if arr.shape[:-1] != self.shape:
-                arr = np.broadcast_to(arr, self.shape + (n,))
-            self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, n).T, dtype=self.dtype)
+        self._given, self.rows = given, {}
 
     def __getitem__(self, name):
-        return self.rows[name]
+        """Joint array ``name`` as ``(n, N)`` rows of the result dtype (one row per joint)."""
+        rows = self.rows.get(name)
+        if rows is None:
+            arr = self._given[name]
+            if arr.shape[:-1] != self.shape:
+                arr = np.broadcast_to(arr, self.shape + arr.shape[-1:])
+            rows = self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, -1).T, dtype=self.dtype)
+        return rows
+
+    def states(self, name):
+        """Joint array ``name`` as ``(N, n)``, C-contiguous, of the result dtype (one row per state)."""
+        arr = self._given[name]
+        if arr.shape[:-1] != self.shape:
+            arr = np.broadcast_to(arr, self.shape + arr.shape[-1:])
+        return np.ascontiguousarray(arr.reshape(self.size, -1), dtype=self.dtype)
 
     def joints(self, x):
         """``(n, N)`` -> ``(..., n)``."""

@@ -27,12 +27,13 @@ from .algorithms.coriolis import coriolis
 from .algorithms.energy import energy as _energy
 from .algorithms.kinematics import joint_transforms, world_frames
 from .algorithms.rnea import friction
-from .codegen import cache, policy
+from .codegen import cache, compiled, policy
 from .model import Model
 from .numbers import FLOATS, ROWS, Singular
 
 __all__ = [
     "reference",
+    "run_compiled",
     "on_floats",
     "on_rows",
     "singular_error",
@@ -45,6 +46,18 @@ __all__ = [
     "forward_dynamics",
     "energy",
 ]
+
+
+_FAST = {kind: cache.fast(kind) for kind in KINDS}
+
+
+def _one_state(model, kind):
+    """The one-state runner of a model (`rne.codegen.cache.ModelKernels.one_state`); declines non-models."""
+    return cache.of(model).one_state(kind) if type(model) is Model else _decline
+
+
+def _decline(*arrays):
+    return None
 
 
 def _evaluate(kind, model, gravity, kernel, arrays):
@@ -66,17 +79,47 @@ def _evaluate(kind, model, gravity, kernel, arrays):
     b = Batch(model, **arrays)
     spec = KINDS[kind]
     g = _gravity(model, gravity) if spec.gravity else None
-    rows = [b[name] for name in arrays]
+    shape = spec.shape(model.n)
     try:
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
         if store is not None and policy.use_kernel(store, kernel, kind, b.size):
             mode = "arg" if g is not None and g != store.gravity else "model"
-            out = store.get(kind, b.dtype, mode).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+            kern = store.get(kind, b.dtype, mode)
+            comp = store.compiled(kind, b.dtype, mode, work=b.size * kern.ops * policy.PURE_PER_OP["rows"])
+            if comp is not None:
+                out = run_compiled(comp, [b.states(name) for name in arrays] + ([np.array(g, b.dtype)] if mode == "arg"
+                                                                                  else []), b.size, kern.size, b.dtype)
+                return out.reshape(b.shape + shape)
+            rows = [b[name] for name in arrays]
+            out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
         else:
-            out = reference(kind, model.constants, g, rows, b.dtype)
+            out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
     return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
+
+
+#: Batches of at least this many operations (states times kernel operations)
+#: run over all cores in the compiled tier; smaller ones on one.
+PARALLEL_OPS = 200_000
+
+
+def run_compiled(comp, states, N, size, dtype):
+    """A compiled kernel on a batch: inputs ``(N, k)`` (gravity ``(3,)``) -> ``(N, size)``.
+
+    Raises `rne.numbers.Singular` with the first state whose pivot vanished.
+    """
+    out = np.empty((N, size), dtype)
+    if N * size >= PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
+        try:
+            bad = comp.rows_parallel(*states, out)
+        finally:
+            compiled.PARALLEL_LOCK.release()
+    else:
+        bad = comp.rows(*states, out)
+    if bad >= 0:
+        raise Singular(int(bad))
+    return out
 
 
 def reference(kind, c, g, rows, dtype):
@@ -105,15 +148,26 @@ def reference(kind, c, g, rows, dtype):
 def on_floats(kind, model, kernel=None):
     """``fn(*lists) -> list``: one kind of one model for repeated one-state calls on floats.
 
-    The model's kernel on Python floats where the policy takes it, else the
-    algorithm itself on Python floats.  No argument checks (the caller's
-    job); a vanishing pivot raises `rne.numbers.Singular`.
+    The model's compiled kernel where the compiled tier has it (lists are
+    converted to arrays and back), else its kernel on Python floats where the
+    policy takes it, else the algorithm itself on Python floats.  No argument
+    checks (the caller's job); a vanishing pivot raises `rne.numbers.Singular`.
     """
     store = cache.of(model)
-    if policy.use_kernel(store, kernel, kind, 1):
+    if not policy.use_kernel(store, kernel, kind, 1):
+        spec, c = KINDS[kind], model.constants
+        return lambda *x: spec.fn(c, FLOATS, c.gravity, *x)
+    comp = store.compiled(kind) if kernel is None else None
+    if comp is None:
         return store.get(kind).single
-    spec, c = KINDS[kind], model.constants
-    return lambda *x: spec.fn(c, FLOATS, c.gravity, *x)
+    one, size, array, empty = comp.one, store.get(kind).size, np.array, np.empty
+
+    def compiled_floats(*lists):                        # lists in, list out, the compiled kernel between
+        out = empty(size)
+        if not one(*(array(x, float) for x in lists), out):
+            raise Singular()
+        return out.tolist()
+    return compiled_floats
 
 
 def on_rows(kind, model, size, dtype, kernel=None):
@@ -164,8 +218,9 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     tau : ndarray, shape (..., n)
         ``M qdd + C qd + g + F(qd)`` [N m or N], armature included.
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("rnea")(q, qd, qdd)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        run = _FAST["rnea"].get(id(model)) or _one_state(model, "rnea")
+        out = run(q, qd, qdd)
         if out is not None:
             return out
     return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
@@ -187,8 +242,9 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
     h : ndarray, shape (..., n)
         [N m or N]
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("bias")(q, qd)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        run = _FAST["bias"].get(id(model)) or _one_state(model, "bias")
+        out = run(q, qd)
         if out is not None:
             return out
     return _evaluate("bias", model, gravity, kernel, dict(q=q, qd=qd))
@@ -210,8 +266,9 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     g : ndarray, shape (..., n)
         [N m or N]
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("gravity")(q)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        run = _FAST["gravity"].get(id(model)) or _one_state(model, "gravity")
+        out = run(q)
         if out is not None:
             return out
     return _evaluate("gravity", model, gravity, kernel, dict(q=q))
@@ -234,8 +291,9 @@ def mass_matrix(model, q, kernel=None):
         Symmetric positive (semi-)definite; armature ``gear_ratio**2 * armature``
         on the diagonal.
     """
-    if kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("mass")(q)
+    if kernel is None:                                          # the one-state fast path
+        run = _FAST["mass"].get(id(model)) or _one_state(model, "mass")
+        out = run(q)
         if out is not None:
             return out
     return _evaluate("mass", model, None, kernel, dict(q=q))
@@ -265,11 +323,61 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
         If ``M`` is singular at some state (massless bodies behind a joint, zero
         inertia about a joint axis); the message gives the joint positions.
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("fd")(q, qd, tau)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        run = _FAST["fd"].get(id(model)) or _one_state(model, "fd")
+        out = run(q, qd, tau)
         if out is not None:
             return out
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
+
+
+def compile_kernels(model, kinds=None, dtype=np.float64):
+    """Build, or load from the disk cache, the model's compiled kernels now (``rne.compile``).
+
+    Without it the compiled tier compiles a kernel on its own once the time
+    spent on the pure path reaches the compile time, and loads one that is in
+    the disk cache at once (`rne.codegen.policy`).  Compiling ahead suits
+    benchmarks, real-time loops and servers.
+
+    Parameters
+    ----------
+    model : Model
+    kinds : sequence of str, optional
+        Among ``'rnea', 'bias', 'gravity', 'mass', 'fd'`` (the kernels of
+        `rnea`, `bias_torques`, `gravity_torques`, `mass_matrix`,
+        `forward_dynamics`); None: all of them.
+    dtype : {float64, float32}
+
+    Returns
+    -------
+    dict
+        Per kind, ``{'seconds': wall time, 'cached': loaded from or written to the disk cache}``.
+
+    Raises
+    ------
+    RuntimeError
+        If the compiled tier is off: numba is not installed (``pip install
+        'rne[fast]'``) or ``RNE_BACKEND=numpy``.
+    """
+    import time
+
+    if type(model) is not Model:
+        raise TypeError(f"model must be an rne.Model, got {type(model).__name__}")
+    if not cache.TIER:
+        raise RuntimeError("the compiled tier is off: " + ("RNE_BACKEND=numpy is set" if policy.BACKEND == "numpy"
+                                                           else "numba is not installed (pip install 'rne[fast]')"))
+    dtype = np.dtype(dtype)
+    if dtype not in (np.float64, np.float32):
+        raise ValueError(f"dtype must be float64 or float32, got {dtype}")
+    names = [k for k in KINDS if not KINDS[k].options] if kinds is None else list(kinds)
+    store, out = cache.of(model), {}
+    for kind in names:
+        if kind not in KINDS:
+            raise ValueError(f"kinds: unknown kind {kind!r}; known: {sorted(KINDS)}")
+        t0 = time.perf_counter()
+        comp = store.compiled(kind, dtype, force=True)
+        out[kind] = {"seconds": time.perf_counter() - t0, "cached": comp.cached}
+    return out
 
 
 def friction_torques(model, qd):

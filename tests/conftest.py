@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+
+# compiled kernels go to a cache of this test session's own: tests neither use nor fill the user's
+os.environ["RNE_CACHE_DIR"] = tempfile.mkdtemp(prefix="rne-test-cache-")
+
 import numpy as np
 import pytest
 

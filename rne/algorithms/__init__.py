@@ -87,9 +87,11 @@ class Kind:
         It depends on gravity.
     fn : callable
         ``fn(constants, numbers, gravity, *inputs, eps=..., **options) -> list``
-        of ``prod(shape(n))`` scalars, row-major.  ``options`` are constants of
-        the call a kernel is generated for (a link, a tool pose ...): hashable
-        values, part of the kernel's key.
+        of ``prod(shape(n))`` scalars, row-major.
+    options : tuple of str
+        Names of the keyword options ``fn`` requires: constants of the call a
+        kernel is generated for (a link, a tool pose ...), hashable values
+        that are part of the kernel's key.
     """
 
     name: str
@@ -97,6 +99,7 @@ class Kind:
     shape: Callable
     gravity: bool
     fn: Callable
+    options: tuple = ()
 
 
 def _joints(n):

@@ -17,18 +17,21 @@ import numpy as np
 
 from ..algorithms import KINDS
 from ..numbers import Singular
+from . import compiled, policy
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
-__all__ = ["ModelKernels", "of"]
+__all__ = ["ModelKernels", "of", "fast"]
 
 _STORE = {}
 _LOCK = threading.Lock()
-_F64 = np.dtype(np.float64)
+_F64, _F32 = np.dtype(np.float64), np.dtype(np.float32)
+#: The compiled tier is on: numba installed and ``RNE_BACKEND`` is not ``numpy``.
+TIER = policy.BACKEND != "numpy" and compiled.available()
 
 
 class ModelKernels:
-    """The kernels of one model, generated on first use.
+    """The kernels of one model, generated on first use, and their compiled forms.
 
     Attributes
     ----------
@@ -41,11 +44,14 @@ class ModelKernels:
     """
 
     def __init__(self, model):
+        self.id = id(model)
         self.constants = model.constants
         self.n = model.n
         self.pairs = sum(len(model.ancestors(i)) for i in range(model.n))
         self.gravity = tuple(float(x) for x in model.gravity)
-        self._kernels, self._fast, self._lock = {}, {}, threading.Lock()
+        self.label = f"{model.name or 'model'}, n = {model.n}"
+        self._kernels, self._fast, self._compiled, self._plans, self._memo = {}, {}, {}, {}, {}
+        self._lock = threading.RLock()
 
     def get(self, kind, dtype=_F64, gravity="model", options=()):
         """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``).
@@ -64,8 +70,64 @@ class ModelKernels:
                     self._kernels[key] = kern
         return kern
 
+    def compiled(self, kind, dtype=_F64, gravity="model", options=(), work=0.0, force=False):
+        """The compiled kernel of ``kind``, or None while the compiled tier is off or does not pay.
+
+        Parameters
+        ----------
+        kind, dtype, gravity, options
+            As in `get`; dtype float64 or float32.
+        work : float
+            Estimated seconds the pure path would take for the call at hand;
+            they count towards `rne.codegen.policy.pays`.
+        force : bool
+            Compile now (`rne.compile`).
+
+        Returns
+        -------
+        rne.codegen.compiled.Compiled or None
+        """
+        dtype = np.dtype(dtype)
+        key = (kind, dtype.char, gravity, options)
+        comp = self._compiled.get(key)
+        if comp is not None or not TIER or dtype not in (_F64, _F32):
+            return comp
+        with self._lock:
+            comp = self._compiled.get(key)
+            if comp is not None:
+                return comp
+            plan = self._plans.get(key)
+            if plan is None:
+                digest = compiled.digest(self.constants, kind, dtype, gravity, options)
+                plan = self._plans[key] = [0.0, digest, compiled.on_disk(digest)]
+            plan[0] += work
+            kern = self.get(kind, dtype, gravity, options)
+            if force or policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]):
+                per_state = [g != "g" for g in kern.signature]
+                sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
+                comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, f"{kind} of {self.label}")
+                self._compiled[key] = comp
+                if key == (kind, "d", "model", ()):          # the one-state path takes it from the next call
+                    self._fast.pop(kind, None)
+                    fast(kind).pop(self.id, None)
+        return comp
+
+    def memo(self, key, build):
+        """A per-model memo for code that higher layers generate for this model (the simulation steps).
+
+        ``build()`` runs once per key, under the model's lock; the value lives
+        and dies with the model's other kernels.
+        """
+        value = self._memo.get(key)
+        if value is None:
+            with self._lock:
+                value = self._memo.get(key)
+                if value is None:
+                    value = self._memo[key] = build()
+        return value
+
     def one_state(self, kind):
-        """``run(*arrays)``: one float64 state, or a few, through the Python-float kernel.
+        """``run(*arrays)``: one float64 state, or a few, through the fastest kernel.
 
         Takes arrays of exactly type ``ndarray``, dtype float64 and one shape:
         ``(n,)``, or ``(..., n)`` with at most `rne.codegen.kernels.LOOP`
@@ -73,12 +135,24 @@ class ModelKernels:
         conversion, so that a large batch costs nothing here).  Returns the
         result array, or None for anything else and for a vanishing pivot: the
         caller's checked path then takes the call and raises the clear errors.
+        The compiled kernel when the tier has it; else the Python-float
+        kernel, whose calls count towards compiling it.
         """
         run = self._fast.get(kind)
         if run is None:
-            run = (_one_state(self.get(kind).single, self.n, KINDS[kind].shape(self.n)) if use_kernel(self, None)
-                   else _declined)
-            self._fast[kind] = run
+            shape_out = KINDS[kind].shape(self.n)
+            if not use_kernel(self, None):
+                run = _declined
+            else:
+                comp = self.compiled(kind)
+                if comp is not None:
+                    run = _one_compiled(comp, self.n, shape_out)
+                else:
+                    kern = self.get(kind)
+                    per_call = kern.ops * policy.PURE_PER_OP["floats"]
+                    run = _one_state(kern.single, self.n, shape_out,
+                                     lambda calls: self.compiled(kind, work=calls * per_call) is not None)
+            self._fast[kind] = fast(kind)[self.id] = run
         return run
 
 
@@ -86,11 +160,20 @@ def _declined(*arrays):
     return None
 
 
-def _one_state(fn, n, shape_out):
+#: Calls of the one-state path between two looks at whether compiling pays.
+PROMOTE_EVERY = 4096
+
+
+def _one_state(fn, n, shape_out, promote):
     shape1, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
-    most = LOOP * n
+    most, calls = LOOP * n, [0]
 
     def run(*arrays):
+        calls[0] += 1
+        if calls[0] >= PROMOTE_EVERY and TIER:
+            if promote(calls[0]):
+                return None                              # the caller's next call takes the compiled kernel
+            calls[0] = 0
         shape = arrays[0].shape if type(arrays[0]) is ndarray else None
         if shape == shape1:                              # one state
             lists = []
@@ -125,6 +208,21 @@ def _one_state(fn, n, shape_out):
     return run
 
 
+def _one_compiled(comp, n, shape_out):
+    one, empty, size = comp.one, np.empty, int(np.prod(shape_out))
+
+    def run(*arrays):                                    # the compiled code checks types, sizes, finiteness
+        out = empty(size)
+        try:
+            ok = one(*arrays, out)
+        except TypeError:
+            return None
+        return (out if matrix is None else out.reshape(matrix)) if ok else None
+
+    matrix = shape_out if len(shape_out) > 1 else None
+    return run
+
+
 def of(model):
     """The `ModelKernels` of ``model``."""
     store = _STORE.get(id(model))
@@ -133,5 +231,26 @@ def of(model):
             store = _STORE.get(id(model))
             if store is None:
                 store = _STORE[id(model)] = ModelKernels(model)
-                weakref.finalize(model, _STORE.pop, id(model), None)
+                weakref.finalize(model, _forget, id(model))
     return store
+
+
+_FAST = {}
+
+
+def fast(kind):
+    """The one-state runners of ``kind`` by model identity, ``{id(model): run}`` (see `ModelKernels.one_state`).
+
+    The public functions look their runner up here first: one dictionary
+    lookup per call.  Entries leave with their model.
+    """
+    table = _FAST.get(kind)
+    if table is None:
+        table = _FAST.setdefault(kind, {})
+    return table
+
+
+def _forget(key):
+    _STORE.pop(key, None)
+    for table in _FAST.values():
+        table.pop(key, None)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from .trace import Sym
 
-__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops"]
+__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops", "live_nodes"]
 
 #: Arithmetic operations (counted by `live_ops`).
 ARITHMETIC = ("add", "sub", "mul", "scale", "offset", "div", "rdiv", "cos", "sin")
@@ -69,7 +69,8 @@ NUMBA = Target("numba", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else 0
 TARGETS = {t.name: t for t in (PYTHON, ROWS, NUMBA)}
 
 
-def _live(graph, outputs):
+def live_nodes(graph, outputs):
+    """Indices of the nodes the outputs depend on."""
     live = set()
     stack = [v.index for v in outputs if isinstance(v, Sym)]
     while stack:
@@ -85,10 +86,10 @@ def _live(graph, outputs):
 
 def live_ops(graph, outputs):
     """Number of arithmetic operations (``+ - * /``, cos, sin) the outputs need."""
-    return sum(graph.nodes[k][0] in ARITHMETIC for k in _live(graph, outputs))
+    return sum(graph.nodes[k][0] in ARITHMETIC for k in live_nodes(graph, outputs))
 
 
-def emit(graph, outputs, signature, target, name="kernel", depth_limit=6):
+def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalars=(), params=()):
     """The source of a function computing ``outputs`` from the inputs.
 
     Parameters
@@ -102,12 +103,27 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6):
     target : Target
     name : str
         The function's name.
+    scalars : sequence of str
+        Groups of one scalar passed as a plain number (a time, a step).
+    params : sequence of str
+        Further parameters after the groups: the functions the graph invokes
+        by a parameter's name (a torque callback).
 
     Returns
     -------
     str
+
+    Notes
+    -----
+    An ``invoke`` node (`rne.codegen.trace.Graph.invoke`) becomes a call:
+    a kernel (``style 'kernel'``) takes its input groups -- lists of floats
+    or rows (Python targets), arrays (numba) -- and gives its results as a
+    tuple (Python targets) or writes them into an array and returns False
+    for a vanishing pivot (numba: the caller returns False too); a function
+    (``style 'function'``, a torque callback) takes a time and groups and
+    returns its results.
     """
-    live = _live(graph, outputs)
+    live = live_nodes(graph, outputs)
     order = sorted(live)
     uses = dict.fromkeys(order, 0)
     stmt_args = set()
@@ -118,7 +134,7 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6):
         for a in args:
             if isinstance(a, Sym):
                 uses[a.index] += 1
-                if op == "pivot":
+                if op in ("pivot", "invoke"):
                     stmt_args.add(a.index)
     for v in outputs:
         if isinstance(v, Sym):
@@ -152,7 +168,27 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6):
                 body.append(f"t{k} = {target.pivot.format(d, tol)}")
                 names[k] = f"t{k}"
             continue
-        if op == "offset":
+        if op == "invoke":
+            (callee, sizes, nout, style), flat = args[0], [ref(a) for a in args[1:]]
+            groups, at = [], 0
+            for size in sizes:
+                groups.append(flat[at:at + size])
+                at += size
+            pack = (lambda g: f"[{', '.join(g)}]") if target.unpack == "tuple" else \
+                (lambda g: f"np.array(({', '.join(g)},))")
+            if style == "function":
+                call = f"{callee}({groups[0][0]}, {', '.join(pack(g) for g in groups[1:])})"
+                body.append(f"t{k} = {call}")
+            elif target.result == "out":
+                body += [f"t{k} = np.empty({nout})",
+                         f"if not {callee}({', '.join(pack(g) for g in groups)}, t{k}): return False"]
+            else:
+                body.append(f"t{k} = {callee}({', '.join(pack(g) for g in groups)})")
+            names[k] = f"t{k}"
+            continue
+        if op == "result":
+            code = f"{names[args[0].index]}[{args[1]}]"
+        elif op == "offset":
             x, c = ref(args[0]), float(args[1])
             code = f"{x} + {c!r}" if c > 0 else f"{x} - {-c!r}"
         elif op in ("scale", "rdiv"):
@@ -178,13 +214,15 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6):
     assert not pending, "an inlined temporary was never consumed"
     ref.depth = 0
     results = [ref(v) for v in outputs]
-    head = [f"def {name}({', '.join(signature + (['out'] if target.result == 'out' else []))}):"]
+    head = [f"def {name}({', '.join(list(signature) + list(params) + (['out'] if target.result == 'out' else []))}):"]
     for group in signature:
         syms = graph.inputs.get(group, [])
         used = [f"{group}{i}" if s.index in live else "_" for i, s in enumerate(syms)]
         if not any(u != "_" for u in used):
             continue
-        if target.unpack == "tuple":
+        if group in scalars:
+            head.append(f"    {group}0 = {group}")
+        elif target.unpack == "tuple":
             head.append(f"    {', '.join(used)}, = {group}")
         else:
             head += [f"    {u} = {group}[{i}]" for i, u in enumerate(used) if u != "_"]

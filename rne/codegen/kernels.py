@@ -23,7 +23,7 @@ from .._vec import Vec
 from .emit import PYTHON, ROWS, TARGETS, emit, live_ops
 from .trace import Graph
 
-__all__ = ["Kernel", "trace", "LOOP"]
+__all__ = ["Kernel", "trace", "namespace", "LOOP"]
 
 #: Batches of up to this many states run state by state on Python floats:
 #: below about 30 states (3- and 6-joint arms) the float arithmetic beats the
@@ -90,8 +90,13 @@ _NAMESPACES = {
 }
 
 
+def namespace(target):
+    """The names generated code of a target calls (``cos``, ``gt0``, ``Singular`` ...), a fresh dict."""
+    return dict(_NAMESPACES[target])
+
+
 def _compile(src, target, label):
-    ns = dict(_NAMESPACES[target])
+    ns = namespace(target)
     exec(compile(src, f"<rne kernel {label} ({target})>", "exec"), ns)
     return ns["kernel"]
 

@@ -21,9 +21,12 @@ random chains:
 
 from __future__ import annotations
 
+import os
+import warnings
+
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS"]
+__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "BACKEND", "pays", "compile_cost"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
@@ -53,3 +56,58 @@ def use_kernel(store, kernel, kind=None, size=1):
     if size <= LOOP or kind is None:
         return True
     return store.get(kind).ops <= ROW_LIMIT[kind] * store.n
+
+
+# ------------------------------------------------------------------ the compiled tier
+def _backend():
+    value = os.environ.get("RNE_BACKEND", "auto").strip().lower() or "auto"
+    if value not in ("auto", "numpy", "numba"):
+        warnings.warn(f"RNE_BACKEND={value!r} is not one of 'auto', 'numpy', 'numba'; using 'auto'", stacklevel=2)
+        return "auto"
+    return value
+
+
+#: ``RNE_BACKEND``, read once at import: ``'numpy'`` never compiles (the pure
+#: NumPy / Python-float path), ``'numba'`` compiles every kernel on first use,
+#: ``'auto'`` (default) compiles where it pays (`pays`).
+BACKEND = _backend()
+
+#: Estimated cost of compiling a kernel [s]: a fixed part plus a part per
+#: operation (measured: UR5 rnea, 424 operations, 0.25 s; the 44-joint
+#: Talos's forward dynamics, 14,200 operations, 1.7 s), and importing numba
+#: the first time (0.5 s).
+COMPILE_BASE, COMPILE_PER_OP, NUMBA_IMPORT = 0.25, 1e-4, 0.5
+
+#: Estimated time per operation and state of the pure path [s]: Python floats
+#: (one state), NumPy rows (a batch).
+PURE_PER_OP = {"floats": 15e-9, "rows": 1.2e-9}
+
+
+def compile_cost(ops, numba_loaded):
+    """Estimated seconds to compile a kernel of ``ops`` operations."""
+    return COMPILE_BASE + COMPILE_PER_OP * ops + (0 if numba_loaded else NUMBA_IMPORT)
+
+
+def pays(spent, ops, numba_loaded, on_disk):
+    """Whether to compile (or load) a kernel now.
+
+    Loading from the disk cache always pays; with ``RNE_BACKEND=numba``
+    everything is compiled; otherwise a kernel is compiled once the time
+    already spent on its pure path reaches the compile time (the
+    ski-rental rule: never more than twice the better choice in hindsight,
+    and a small job never waits on the compiler).
+
+    Parameters
+    ----------
+    spent : float
+        Estimated seconds spent (or about to be spent) on the pure path.
+    ops : int
+    numba_loaded : bool
+    on_disk : bool
+        A compiled kernel is in the disk cache.
+    """
+    if BACKEND == "numpy":
+        return False
+    if on_disk or BACKEND == "numba":
+        return True
+    return spent >= compile_cost(ops, numba_loaded)

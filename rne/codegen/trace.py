@@ -33,7 +33,7 @@ class Graph:
     Attributes
     ----------
     nodes : list of (op, args)
-        ``op`` is one of ``input, add, sub, mul, scale, offset, div, rdiv,
+        ``op`` is one of ``input, invoke, result, add, sub, mul, scale, offset, div, rdiv,
         cos, sin, gt0, lt0, pivot, absmax`` (``gt0``: 1 where
         the operand is > 0, else 0; ``lt0`` likewise for < 0); ``args`` holds `Sym` operands,
         plain floats and, for ``input``, ``(group, index)``.
@@ -64,9 +64,22 @@ class Graph:
         """A function node (``cos``, ``pos``, ``absmax`` ...) of traced operands."""
         return self.node(op, *args)
 
+    def invoke(self, name, groups, nout, style="kernel"):
+        """An opaque call: ``name(*groups)`` -> ``nout`` traced results.
+
+        ``groups`` are sequences of scalars (the callee's input groups);
+        ``style`` is ``'kernel'`` (another kernel) or ``'function'`` (a
+        function of a time and groups, such as a torque callback).  Each
+        target writes the call in its own way (`rne.codegen.emit`).  The call
+        is recorded once per distinct arguments.
+        """
+        sizes = tuple(len(g) for g in groups)
+        call = self.node("invoke", (name, sizes, nout, style), *(x for grp in groups for x in grp))
+        return [self.node("result", call, k) for k in range(nout)]
+
 
 def _key(a):
-    return (a.index, a.sign) if isinstance(a, Sym) else a
+    return (a.index, a.sign) if isinstance(a, Sym) else (type(a).__name__, a)
 
 
 def _plain(x):

@@ -48,6 +48,8 @@ naming a stable method instead of returning inf or NaN.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .._checks import Batch, check_model, choice, positive
@@ -55,8 +57,14 @@ from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
 from .guards import StabilityWarning, check_stability, damping_rate, warn_adaptive_coulomb
 from .implicit import implicit_step, solve_stick_slip
-from .loop import fixed_steps
-from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor, step as explicit_step
+from ..codegen.cache import TIER
+from ..codegen.compiled import loaded as compiled_loaded
+from ..codegen.policy import PURE_PER_OP, pays
+from ..dynamics import singular_error
+from ..numbers import Singular
+from .compiled import LOOP_COMPILE, loop_module, loop_ready, run as run_compiled, step_function, torque_function
+from .loop import BLOWUP, OK, SINGULAR, fixed_steps
+from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
 from .trajectory import Trajectory
 
@@ -79,32 +87,122 @@ def _steps(span, dt):
     return max(int(np.ceil(span / dt - 1e-9)), 1)
 
 
+def _implicit_loop_step(system):
+    """`implicit_step` in the loop's protocol; ``h = 0`` evaluates the dynamics for the last sample."""
+    evaluate = system.loop_step("euler")
+
+    def step(t, h, x, u, torque, out):
+        if h == 0.0:
+            return evaluate(t, h, x, u, torque, out)
+        new, (acc, tau) = implicit_step(system, t, x.tolist() if system.floats else list(x), h)
+        for i, r in enumerate([*new, *acc, *tau]):
+            out[i] = r
+        return True
+    return step
+
+
 def _fixed(system, method, q, qd, steps, h, stride):
-    """Run a fixed-step method through `fixed_steps`.
+    """Run a fixed-step method through the one loop, `fixed_steps`.
 
-    Returns the final flat state ``(q, qd, w)``, the records ``(t, state,
-    (qdd, tau))`` and the number of dynamics evaluations of the steps.
+    The compiled loop (`rne.simulation.compiled`) where the compiled tier
+    has it or it pays; else the same loop on Python floats (one float64 arm)
+    or NumPy rows (a batch).
+
+    Returns
+    -------
+    T : ndarray, shape (R,)
+    X : ndarray, shape (R, ..., 2 n + 2)
+        The flat states ``(q, qd, w)`` at the records.
+    S : ndarray, shape (R, ..., 2 n)
+        ``(qdd, tau)`` at the records.
+    x : ndarray, shape (..., 2 n + 2)
+        The final state.
+    nfev : int
+        Dynamics evaluations of the steps.
     """
-    n = system.n
-    if method == "implicit_damping":
-        def step(t, x, h):
-            return implicit_step(system, t, x, h)
+    model, n = system.model, system.n
+    m = 2 * n + 2
+    stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
+    run = _compiled_run(system, method, steps, stages)
+    if run is not None:
+        T, X, S, x, status, at = run(q, qd, h, steps, stride)
     else:
-        rule = TAYLOR.get(method) or TABLEAUS[method]
+        x = system.state_array(q, qd)
+        step = _implicit_loop_step(system) if method == "implicit_damping" else system.loop_step(method)
+        R = (steps // stride + 2) if stride else 0
+        T, X, S = np.empty(R), np.empty((R,) + x.shape, x.dtype), np.empty((R, 2 * n) + x.shape[1:], x.dtype)
+        u = np.zeros((n,) + x.shape[1:], x.dtype)
+        torque = system.torque if system.callback else None
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                records, status, at = fixed_steps(step, x, u, torque, h, steps, stride, T, X, S,
+                                                  np.empty((m + 2 * n,) + x.shape[1:], x.dtype))
+        except Singular as err:
+            raise singular_error(model, x[:n].reshape(n, -1)[:, err.index or 0]) from None
+        T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
+        x = system.records(x[None])[0]
+    if status == SINGULAR:
+        raise singular_error(model, np.asarray(x)[..., :n].reshape(-1, n)[0])
+    if status == BLOWUP:
+        raise system.blowup(at * h)
+    return T, X, S, x, at * stages
 
-        def step(t, x, h):
-            return explicit_step(rule, system, t, x, h, n)
 
-    def evaluate(t, x):
-        count.append(system.nfev)             # the last sample's evaluation is not the run's
-        return system(t, x)[1]
+def _compiled_run(system, method, steps, stages):
+    """The compiled loop for this run, or None (tier off, not worth it yet, or not applicable).
 
-    rec, count = [], []
-    with np.errstate(over="ignore", invalid="ignore"):
-        final = fixed_steps(step, evaluate, system.state(q, qd), h, steps, stride,
-                            lambda t, x, start: rec.append((t, x, start)))
-        system.check(steps * h, final)
-    return final, rec, (count or [system.nfev])[0]
+    float64 arms (one, or an ensemble: one compiled call per arm, from a pool
+    of threads, one per core), an explicit method, a constant torque or a
+    numba callback.  The step is compiled once the pure path's time on this
+    model and method reaches its compile time (or at once with
+    ``RNE_BACKEND=numba``, see `rne.codegen.policy.pays`).
+    """
+    if not (TIER and system.dtype == np.float64 and method in STABILITY):
+        return None
+    torque = torque_function(system._user) if system.callback else None
+    if system.callback and (torque is None or system.shape != ()):
+        return None
+    store, mode = system.store, ("callback" if system.callback else "constant")
+    plan = store.memo(("simulate", method, mode), lambda: {"spent": 0.0, "step": None})
+    if plan["step"] is None:
+        fd = store.get("fd")
+        plan["spent"] += system.size * steps * stages * fd.ops * PURE_PER_OP["floats"]
+        loop = 0.0 if loop_ready() else LOOP_COMPILE
+        if not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), False):
+            return None
+        plan["step"] = step_function(store, method, mode)
+    step, loop, n = plan["step"], loop_module(), system.n
+
+    def arm(x, u, h, steps, stride):
+        return run_compiled(step, loop, x, u, torque, h, steps, stride, n)
+
+    def run(q, qd, h, steps, stride):
+        if system.shape == ():
+            x = system.state_array(q, qd)
+            T, X, S, status, at = arm(x, np.array(system.array(system._constant)) if not system.callback
+                                      else np.zeros(n), h, steps, stride)
+            return T, X, S, x, status, at
+        X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
+        U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
+        runs = _parallel(lambda j: arm(X0[j], U[j], h, steps, stride), X0.shape[0])
+        bad = next((r for r in runs if r[3] != OK), None)
+        T = runs[0][0]
+        X = system.records(np.stack([r[1] for r in runs], axis=-1))
+        S = system.records(np.stack([r[2] for r in runs], axis=-1))
+        x = X0.reshape(system.shape + (X0.shape[1],))
+        return (T, X, S, x, bad[3], bad[4]) if bad is not None else (T, X, S, x, OK, steps)
+    return run
+
+
+def _parallel(fn, N):
+    """``[fn(j) for j in range(N)]`` over the cores (``fn`` releases the GIL)."""
+    workers = min(os.cpu_count() or 1, N)
+    if workers <= 1:
+        return [fn(j) for j in range(N)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(workers) as pool:
+        return list(pool.map(fn, range(N), chunksize=max(1, N // (4 * workers))))
 
 
 def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
@@ -149,8 +247,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     steps = _steps(period, dt)
     h = period / steps
     check_stability(model, method, q, h)
-    x, _, _ = _fixed(system, method, q, qd, steps, h, 0)
-    return system.array(x[:model.n]), system.array(x[model.n:2 * model.n])
+    _, _, _, x, _ = _fixed(system, method, q, qd, steps, h, 0)
+    return x[..., :model.n].copy(), x[..., model.n:2 * model.n].copy()
 
 
 def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12):
@@ -219,10 +317,7 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         warn_adaptive_coulomb(model, method)
         return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
     check_stability(model, method, q, h)
-    _, rec, nfev = _fixed(system, method, q, qd, steps, h, stride)
-    n, arr = model.n, system.array
-    x = np.array([arr(r[1]) for r in rec])
-    return Trajectory(
-        t=np.array([r[0] for r in rec]), q=x[..., :n], qd=x[..., n:2 * n],
-        qdd=np.array([arr(r[2][0]) for r in rec]), tau=np.array([arr(r[2][1]) for r in rec]),
-        model=model, method=method, work_tau=x[..., 2 * n], work_friction=x[..., 2 * n + 1], nfev=nfev)
+    T, X, S, _, nfev = _fixed(system, method, q, qd, steps, h, stride)
+    n = model.n
+    return Trajectory(t=T, q=X[..., :n], qd=X[..., n:2 * n], qdd=S[..., :n], tau=S[..., n:], model=model,
+                      method=method, work_tau=X[..., 2 * n], work_friction=X[..., 2 * n + 1], nfev=nfev)

@@ -1,40 +1,77 @@
-"""The fixed-step loop: every fixed-step simulation runs this one function."""
+"""The fixed-step loop: every fixed-step simulation runs this one function.
+
+It is written in the subset of Python that numba compiles, on NumPy arrays:
+the pure path runs it as it is (with a step function on Python floats or on
+NumPy rows), and the compiled tier runs the very same function compiled, with
+a compiled step: one compiled call per simulation, which releases the GIL, so
+that an ensemble of arms runs on all cores from a pool of threads.
+"""
 
 from __future__ import annotations
 
-__all__ = ["fixed_steps"]
+import numpy as np
+
+__all__ = ["fixed_steps", "OK", "SINGULAR", "BLOWUP"]
+
+#: Status of a run: finished, a singular mass matrix, a non-finite state.
+OK, SINGULAR, BLOWUP = 0, 1, 2
 
 
-def fixed_steps(step, evaluate, state, h, steps, stride, record):
-    """Advance ``state`` by ``steps`` steps of ``h`` seconds, recording every ``stride``.
+def fixed_steps(step, x, u, torque, h, steps, stride, T, X, S, out):
+    """Advance ``x`` by ``steps`` steps of ``h`` seconds, recording every ``stride``.
 
     Parameters
     ----------
     step : callable
-        ``step(t, state, h) -> (state', start)``, ``start`` the ``(qdd, tau)``
-        at the beginning of the step.
-    evaluate : callable
-        ``evaluate(t, state) -> (qdd, tau)``, for the last sample.
-    state : object
-        Whatever ``step`` works on (here ``(q, qd, w)``).
+        ``step(t, h, x, u, torque, out) -> bool``: writes the state after
+        the step into ``out[:m]`` and ``(qdd, tau)`` at its start into
+        ``out[m:]``; False for a singular mass matrix.  ``h = 0`` evaluates
+        the dynamics at ``x`` (for the last sample).
+    x : ndarray, shape (m,) or (m, N)
+        The flat state ``(q, qd, w)``; advanced in place.
+    u : ndarray
+        The constant torque (unused by a step that calls ``torque``).
+    torque : callable
+        The torque callback, passed on to ``step``.
     h : float
-        Step [s].
     steps : int
     stride : int
-        Record at steps ``0, stride, 2 stride, ...`` and after the last step; 0
+        Record at steps ``0, stride, 2 stride, ...`` and after the last one; 0
         records nothing.
-    record : callable
-        ``record(t, state, start)``.
+    T, X, S : ndarray
+        The records: times ``(R,)``, states ``(R, m, ...)``, ``(qdd, tau)``
+        ``(R, 2 n, ...)``.
+    out : ndarray, shape (m + 2 n, ...)
+        Workspace.
 
     Returns
     -------
-    The state after the last step.
+    records : int
+    status : int
+        `OK`, `SINGULAR` or `BLOWUP`.
+    at : int
+        The step where the run stopped (``steps`` when it finished).
     """
+    m = x.shape[0]
+    r = 0
     for k in range(steps):
-        new, start = step(k * h, state, h)
-        if stride and k % stride == 0:
-            record(k * h, state, start)
-        state = new
-    if stride:
-        record(steps * h, state, evaluate(steps * h, state))
-    return state
+        t = k * h
+        if not step(t, h, x, u, torque, out):
+            return r, SINGULAR, k
+        if not np.isfinite(out[:m]).all():
+            return r, BLOWUP, k
+        if stride > 0 and k % stride == 0:
+            T[r] = t
+            X[r] = x
+            S[r] = out[m:]
+            r += 1
+        x[:] = out[:m]
+    if stride > 0:
+        if not step(steps * h, 0.0, x, u, torque, out):
+            return r, SINGULAR, steps
+        T[r] = steps * h
+        X[r] = x
+        S[r] = out[m:]
+        r += 1
+    return r, OK, steps
+

@@ -15,8 +15,11 @@ import numpy as np
 
 from .._checks import Batch
 from ..algorithms.rnea import friction
+from ..codegen import cache
+from ..codegen.kernels import namespace
 from ..dynamics import on_floats, on_rows, singular_error
 from ..numbers import FLOATS, ROWS, Singular
+from .steps import CALLBACK, CONSTANT, step_source, trace_step
 
 __all__ = ["System"]
 
@@ -71,6 +74,49 @@ class System:
                 tau = np.broadcast_to(np.asarray(torque, self.dtype), shape + (n,))
             self._constant = self._scalars(tau)
         self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
+        self.store = cache.of(model)
+
+    # ------------------------------------------------------------------ the loop's step
+    def loop_step(self, method):
+        """``step(t, h, x, u, torque, out) -> True`` of an explicit method for `rne.simulation.loop.fixed_steps`.
+
+        The traced step (`rne.simulation.steps`), emitted for Python floats
+        (one float64 arm) or NumPy rows (a batch) and compiled once per model,
+        method and torque mode; it calls this system's forward dynamics and
+        torque.  A vanishing pivot raises `rne.numbers.Singular`.
+        """
+        mode = CALLBACK if self.callback else CONSTANT
+        target = "python" if self.floats else "rows"
+
+        def build():
+            graph, outputs = trace_step(self.constants, method, mode)
+            return compile(step_source(graph, outputs, target), f"<rne step {method} {mode} ({target})>", "exec")
+
+        ns = {**namespace(target), "fd": self._fd}
+        exec(self.store.memo(("step", method, mode, target), build), ns)
+        py_step, u = ns["step"], self._constant if not self.callback else None
+        if self.floats:
+            def step(t, h, x, _u, torque, out):
+                out[:] = py_step(t, h, x.tolist(), u, torque)
+                return True
+        else:
+            def step(t, h, x, _u, torque, out):
+                for i, r in enumerate(py_step(t, h, x, u, torque)):
+                    out[i] = r
+                return True
+        return step
+
+    def state_array(self, q, qd):
+        """The flat state ``(q, qd, w = 0)``: ``(2 n + 2,)`` for one arm, ``(2 n + 2, N)`` for a batch."""
+        x = np.array(self.state(q, qd), self.dtype) if self.floats else np.stack(
+            [np.broadcast_to(r, (self.size,)) for r in self.state(q, qd)]).astype(self.dtype)
+        return x
+
+    def records(self, X):
+        """Records ``(R, m)`` or ``(R, m, N)`` -> ``(R, ...) + (m,)`` arrays of the batch shape."""
+        if self.floats:
+            return X
+        return np.moveaxis(X, 1, -1).reshape((X.shape[0],) + self.shape + (X.shape[1],))
 
     # ------------------------------------------------------------------ layout
     def _scalars(self, x):
@@ -146,7 +192,11 @@ class System:
                 return
         elif all(np.all(np.isfinite(xi)) for xi in x):
             return
-        raise FloatingPointError(
+        raise self.blowup(t)
+
+    def blowup(self, t):
+        """The error of a run that blew up at time ``t``."""
+        return FloatingPointError(
             f"the {self.method!r} integration blew up (non-finite state at t = {float(t):.4g} s): "
             "its step is beyond the stability limit of this arm's damping or stiffness; "
             "use method='implicit_damping' (stable for any viscous friction) or a smaller dt")

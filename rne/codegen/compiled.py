@@ -1,0 +1,506 @@
+"""The compiled tier: a kernel's graph as machine code, through numba (``pip install 'rne[fast]'``).
+
+The traced graph (`rne.codegen.trace`) is emitted as LLVM IR -- one
+instruction per node, ``llvm.cos`` / ``llvm.sin`` for the joints -- inside a
+numba *intrinsic*, so numba's compiler only types a few-line wrapper and LLVM
+compiles the straight-line body directly: the 44-joint Talos's forward
+dynamics (14,000 operations) compiles in under two seconds, where writing it
+as Python source for numba's front end takes minutes.  The arithmetic is the
+Python-float kernel's, operation for operation, so the results are the same
+to the last bit.
+
+Each kernel becomes a small generated module (`_MODULE`) with
+
+* ``state`` -- one state: arrays in, the results written into ``out``;
+  False when a pivot of the mass matrix vanished;
+* ``one`` -- one state, checked finite, result allocated: the one-call path;
+* ``rows`` / ``rows_parallel`` -- a batch laid out state by state ``(N, k)``
+  (the user's own layout, no transposes), serial or over the cores.
+
+Compile cost is handled like a real tool:
+
+* the modules and numba's machine code are cached on disk, keyed by the
+  model's content, the kind, its options, the dtype and the source of the
+  code generator (`digest`), so a second process loads them without
+  compiling; the directory is ``RNE_CACHE_DIR`` (default: the user's cache
+  directory, ``$XDG_CACHE_HOME/rne`` or ``~/.cache/rne``);
+* numba's cache index is a pickle, that is code that gets loaded: the
+  directory is created private to the user (mode 0700), and a directory or
+  file that another user can write is never loaded from -- the kernel is then
+  compiled in memory, with a `CacheWarning`;
+* files are written atomically (a temporary file, then a rename), so
+  concurrent processes never see half a module; an entry that fails to load
+  (corrupted, or from another numba) is deleted and rebuilt, never trusted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import stat
+import sys
+import tempfile
+import threading
+import warnings
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+__all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",
+           "digest"]
+
+_LOCK = threading.RLock()
+#: Graph builders of the kernels being compiled in this process, by digest.
+_GRAPHS = {}
+#: Parallel calls go one at a time: numba's default thread pool is not re-entrant.
+PARALLEL_LOCK = threading.Lock()
+
+
+class CacheWarning(RuntimeWarning):
+    """The compiled-kernel cache was not used (unsafe permissions, or not writable)."""
+
+
+def available():
+    """numba is importable (the ``fast`` extra is installed)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def loaded():
+    """numba is imported in this process (compiling no longer pays its import)."""
+    return "numba" in sys.modules
+
+
+def on_disk(key, function="one"):
+    """A compiled module of this digest (with ``function`` compiled) is in the (safe) disk cache."""
+    directory = cache_dir()
+    return directory is not None and (directory / f"k{key}.py").exists() and \
+        any((directory / "__pycache__").glob(f"k{key}.{function}-*.nbi"))
+
+
+# ------------------------------------------------------------------ the cache directory
+def cache_dir():
+    """The private cache directory, created if needed; None if it is not safe or not writable.
+
+    Returns
+    -------
+    pathlib.Path or None
+    """
+    root = os.environ.get("RNE_CACHE_DIR")
+    if not root:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "rne")
+    path = Path(root) / "kernels"
+    try:
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as err:
+        _warn_once(f"cannot create the kernel cache {path} ({err}); compiling in memory")
+        return None
+    for p in (path.parent, path):
+        if not _private(p):
+            _warn_once(f"the kernel cache {p} is writable by other users (or not owned by you): not loading "
+                       "compiled code from it; compiling in memory (set RNE_CACHE_DIR to a private directory)")
+            return None
+    return path
+
+
+def _private(path):
+    """``path`` belongs to this user and no one else can write it."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return True                                    # not there yet: nothing to trust
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        return False
+    return not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+
+
+_WARNED = set()
+
+
+def _warn_once(message):
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(message, CacheWarning, stacklevel=4)
+
+
+def _source_version():
+    """A hash of the code that shapes a kernel: algorithms, tracer, emitter, this module."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted([*root.glob("algorithms/*.py"), *root.glob("codegen/*.py"), root / "_vec.py",
+                     root / "numbers.py", root / "model.py"]):
+        h.update(p.read_bytes())
+    import numba
+
+    h.update(f"{numba.__version__} {sys.version}".encode())
+    return h.hexdigest()
+
+
+_VERSION = []
+
+
+def code_version():
+    """A hash of the code generator, numba and Python: part of every cache key."""
+    if not _VERSION:
+        _VERSION.append(_source_version())
+    return _VERSION[0]
+
+
+def digest(constants, kind, dtype, gravity, options):
+    """The cache key of a kernel: the model's numbers, the kind, its options, dtype, code version."""
+    text = repr((constants, kind, np.dtype(dtype).str, gravity, options, code_version()))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+# ------------------------------------------------------------------ LLVM emission
+def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None):
+    """Write the live graph as LLVM instructions; return the all-pivots-positive flag (i1).
+
+    Parameters
+    ----------
+    builder : llvmlite.ir.IRBuilder
+    graph, outputs, signature
+        The kernel (`rne.codegen.trace`).
+    load : callable
+        ``load(group, i)``: the value of input scalar ``i`` of a group.
+    store : callable
+        ``store(j, value)``: write output ``j``.
+    fp : llvmlite.ir.Type
+        The floating-point type.
+    callees : dict, optional
+        ``{name: (graph, outputs, signature)}`` of the kernels the graph
+        invokes (`rne.codegen.trace.Graph.invoke`); each becomes an internal
+        function of the module, defined once, called with stack buffers.
+    """
+    from llvmlite import ir
+
+    from .emit import live_nodes
+    from .trace import Sym
+
+    i1 = ir.IntType(1)
+    module = builder.module
+
+    def declare(name):
+        return module.declare_intrinsic(name, [fp])
+
+    live = live_nodes(graph, outputs)
+    vals, ok = {}, ir.Constant(i1, 1)
+    group = {g: k for k, g in enumerate(signature)}
+    zero, one = ir.Constant(fp, 0.0), ir.Constant(fp, 1.0)
+
+    def ref(a):
+        if isinstance(a, Sym):
+            v = vals[a.index]
+            return builder.fneg(v) if a.sign < 0 else v
+        return ir.Constant(fp, float(a))
+
+    for k in sorted(live):
+        op, args = graph.nodes[k]
+        if op == "input":
+            vals[k] = load(group[args[0]], args[1])
+        elif op in ("add", "offset"):
+            vals[k] = builder.fadd(ref(args[0]), ref(args[1]))
+        elif op == "sub":
+            vals[k] = builder.fsub(ref(args[0]), ref(args[1]))
+        elif op in ("mul", "scale"):
+            vals[k] = builder.fmul(ref(args[0]), ref(args[1]))
+        elif op in ("div", "rdiv"):
+            vals[k] = builder.fdiv(ref(args[0]), ref(args[1]))
+        elif op in ("cos", "sin"):
+            vals[k] = builder.call(declare(f"llvm.{op}"), [ref(args[0])])
+        elif op in ("gt0", "lt0"):
+            c = builder.fcmp_ordered(">" if op == "gt0" else "<", ref(args[0]), zero)
+            vals[k] = builder.select(c, one, zero)
+        elif op == "absmax":
+            fabs = declare("llvm.fabs")
+            acc = builder.call(fabs, [ref(args[0])])
+            for a in args[1:]:
+                b = builder.call(fabs, [ref(a)])
+                acc = builder.select(builder.fcmp_ordered(">", b, acc), b, acc)
+            vals[k] = acc
+        elif op == "pivot":
+            d = ref(args[0])
+            ok = builder.and_(ok, builder.fcmp_ordered(">", d, ref(args[1])))
+            vals[k] = d
+        elif op == "invoke":
+            (name, sizes, nout, _), flat = args[0], [ref(a) for a in args[1:]]
+            fn = _callee(module, name, callees[name], fp)
+            buffers, at = [], 0
+            for size in (*sizes, nout):
+                buf = _entry_alloca(builder, ir.ArrayType(fp, size))
+                buffers.append(buf)
+                if len(buffers) <= len(sizes):
+                    for i in range(size):
+                        builder.store(flat[at + i], builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
+                                                                      ir.Constant(ir.IntType(32), i)]))
+                    at += size
+            ptr = ir.PointerType(fp)
+            ok = builder.and_(ok, builder.call(fn, [builder.bitcast(b, ptr) for b in buffers]))
+            vals[k] = buffers[-1]
+        elif op == "result":
+            buf = vals[args[0].index]
+            vals[k] = builder.load(builder.gep(buf, [ir.Constant(ir.IntType(32), 0), ir.Constant(ir.IntType(32), args[1])]))
+        else:  # pragma: no cover - every traced operation is listed above
+            raise ValueError(f"cannot emit operation {op!r}")
+    for j, v in enumerate(outputs):
+        store(j, ref(v))
+    return ok
+
+
+def _entry_alloca(builder, ty):
+    """A stack buffer allocated in the function's entry block (once per function, not per loop trip)."""
+    from numba.core import cgutils
+
+    return cgutils.alloca_once(builder, ty)
+
+
+def _callee(module, name, kernel, fp):
+    """The internal function ``i1 name(fp* inputs..., fp* out)`` of a kernel, defined once in ``module``."""
+    from llvmlite import ir
+
+    graph, outputs, signature = kernel
+    symbol = f"rne_{name}_{id(graph):x}"
+    try:
+        return module.get_global(symbol)
+    except KeyError:
+        pass
+    ptr = ir.PointerType(fp)
+    fn = ir.Function(module, ir.FunctionType(ir.IntType(1), [ptr] * (len(signature) + 1)), name=symbol)
+    fn.linkage = "internal"
+    builder = ir.IRBuilder(fn.append_basic_block("entry"))
+    args = fn.args
+
+    def load(g, i):
+        return builder.load(builder.gep(args[g], [ir.Constant(ir.IntType(64), i)]))
+
+    def store(j, v):
+        builder.store(v, builder.gep(args[-1], [ir.Constant(ir.IntType(64), j)]))
+
+    builder.ret(_emit_llvm(builder, graph, outputs, signature, load, store, fp))
+    return fn
+
+
+def intrinsic(key, ninputs):
+    """The numba intrinsic ``k(*inputs, out) -> bool`` of the kernel registered under ``key``.
+
+    Inputs are arrays (a group of scalars each) or plain numbers (a group
+    of one).  The code is generated from the graph only when numba compiles
+    a caller -- never when the caller's machine code is loaded from the cache.
+    """
+    from llvmlite import ir
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic as numba_intrinsic
+
+    def typer(typingctx, *arrays):
+        def codegen(context, builder, signature, args):
+            graph, outputs, sig, callees = _GRAPHS[key]()
+            kinds = signature.args
+            arrs = [context.make_array(t)(context, builder, v) if isinstance(t, types.Array) else v
+                    for t, v in zip(kinds, args)]
+            intp = context.get_value_type(types.intp)
+
+            def pointer(k, i):                           # element i of array k, any layout
+                return cgutils.get_item_pointer(context, builder, kinds[k], arrs[k], [ir.Constant(intp, i)])
+
+            def load(k, i):
+                return builder.load(pointer(k, i)) if isinstance(kinds[k], types.Array) else arrs[k]
+
+            out = len(arrs) - 1
+            fp = ir.FloatType() if kinds[out].dtype == types.float32 else ir.DoubleType()
+            return _emit_llvm(builder, graph, outputs, sig, load, lambda j, v: builder.store(v, pointer(out, j)), fp,
+                              callees)
+
+        return types.boolean(*arrays), codegen
+
+    params = ", ".join(f"a{k}" for k in range(ninputs + 1))
+    ns = {"typer": typer}
+    exec(f"def k(typingctx, {params}):\n    return typer(typingctx, {params})\n", ns)   # numba wants named parameters
+    return numba_intrinsic(ns["k"])
+
+
+def register(key, build):
+    """Register the graph builder of a generated module: ``build() -> (graph, outputs, signature, callees)``."""
+    _GRAPHS[key] = build
+
+
+# ------------------------------------------------------------------ the generated module
+_MODULE = '''"""rne compiled kernel {key}: {label}.  Generated; safe to delete."""
+import numpy as np
+from numba import njit, prange, boolean, int64, {ty}
+from rne.codegen.compiled import intrinsic
+
+_k = intrinsic("{key}", {ninputs})
+A, M = {ty}[:], {ty}[:, ::1]
+
+
+@njit(boolean({state_types}, A), cache={cache}, nogil=True)
+def state({state_args}, out):
+    return _k({state_args}, out)
+
+
+@njit(boolean({state_types}, A), cache={cache}, nogil=True)
+def one({state_args}, out):
+{checks}    return state({state_args}, out)
+
+
+@njit(int64({rows_types}, M), cache={cache}, nogil=True)
+def rows({rows_args}, OUT):
+    for j in range(OUT.shape[0]):
+        if not state({rows_each}, OUT[j]):
+            return j
+    return -1
+
+
+@njit(cache={cache}, nogil=True, parallel=True)
+def rows_parallel({rows_args}, OUT):
+    ok = np.empty(OUT.shape[0], np.bool_)
+    for j in prange(OUT.shape[0]):
+        ok[j] = state({rows_each}, OUT[j])
+    for j in range(OUT.shape[0]):
+        if not ok[j]:
+            return j
+    return -1
+'''
+
+
+class Compiled:
+    """One kernel as machine code.
+
+    Attributes
+    ----------
+    one : callable
+        ``one(*arrays, out) -> bool``: one state, the results written into
+        ``out``; TypeError for anything but 1-D arrays of the kernel's dtype,
+        False for arrays of the wrong size, a non-finite input or a vanishing
+        pivot.  (Allocating ``out`` in Python is cheaper than returning a new
+        array from compiled code.)
+    rows : callable
+        ``rows(*states, out) -> int``: a batch, each input ``(N, size)``
+        (gravity, when an input, ``(3,)``), results into ``out`` ``(N,
+        nout)``; the first state whose pivot vanished, or -1.
+    rows_parallel : callable
+        The same over the cores.
+    cached : bool
+        Loaded from or written to the disk cache (else compiled in memory).
+    """
+
+    def __init__(self, module, cached):
+        self.module, self.cached = module, cached
+        module.one.disable_compile()                      # other argument types raise TypeError
+        self.one = module.one
+        self.rows = module.rows.overloads[module.rows.signatures[0]].entry_point
+        self.rows_parallel = module.rows_parallel                # compiled on first use
+
+
+def compile_kernel(kernel, key, per_state, sizes, dtype, label):
+    """Compile (or load from the cache) a `rne.codegen.kernels.Kernel`.
+
+    Parameters
+    ----------
+    kernel : Kernel
+        Its graph is traced only if numba has to compile.
+    key : str
+        Its `digest`.
+    per_state : list of bool
+        Per input group: one value per state (True) or shared by the batch
+        (gravity, False).
+    sizes : list of int
+        Per input group, its number of scalars.
+    dtype : numpy dtype
+        float64 or float32.
+    label : str
+        For the module's docstring.
+
+    Returns
+    -------
+    Compiled
+    """
+    ty = {"f8": "float64", "f4": "float32"}[np.dtype(dtype).str[1:]]
+    ninputs = len(per_state)
+    names = [f"a{k}" for k in range(ninputs)]
+    rows_names = [n.upper() if s else n for n, s in zip(names, per_state)]
+    fields = dict(
+        key=key, label=label, ty=ty, ninputs=ninputs, size=kernel.size,
+        state_types=", ".join(["A"] * ninputs), state_args=", ".join(names),
+        rows_types=", ".join("M" if s else "A" for s in per_state), rows_args=", ".join(rows_names),
+        rows_each=", ".join(f"{n}[j]" if s else n for n, s in zip(rows_names, per_state)),
+        checks="".join(f"    if {n}.shape[0] != {m}:\n        return False\n    for x in {n}:\n"
+                       f"        if not np.isfinite(x):\n            return False\n" for n, m in zip(names, sizes))
+        + f"    if out.shape[0] != {kernel.size}:\n        return False\n")
+    with _LOCK:
+        _GRAPHS[key] = lambda: (kernel.graph, kernel.outputs, kernel.signature, None)
+        module, cached = load_module(key, lambda cache: _MODULE.format(cache=cache, **fields))
+        return Compiled(module, cached)
+
+
+def load_module(key, source):
+    """Import a generated module from the disk cache, or compile it in memory.
+
+    Parameters
+    ----------
+    key : str
+        Its name: ``rne_kernel_<key>``, file ``k<key>.py``.
+    source : callable
+        ``source(cache) -> str``, the module text with numba's ``cache=``
+        set to ``cache``.
+
+    Returns
+    -------
+    module, cached : the module, and whether it came from (or went to) the disk cache.
+    """
+    name = f"rne_kernel_{key}"
+    with _LOCK:
+        if name in sys.modules:
+            return sys.modules[name], True
+        directory = cache_dir()
+        if directory is not None:
+            try:
+                return _load(directory, key, source(True)), True
+            except PermissionError as err:             # a file others can write: never loaded
+                _warn_once(f"{err}: not loading compiled code from the kernel cache; compiling in memory")
+            except Exception as err:                    # noqa: BLE001 - a bad entry is rebuilt, never trusted
+                _purge(directory, key)
+                try:
+                    return _load(directory, key, source(True)), True
+                except Exception:                       # noqa: BLE001
+                    _warn_once(f"the kernel cache {directory} could not be used ({err!r}); compiling in memory")
+        module = ModuleType(name)
+        sys.modules[name] = module
+        exec(compile(source(False), f"<rne kernel {key}>", "exec"), module.__dict__)
+        return module, False
+
+
+def _load(directory, key, source):
+    """Write the module (atomically, if new) and import it."""
+    path = directory / f"k{key}.py"
+    (directory / "__pycache__").mkdir(mode=0o700, exist_ok=True)      # numba's cache goes here
+    if not path.exists() or path.read_text() != source:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".k", suffix=".py")
+        with os.fdopen(fd, "w") as f:
+            f.write(source)
+        os.chmod(tmp, 0o600)
+        os.replace(tmp, path)
+    for p in (path, directory / "__pycache__", *sorted((directory / "__pycache__").glob(f"k{key}.*"))):
+        if not _private(p):
+            raise PermissionError(f"{p} is writable by other users (or not owned by you)")
+    name = f"rne_kernel_{key}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module                           # numba's cache finds the module's globals by name
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return module
+
+
+def _purge(directory, key):
+    for p in [directory / f"k{key}.py", *(directory / "__pycache__").glob(f"k{key}.*")]:
+        try:
+            p.unlink()
+        except OSError:
+            pass

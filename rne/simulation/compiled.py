@@ -1,0 +1,163 @@
+"""The compiled tier of the fixed-step simulations (numba, ``pip install 'rne[fast]'``).
+
+Two generated modules, cached on disk like the kernels
+(`rne.codegen.compiled`):
+
+* the *loop module*, one per installation: the source of
+  `rne.simulation.loop` itself, compiled -- `fixed_steps`, releasing the GIL
+  -- with the step and the torque callback as first-class function
+  arguments (typing those makes it the slowest module to compile, about 6 s,
+  once);
+* a *step module* per model, method and torque mode: the traced step
+  (`rne.simulation.steps`) emitted for numba, calling the compiled
+  forward-dynamics kernel.
+
+A whole simulation is then one compiled call; an ensemble of arms runs its
+arms from a pool of threads, one per core, each a compiled call (the same
+arithmetic as one arm alone).  A torque callback compiled
+with numba (``@numba.njit``, ``torque(t, q, qd) -> tau``) runs inside the
+loop; a plain Python callback runs the pure loop with the compiled
+forward dynamics.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import sys
+
+import numpy as np
+
+from ..codegen import compiled as _compiled
+from . import loop as _loop
+from .steps import CONSTANT, step_source, trace_step
+
+__all__ = ["loop_module", "step_function", "torque_function"]
+
+_LOOP_TAIL = '''
+
+# ------------------------------------------------------------------ compiled by rne
+from numba import njit, types  # noqa: E402
+
+T_SIG = types.float64[:](types.float64, types.float64[:], types.float64[:])
+TORQUE = types.FunctionType(T_SIG)
+STEP_SIG = types.boolean(types.float64, types.float64, types.float64[:], types.float64[:], TORQUE, types.float64[:])
+STEP = types.FunctionType(STEP_SIG)
+fixed_steps = njit(types.UniTuple(types.int64, 3)(
+    STEP, types.float64[:], types.float64[:], TORQUE, types.float64, types.int64, types.int64,
+    types.float64[:], types.float64[:, :], types.float64[:, :], types.float64[:]), cache={cache}, nogil=True)(fixed_steps)
+
+
+@njit(T_SIG, cache={cache})
+def no_torque(t, q, qd):
+    return np.zeros(q.shape[0])
+'''
+
+#: A step with a constant torque: the traced step as LLVM IR (`rne.codegen.compiled`),
+#: the forward dynamics an internal function of it -- no allocation per step.
+_STEP = '''"""rne compiled step: {label}.  Generated; safe to delete."""
+from numba import njit
+from rne.codegen.compiled import intrinsic
+from {loop} import STEP_SIG
+
+_k = intrinsic("{key}", 4)
+
+
+@njit(STEP_SIG, cache={cache}, nogil=True)
+def step(t, h, x, u, torque, out):
+    return _k(t, h, x, u, out)
+'''
+
+#: A step that calls a torque callback: the traced step as numba source, calling
+#: the callback and the compiled forward dynamics.
+_STEP_CALLBACK = '''"""rne compiled step: {label}.  Generated; safe to delete."""
+import numpy as np
+from numba import njit
+from {loop} import STEP_SIG
+from {fd} import state as fd
+
+{body}
+step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
+'''
+
+
+#: Estimated time to compile the loop module the first time [s] (measured: 6 s).
+LOOP_COMPILE = 6.0
+
+
+def _loop_key():
+    source = inspect.getsource(_loop)
+    return source, "loop" + hashlib.sha256((source + _LOOP_TAIL + _compiled.code_version()).encode()).hexdigest()[:24]
+
+
+def loop_module():
+    """The compiled loop module (`_LOOP_TAIL` after the source of `rne.simulation.loop`)."""
+    source, key = _loop_key()
+    module, _ = _compiled.load_module(key, lambda cache: source + _LOOP_TAIL.format(cache=cache))
+    return module
+
+
+def loop_ready():
+    """The loop module is loaded or in the disk cache (compiling it no longer costs `LOOP_COMPILE`)."""
+    _, key = _loop_key()
+    return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_steps")
+
+
+def step_function(store, method, mode):
+    """The compiled step of ``method`` for a model's kernels (`rne.codegen.cache.ModelKernels`).
+
+    Parameters
+    ----------
+    store : rne.codegen.cache.ModelKernels
+    method : str
+        An explicit fixed-step method.
+    mode : {'constant', 'callback'}
+
+    Returns
+    -------
+    numba dispatcher ``step(t, h, x, u, torque, out) -> bool``
+    """
+    loop = loop_module()
+    fd = store.compiled("fd", force=True)
+    kernel = store.get("fd")
+    key = "step" + _compiled.digest(store.constants, f"step {method} {mode}", "f8", "model", ())[:24]
+    traced = store.memo(("traced step", method, mode), lambda: trace_step(store.constants, method, mode))
+    _compiled.register(key, lambda: (*traced, ["t", "h", "x", "u"],
+                                     {"fd": (kernel.graph, kernel.outputs, kernel.signature)}))
+    label = f"{method}, torque {mode}, {store.label}"
+
+    def source(cache):
+        if mode == CONSTANT:
+            return _STEP.format(label=label, loop=loop.__name__, key=key, cache=cache)
+        return _STEP_CALLBACK.format(label=label, loop=loop.__name__, fd=fd.module.__name__,
+                                     body=step_source(*traced, "numba"), cache=cache)
+
+    module, _ = _compiled.load_module(key, source)
+    return module.step
+
+
+def torque_function(torque):
+    """A numba-compiled torque callback with the loop's signature, or None for another callable.
+
+    Parameters
+    ----------
+    torque : callable
+        ``torque(t, q, qd) -> tau``; a numba dispatcher (``@numba.njit``) is
+        compiled for ``(float64, float64[:], float64[:]) -> float64[:]``.
+    """
+    if type(torque).__module__.split(".")[0] != "numba" or not hasattr(torque, "py_func"):
+        return None
+    from numba import njit
+
+    loop = loop_module()
+    return njit(loop.T_SIG)(torque.py_func)
+
+
+def run(step, loop, x, u, torque, h, steps, stride, n):
+    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays."""
+    m = 2 * n + 2
+    R = (steps // stride + 2) if stride else 0
+    T, X, S = np.empty(R), np.empty((R, m)), np.empty((R, 2 * n))
+    records, status, at = loop.fixed_steps(step, x, u, torque if torque is not None else loop.no_torque, h, steps,
+                                           stride, T, X, S, np.empty(m + 2 * n))
+    return T[:records], X[:records], S[:records], status, at

@@ -1,0 +1,333 @@
+"""The compiled tier (rne.codegen.compiled, rne.simulation.compiled): equal to the NumPy path, safe cache.
+
+Compiling costs about a second per model and kind on a cold cache, so these
+tests compile a few models and kinds; equality with the NumPy path carries
+over to the rest (the same graph, emitted once more).
+"""
+
+import os
+import stat
+import subprocess
+import sys
+import textwrap
+import threading
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+
+import rne  # noqa: E402
+from conftest import random_links  # noqa: E402
+from rne.codegen import cache, compiled  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
+
+CALLS = {
+    "rnea": lambda m, q, qd, x, **kw: rne.rnea(m, q, qd, x, **kw),
+    "bias": lambda m, q, qd, x, **kw: rne.bias_torques(m, q, qd, **kw),
+    "gravity": lambda m, q, qd, x, **kw: rne.gravity_torques(m, q, **kw),
+    "mass": lambda m, q, qd, x, **kw: rne.mass_matrix(m, q, **{k: v for k, v in kw.items() if k != "gravity"}),
+    "fd": lambda m, q, qd, x, **kw: rne.forward_dynamics(m, q, qd, x, **kw),
+}
+
+
+def rel(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
+
+
+def models(rng):
+    tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+    out = [rne.models.craig3(viscous=5.0), rne.models.planar3(), rne.models.puma560(),
+           rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3)),
+           rne.Model.from_mdh(random_links(rng, 4, friction=True), gravity=rng.normal(size=3)), tree]
+    from rne.models import robots
+    if "ur5" in robots.available():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(rne.models.load("ur5"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def arms():
+    ms = models(np.random.default_rng(11))
+    for m in ms:
+        rne.compile(m)
+    return ms
+
+
+def test_compiled_equals_the_numpy_path(arms, rng):
+    """Every kind, one state, a few states and batches on one and on all cores."""
+    for m in arms:
+        for shape in ((), (4,), (40,), (3000,)):
+            q, qd, x = rng.normal(size=(3,) + shape + (m.n,))
+            for kind, call in CALLS.items():
+                out = call(m, q, qd, x)
+                ref = call(m, q, qd, x, kernel=False)
+                assert out.shape == ref.shape and out.dtype == ref.dtype
+                assert rel(out, ref) < (1e-12 if kind == "fd" else 1e-13), (m.name, kind, shape, rel(out, ref))
+        assert cache.of(m).compiled("rnea") is not None
+
+
+def test_compiled_is_the_python_float_kernel_to_the_bit(arms, rng):
+    """The LLVM emission performs the Python-float kernel's operations in the same order."""
+    m = arms[2]
+    q, qd, x = rng.normal(size=(3, 6))
+    kern = cache.of(m).get("rnea")
+    np.testing.assert_array_equal(rne.rnea(m, q, qd, x), kern.single(q.tolist(), qd.tolist(), x.tolist()))
+
+
+def test_float32_compiled(arms, rng):
+    m = arms[2]
+    rne.compile(m, ["rnea", "fd"], dtype=np.float32)
+    q, qd, x = rng.normal(size=(3, 100, 6)).astype(np.float32)
+    for kind in ("rnea", "fd"):
+        out = CALLS[kind](m, q, qd, x)
+        assert out.dtype == np.float32
+        assert rel(out, CALLS[kind](m, q.astype(float), qd.astype(float), x.astype(float), kernel=False)) < 2e-4
+    assert cache.of(m).compiled("fd", np.float32) is not None
+
+
+def test_bad_input_gets_the_same_errors(arms):
+    m = arms[0]
+    for bad, match in (([0.0, np.nan, 0.0], "NaN or inf"), (np.zeros(2), r"shape \(\.\.\., 3\)"),
+                       (np.array(["a", "b", "c"]), "real numeric")):
+        for q in (bad, np.stack([bad, bad]) if not isinstance(bad, list) else [bad, bad]):
+            with pytest.raises((ValueError, TypeError), match=match):
+                rne.rnea(m, q, np.zeros(3), np.zeros(3))
+    np.testing.assert_allclose(rne.rnea(m, [1, 2, 3], [0, 1, 0], [1, 1, 1]),
+                               rne.rnea(m, np.array([1.0, 2, 3]), np.array([0.0, 1, 0]), np.ones(3), kernel=False),
+                               rtol=1e-13)
+
+
+def test_singular_mass_matrix_same_error():
+    m = rne.Model.from_mdh([rne.Link(a=0.0, mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    rne.compile(m, ["fd"])
+    for arg in (np.zeros(2), np.zeros((5, 2)), np.zeros((4000, 2))):
+        with pytest.raises(ValueError, match="mass matrix is singular"):
+            rne.forward_dynamics(m, arg, arg, arg)
+
+
+def test_threads_are_safe(arms, rng):
+    m = arms[2]
+    q, qd, x = rng.normal(size=(3, 3000, 6))
+    ref = rne.forward_dynamics(m, q, qd, x, kernel=False)
+    out, barrier = [None] * 6, threading.Barrier(6)
+
+    def work(k):
+        barrier.wait()
+        out[k] = [rne.forward_dynamics(m, q, qd, x), rne.rnea(m, q[0], qd[0], x[0])]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for o in out:
+        assert rel(o[0], ref) < 1e-12
+        np.testing.assert_array_equal(o[1], out[0][1])
+
+
+def test_compile_reports_and_refuses():
+    m = rne.models.two_link()
+    report = rne.compile(m, ["gravity"])
+    assert set(report) == {"gravity"} and report["gravity"]["seconds"] > 0
+    with pytest.raises(ValueError, match="unknown kind"):
+        rne.compile(m, ["nope"])
+    with pytest.raises(TypeError, match="rne.Model"):
+        rne.compile("two_link")
+    with pytest.raises(ValueError, match="float64 or float32"):
+        rne.compile(m, dtype=np.int32)
+
+
+def test_the_one_state_path_is_promoted_when_it_pays(monkeypatch):
+    """Ski rental: the Python-float kernel serves until its calls have cost about one compile."""
+    from rne.codegen import policy
+
+    m = rne.models.craig3()
+    q = np.zeros(3)
+    monkeypatch.setattr(policy, "BACKEND", "auto")
+    monkeypatch.setattr(cache, "PROMOTE_EVERY", 50)
+    monkeypatch.setattr(policy, "COMPILE_BASE", 1e-5)           # 50 calls of 40 operations: 30 us
+    monkeypatch.setattr(policy, "COMPILE_PER_OP", 0.0)
+    monkeypatch.setattr(policy, "NUMBA_IMPORT", 0.0)
+    for _ in range(49):
+        rne.gravity_torques(m, q)
+    assert cache.of(m).compiled("gravity") is None                # not yet
+    for _ in range(60):
+        rne.gravity_torques(m, q)
+    assert cache.of(m).compiled("gravity") is not None            # promoted
+    np.testing.assert_allclose(rne.gravity_torques(m, q), rne.gravity_torques(m, q, kernel=False), rtol=1e-13)
+
+
+# ------------------------------------------------------------------ simulation
+@pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
+def test_compiled_simulation_equals_the_pure_loop(method, monkeypatch):
+    from rne.codegen import policy
+
+    m = rne.models.puma560()
+    q0, qd0 = rne.models.puma560.qn, np.full(6, 0.3)
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+    tr = rne.simulate(m, q0, qd0, 0.05, torque=np.arange(6.0), method=method)
+    monkeypatch.setattr(policy, "BACKEND", "numpy")
+    pure = rne.simulate(rne.models.puma560(), q0, qd0, 0.05, torque=np.arange(6.0), method=method)
+    assert tr.nfev == pure.nfev and tr.q.shape == pure.q.shape
+    for key in ("q", "qd", "qdd", "tau", "work_tau", "work_friction"):
+        a, b = getattr(tr, key), getattr(pure, key)
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (method, key)
+    assert cache.of(m).memo(("simulate", method, "constant"), dict)["step"] is not None
+
+
+def test_ensembles_run_on_all_cores_identical_to_serial(monkeypatch):
+    from rne.codegen import policy
+
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+    m = rne.models.planar3().replace(gravity=(0.0, 0.0, 0.0))
+    q0 = np.radians([-60.0, 90.0, 30.0]) + np.random.default_rng(0).normal(0, 0.01, (12, 3))
+    tau = np.array([20.0, 5.0, 1.0])
+    tr = rne.simulate(m, q0, np.zeros(3), 0.2, torque=tau, every=0.05)
+    assert tr.q.shape == (5, 12, 3)
+    for j in (0, 5, 11):
+        one = rne.simulate(m, q0[j], np.zeros(3), 0.2, torque=tau, every=0.05)
+        np.testing.assert_array_equal(one.q, tr.q[:, j])
+        np.testing.assert_array_equal(one.work_tau, tr.work_tau[:, j])
+
+
+def test_numba_torque_callback_runs_compiled(monkeypatch):
+    import numba
+
+    from rne.codegen import policy
+
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+
+    @numba.njit
+    def pd(t, q, qd):
+        return -30.0 * q - 5.0 * qd + np.sin(t)
+
+    m = rne.models.craig3()
+    q0 = np.radians([30.0, 30.0, 10.0])
+    fast = rne.simulate(m, q0, np.zeros(3), 0.1, torque=pd)
+    slow = rne.simulate(m, q0, np.zeros(3), 0.1, torque=lambda t, q, qd: -30.0 * q - 5.0 * qd + np.sin(t))
+    assert rel(fast.q, slow.q) < 1e-12 and rel(fast.tau, slow.tau) < 1e-12
+
+
+def test_compiled_update_and_errors(monkeypatch):
+    from rne.codegen import policy
+
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+    m = rne.models.craig3()
+    th, thd = rne.update(m, np.zeros(3), 0.1, np.radians([30.0, 30.0, 10.0]), np.zeros(3), method="rk4")
+    monkeypatch.setattr(policy, "BACKEND", "numpy")
+    th2, thd2 = rne.update(rne.models.craig3(), np.zeros(3), 0.1, np.radians([30.0, 30.0, 10.0]), np.zeros(3),
+                           method="rk4")
+    assert rel(th, th2) < 1e-13 and rel(thd, thd2) < 1e-13
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+    singular = rne.Model.from_mdh([rne.Link(a=0.0, mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    with pytest.raises(ValueError, match="mass matrix is singular"):
+        rne.simulate(singular, np.zeros(2), np.zeros(2), 0.01, method="rk4")
+    stiff = rne.models.craig3(viscous=1e5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(FloatingPointError, match="blew up"):
+            rne.simulate(stiff, np.radians([30.0, 30.0, 10.0]), np.zeros(3), 0.5, dt=1e-2, method="euler")
+
+
+# ------------------------------------------------------------------ the disk cache
+def _run(code, cache_dir, env=None):
+    full = {**os.environ, "RNE_CACHE_DIR": str(cache_dir), "PYTHONPATH": str(ROOT)}
+    full.pop("RNE_BACKEND", None)
+    full.update(env or {})
+    res = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=full, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    return res.stdout
+
+
+_COMPILE = """
+    import numpy as np, rne
+    m = rne.models.planar3()
+    rne.compile(m, ["rnea"])
+    print(rne.rnea(m, np.array([0.1, 0.2, 0.3]), np.ones(3), np.ones(3)).tolist())
+"""
+
+_NO_COMPILER = """
+    import numpy as np, rne
+    from rne.codegen import compiled
+    def refuse(*a, **k):
+        raise AssertionError("compiled again")
+    compiled._emit_llvm = refuse                      # loading from the cache never generates code
+    m = rne.models.planar3()
+    r = rne.compile(m, ["rnea"])
+    assert r["rnea"]["cached"]
+    print(rne.rnea(m, np.array([0.1, 0.2, 0.3]), np.ones(3), np.ones(3)).tolist())
+"""
+
+
+def test_a_second_process_loads_without_compiling(tmp_path):
+    first = _run(_COMPILE, tmp_path)
+    assert _run(_NO_COMPILER, tmp_path) == first
+    kernels = tmp_path / "kernels"
+    assert stat.S_IMODE(os.stat(kernels).st_mode) == 0o700
+
+
+def test_concurrent_processes_share_the_cache(tmp_path):
+    full = {**os.environ, "RNE_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    full.pop("RNE_BACKEND", None)
+    procs = [subprocess.Popen([sys.executable, "-c", textwrap.dedent(_COMPILE)], env=full, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1] for o in outs]
+    assert outs[0][0] == outs[1][0]
+    assert _run(_NO_COMPILER, tmp_path) == outs[0][0]
+
+
+def test_a_corrupted_entry_is_rebuilt(tmp_path):
+    first = _run(_COMPILE, tmp_path)
+    for p in (tmp_path / "kernels" / "__pycache__").glob("*.nb*"):
+        p.write_bytes(b"garbage")
+    for p in (tmp_path / "kernels").glob("k*.py"):
+        p.write_text(p.read_text()[:40])                       # truncated
+    assert _run(_COMPILE, tmp_path) == first
+    assert _run(_NO_COMPILER, tmp_path) == first                # rebuilt, then trusted again
+
+
+def test_a_cache_others_can_write_is_never_loaded(tmp_path):
+    first = _run(_COMPILE, tmp_path)
+    os.chmod(tmp_path / "kernels", 0o777)
+    code = """
+        import warnings, numpy as np, rne
+        from rne.codegen import compiled
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            m = rne.models.planar3()
+            r = rne.compile(m, ["rnea"])
+        assert not r["rnea"]["cached"], r
+        assert any(issubclass(x.category, compiled.CacheWarning) for x in w), [str(x.message) for x in w]
+        print(rne.rnea(m, np.array([0.1, 0.2, 0.3]), np.ones(3), np.ones(3)).tolist())
+    """
+    assert _run(code, tmp_path) == first
+    os.chmod(tmp_path / "kernels", 0o700)
+    for p in (tmp_path / "kernels").glob("k*.py"):
+        os.chmod(p, 0o666)                                     # a file others can write
+    assert _run(code, tmp_path) == first
+
+
+def test_numpy_backend_never_compiles(tmp_path):
+    code = """
+        import sys, numpy as np, rne
+        m = rne.models.planar3()
+        for _ in range(20000):
+            rne.rnea(m, np.zeros(3), np.zeros(3), np.zeros(3))
+        rne.simulate(m, np.zeros(3), np.zeros(3), 0.05)
+        try:
+            rne.compile(m)
+        except RuntimeError as e:
+            print("refused", "RNE_BACKEND" in str(e))
+        print("numba" in sys.modules)
+    """
+    assert _run(code, tmp_path, {"RNE_BACKEND": "numpy"}).split() == ["refused", "True", "False"]
