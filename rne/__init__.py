@@ -12,7 +12,9 @@ from .dynamics import (
     mass_matrix,
     rnea,
 )
+from .derivatives import forward_dynamics_derivatives, rnea_derivatives
 from .simulation import StabilityWarning, Trajectory, simulate, update
+from .simulation.linearize import linearize
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
 
@@ -43,6 +45,9 @@ __all__ = [
     "friction_torques",
     "forward_dynamics",
     "energy",
+    "rnea_derivatives",
+    "forward_dynamics_derivatives",
+    "linearize",
     "fkine",
     "jacobian",
     "jacobian_dot",

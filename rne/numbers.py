@@ -129,9 +129,11 @@ ROWS = _Rows()
 class Dual:
     """A dual number ``value + sum_k tangent[k] eps_k`` (forward-mode derivatives).
 
-    ``value`` and the entries of ``tangent`` are scalars of any number type;
-    plain zeros in ``tangent`` are folded, so derivatives that are structurally
-    zero cost nothing.
+    ``value`` and the entries of ``tangent`` are scalars of any number type
+    (floats, NumPy rows, traced symbols); plain zeros in ``tangent`` are
+    folded, so derivatives that are structurally zero cost nothing.  The
+    operands of one computation carry tangents of one length (the number of
+    directions differentiated along).
     """
 
     __slots__ = ("value", "tangent")
@@ -139,6 +141,16 @@ class Dual:
 
     def __init__(self, value, tangent):
         self.value, self.tangent = value, tangent
+
+    @classmethod
+    def seed(cls, values, start, size):
+        """``values[i] + eps_{start + i}``: variables to differentiate by, among ``size`` directions."""
+        return [cls(v, (0.0,) * (start + i) + (1.0,) + (0.0,) * (size - start - i - 1)) for i, v in enumerate(values)]
+
+    @staticmethod
+    def part(x, k):
+        """``d x / d eps_k`` (0 for a scalar that is not a `Dual`: a constant)."""
+        return x.tangent[k] if isinstance(x, Dual) else 0.0
 
     def __add__(self, o):
         if not isinstance(o, Dual):
@@ -153,7 +165,7 @@ class Dual:
         return Dual(sub(self.value, o.value), tuple(map(sub, self.tangent, o.tangent)))
 
     def __rsub__(self, o):
-        return (-self) + o
+        return Dual(sub(o, self.value), tuple(-a for a in self.tangent))
 
     def __neg__(self):
         return Dual(-self.value, tuple(-a for a in self.tangent))
@@ -168,9 +180,16 @@ class Dual:
 
     def __truediv__(self, o):
         if not isinstance(o, Dual):
-            return self * (1.0 / o)
+            return Dual(_div(self.value, o), tuple(_div(a, o) for a in self.tangent))
         v = self.value / o.value                            # (u / w)' = (u' - v w') / w
         return Dual(v, tuple(_div(sub(a, mul(v, b)), o.value) for a, b in zip(self.tangent, o.tangent)))
+
+    def __rtruediv__(self, o):
+        v = o / self.value                                  # (o / w)' = -v w' / w
+        return Dual(v, tuple(_div(-mul(v, b), self.value) for b in self.tangent))
+
+    def __repr__(self):
+        return f"Dual({self.value!r}, {self.tangent!r})"
 
 
 def _div(a, b):
@@ -180,9 +199,12 @@ def _div(a, b):
 class DualNumbers(Numbers):
     """`Numbers` of `Dual` numbers over a base number type.
 
-    The Coulomb indicator functions have derivative zero (also at ``v = 0``,
-    where the friction jumps: the derivative taken there is that of the
-    friction held at its value).
+    The Coulomb indicator functions have derivative zero: away from ``v = 0``
+    that is the derivative of Coulomb friction; at ``v = 0``, where the
+    friction jumps and has none, it is the derivative of the friction held at
+    its value there (zero), so only the viscous part is differentiated.  The
+    pivot test of the factorization is made on the values (and kept where the
+    base number type records it, as the tracer does).
     """
 
     def __init__(self, base):
@@ -191,8 +213,8 @@ class DualNumbers(Numbers):
     def cos(self, x):
         if not isinstance(x, Dual):
             return self.base.cos(x)
-        s = self.base.sin(x.value)
-        return Dual(self.base.cos(x.value), tuple(-mul(s, a) for a in x.tangent))
+        s = -self.base.sin(x.value)
+        return Dual(self.base.cos(x.value), tuple(mul(s, a) for a in x.tangent))
 
     def sin(self, x):
         if not isinstance(x, Dual):
@@ -207,8 +229,10 @@ class DualNumbers(Numbers):
         return self.base.negative(x.value if isinstance(x, Dual) else x)
 
     def pivot(self, d, tol):
-        self.base.pivot(d.value if isinstance(d, Dual) else d, tol.value if isinstance(tol, Dual) else tol)
-        return d
+        tol = tol.value if isinstance(tol, Dual) else tol
+        if not isinstance(d, Dual):
+            return self.base.pivot(d, tol)
+        return Dual(self.base.pivot(d.value, tol), d.tangent)
 
     def absmax(self, xs):
         return self.base.absmax([x.value if isinstance(x, Dual) else x for x in xs])

@@ -19,7 +19,7 @@ LAYERS = [
     ("algorithms", ["rne.algorithms"]),
     ("builders", ["rne.urdf", "rne.models"]),
     ("codegen", ["rne.codegen"]),
-    ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian"]),
+    ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian", "rne.derivatives"]),
     ("simulation", ["rne.simulation"]),
     ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne"]),
 ]

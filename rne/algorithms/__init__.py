@@ -6,7 +6,8 @@ One file per algorithm, named as in the books:
 * `rnea` -- Craig's recursive Newton-Euler (eqs. 6.45-6.53), friction, armature;
 * `crba` -- the composite rigid body algorithm for ``M(q)``;
 * `ltdl` -- Featherstone's sparse ``L^T D L`` factorization of ``M`` and its solve;
-* `coriolis`, `energy`.
+* `coriolis`, `energy`;
+* `derivatives` -- exact derivatives: any of them run on dual numbers.
 
 They read a model's `rne.model.Constants` and take their variables as
 sequences of scalars, one per joint: Python floats, NumPy rows, traced symbols
@@ -23,11 +24,13 @@ from typing import Callable
 
 from .._vec import add, sub
 from .crba import mass_matrix
+from .derivatives import jacobian, solve_columns
 from .kinematics import joint_transforms
-from .ltdl import solve
+from .ltdl import ltdl, solve
 from .rnea import newton_euler, passive
 
-__all__ = ["Kind", "KINDS", "INPUTS", "inverse_dynamics", "bias", "gravity_load", "inertia_matrix", "forward_dynamics"]
+__all__ = ["Kind", "KINDS", "INPUTS", "inverse_dynamics", "bias", "gravity_load", "inertia_matrix", "forward_dynamics",
+           "inverse_dynamics_derivatives", "forward_dynamics_derivatives"]
 
 
 def inverse_dynamics(c, num, g, q, qd, qdd, eps=None):
@@ -60,6 +63,37 @@ def forward_dynamics(c, num, g, q, qd, tau, eps=2.220446049250313e-16):
     h = newton_euler(c, X, qd, None, g)
     h = [add(x, y) for x, y in zip(h, passive(c, qd, None, num))]
     return solve(c, mass_matrix(c, X), [sub(u, x) for u, x in zip(tau, h)], num, eps)
+
+
+def inverse_dynamics_derivatives(c, num, g, q, qd, qdd, eps=None):
+    """``(d tau / d q, d tau / d qd)`` row-major (``2 n n`` scalars): `inverse_dynamics` on dual numbers.
+
+    ``d tau / d qdd`` is ``M``.  Friction enters with its derivative
+    ``viscous`` (Coulomb friction is constant away from ``qd = 0``; at
+    ``qd = 0``, where it jumps, its derivative is taken as zero), armature
+    and gravity as they enter ``tau``.
+    """
+    return [x for J in jacobian(inverse_dynamics, c, num, g, (q, qd, qdd), (0, 1)) for row in J for x in row]
+
+
+def forward_dynamics_derivatives(c, num, g, q, qd, tau, eps=2.220446049250313e-16):
+    """``(d qdd / d q, d qdd / d qd, d qdd / d tau)`` row-major (``3 n n`` scalars).
+
+    ``M(q) qdd + h(q, qd) = tau`` differentiated at ``qdd = forward_dynamics(q, qd, tau)``::
+
+        M dqdd/dq = -dtau/dq,    M dqdd/dqd = -dtau/dqd,    dqdd/dtau = M^-1
+
+    with the derivatives of `inverse_dynamics_derivatives` at that ``qdd``,
+    solved by the sparse factorization of ``M`` for ``3 n`` right-hand sides.
+    """
+    n = c.n
+    qdd = forward_dynamics(c, num, g, q, qd, tau, eps)
+    L, D = ltdl(c, mass_matrix(c, joint_transforms(c, q, num)), num, eps)
+    dq, dqd = jacobian(inverse_dynamics, c, num, g, (q, qd, qdd), (0, 1))
+    columns = [[-row[j] for row in J] for J in (dq, dqd) for j in range(n)]
+    columns += [[1.0 if i == j else 0.0 for i in range(n)] for j in range(n)]
+    X = solve_columns(c, L, D, columns)                          # X[b n + j]: column j of block b
+    return [X[b * n + j][i] for b in range(3) for i in range(n) for j in range(n)]
 
 
 #: The arrays a kind may take: name -> (prefix of its scalars in generated
@@ -107,10 +141,20 @@ def _square(n):
     return (n, n)
 
 
+def _two_squares(n):
+    return (2, n, n)
+
+
+def _three_squares(n):
+    return (3, n, n)
+
+
 KINDS = {k.name: k for k in (
     Kind("rnea", ("q", "qd", "qdd"), _joints, True, inverse_dynamics),
     Kind("bias", ("q", "qd"), _joints, True, bias),
     Kind("gravity", ("q",), _joints, True, gravity_load),
     Kind("mass", ("q",), _square, False, inertia_matrix),
     Kind("fd", ("q", "qd", "tau"), _joints, True, forward_dynamics),
+    Kind("rnea_derivatives", ("q", "qd", "qdd"), _two_squares, True, inverse_dynamics_derivatives),
+    Kind("fd_derivatives", ("q", "qd", "tau"), _three_squares, True, forward_dynamics_derivatives),
 )}

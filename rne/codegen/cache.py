@@ -54,7 +54,7 @@ class ModelKernels:
         pairs (see `rne.algorithms.Kind`).
         """
         dtype = np.dtype(dtype)
-        key = (kind, dtype.char if kind == "fd" else "d", gravity, options)
+        key = (kind, dtype.char if kind in ("fd", "fd_derivatives") else "d", gravity, options)
         kern = self._kernels.get(key)
         if kern is None:
             with self._lock:
@@ -76,7 +76,7 @@ class ModelKernels:
         """
         run = self._fast.get(kind)
         if run is None:
-            run = (_one_state(self.get(kind).single, self.n, KINDS[kind].shape(self.n)) if use_kernel(self, None)
+            run = (_one_state(self.get(kind).single, self.n, KINDS[kind].shape(self.n)) if use_kernel(self, None, kind)
                    else _declined)
             self._fast[kind] = run
         return run

@@ -17,21 +17,33 @@ random chains:
   the reference path at every batch size; chains with fully general geometry
   and inertia tensors do not: there the two paths tie at a few hundred states
   and the reference path wins beyond.
+
+The derivative kinds (``rnea_derivatives``, ``fd_derivatives``: forward-mode
+dual numbers, one derivative per (joint, ancestor) pair and direction) have
+kernels that grow with the pairs times the joints; models beyond
+`MAX_PAIRS_DIRECTIONS` take their reference path (talos, 156 pairs x 32
+joints, is generated in about 3 s; tiago, 461 x 48, would take 20 s).
 """
 
 from __future__ import annotations
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS"]
+__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
-ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 250, "fd": 450}
+ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 250, "fd": 450,
+             "rnea_derivatives": 2500, "fd_derivatives": 2500}
 
 #: Models with more (joint, ancestor) pairs than this take the reference path
 #: when the caller lets `rne` choose (600: a chain of 34 joints).
 MAX_PAIRS = 600
+
+#: Models with more (joint, ancestor) pairs times joints than this take the
+#: reference path of the derivative kinds when the caller lets `rne` choose.
+MAX_PAIRS_DIRECTIONS = 5000
+DERIVATIVES = ("rnea_derivatives", "fd_derivatives")
 
 
 def use_kernel(store, kernel, kind=None, size=1):
@@ -48,7 +60,7 @@ def use_kernel(store, kernel, kind=None, size=1):
     """
     if kernel is not None:
         return bool(kernel)
-    if store.pairs > MAX_PAIRS:
+    if store.pairs > MAX_PAIRS or (kind in DERIVATIVES and store.pairs * store.n > MAX_PAIRS_DIRECTIONS):
         return False
     if size <= LOOP or kind is None:
         return True

@@ -94,7 +94,10 @@ class Sym:
     def __add__(self, o):
         g, s = self.graph, self.sign
         if not isinstance(o, Sym):
-            o = float(o)
+            try:
+                o = float(o)
+            except TypeError:                                # a composite number (a dual number) takes over
+                return NotImplemented
             if o == 0.0:
                 return self
             off = g._offset.get(self.index)
@@ -124,7 +127,10 @@ class Sym:
     def __mul__(self, o):
         g = self.graph
         if not isinstance(o, Sym):
-            o = float(o)
+            try:
+                o = float(o)
+            except TypeError:                                # a composite number (a dual number) takes over
+                return NotImplemented
             if o == 0.0:
                 return 0.0
             if abs(o) == 1.0:
@@ -138,7 +144,10 @@ class Sym:
     def __truediv__(self, o):
         g = self.graph
         if not isinstance(o, Sym):
-            o = float(o)
+            try:
+                o = float(o)
+            except TypeError:                                # a composite number (a dual number) takes over
+                return NotImplemented
             if math.frexp(o)[0] in (0.5, -0.5):              # a power of two: x / o == x * (1 / o) exactly
                 return self * (1.0 / o)
             return g.node("div", self._unsigned(), abs(o), sign=self.sign if o > 0 else -self.sign)

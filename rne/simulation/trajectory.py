@@ -34,6 +34,9 @@ class Trajectory:
     nfev : int
         Number of dynamics evaluations of the run (one ``forward_dynamics``,
         or one mass matrix plus bias torques for ``implicit_damping``).
+    njev : int or None
+        Number of Jacobian evaluations of the implicit adaptive methods
+        (``Radau``, ``BDF``, ``LSODA``); None for the others.
     """
 
     t: np.ndarray
@@ -46,6 +49,7 @@ class Trajectory:
     work_tau: np.ndarray = None
     work_friction: np.ndarray = None
     nfev: int = None
+    njev: int = None
 
     def energy(self):
         """Kinetic and potential energy at every sample, each ``(T, ...)`` [J]."""
