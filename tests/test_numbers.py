@@ -55,3 +55,33 @@ def test_linear_forms_stay_linear():
         a * b
     with pytest.raises(TypeError, match="not linear"):
         a + 1.0
+
+
+def test_dual_division_seeds_and_parts():
+    num = DualNumbers(FLOATS)
+    X, Y = Dual.seed([0.7, -1.3], 0, 2)
+    f = 2.0 / X + X / 3.0 - (1.0 - Y) / X
+    x, y = 0.7, -1.3
+    assert math.isclose(f.value, 2 / x + x / 3 - (1 - y) / x, rel_tol=1e-15)
+    assert math.isclose(Dual.part(f, 0), -2 / x ** 2 + 1 / 3 + (1 - y) / x ** 2, rel_tol=1e-14)
+    assert math.isclose(Dual.part(f, 1), 1 / x, rel_tol=1e-15)
+    assert Dual.part(3.0, 1) == 0.0 and X.tangent == (1.0, 0.0) and Y.tangent == (0.0, 1.0)
+    assert (X / 2.0).tangent == (0.5, 0.0) and num.pivot(X, 0.5).tangent == X.tangent
+    with pytest.raises(Singular):
+        num.pivot(X, 1.0)
+
+
+def test_dual_pivot_is_kept_in_traced_kernels():
+    """The pivot test on dual numbers over symbols stays in the graph (the kernel raises Singular)."""
+    from rne.codegen.emit import PYTHON, emit
+    from rne.codegen.trace import Graph
+
+    g = Graph()
+    d, t = g.input("x", 2)
+    out = DualNumbers(g.numbers).pivot(Dual(d, (1.0,)), t)
+    src = emit(g, [out.value * 2.0], ["x"], PYTHON)
+    ns = {"Singular": Singular}
+    exec(src, ns)
+    assert ns["kernel"]([3.0, 1.0]) == (6.0,)
+    with pytest.raises(Singular):
+        ns["kernel"]([0.5, 1.0])

@@ -358,3 +358,52 @@ def test_the_fixed_step_loop_records_every_stride_and_the_end():
     assert [r[0] for r in rec] == [0.0, 1.5, 3.0, 3.5] and [r[1] for r in rec] == [0, 3, 6, 7]
     assert rec[-1][2] == ("end", 3.5) and rec[0][2] == ("start", 0.0)
     assert fixed_steps(lambda t, x, h: (x + 1, None), None, 0, 0.1, 4, 0, None) == 4   # stride 0: no records
+
+
+# ------------------------------------------------------------------ exact Jacobians for the implicit methods
+def test_state_jacobian_equals_differences_of_the_rate():
+    """Rows q, qd and both work integrals; friction, and a torque law that depends on the state."""
+    from rne.simulation.adaptive import state_jacobian
+    from rne.simulation.system import System
+
+    m = rne.models.puma560()
+    n = m.n
+    rng = np.random.default_rng(3)
+    for torque in (np.arange(6.0), lambda t, q, qd: -20 * np.sin(q) - 3 * qd * np.abs(qd) + t):
+        for shape in ((), (2,)):
+            dyn = System(m, torque, shape, np.float64, "Radau")
+            y = np.concatenate([rng.normal(size=shape + (n,)), rng.uniform(0.5, 1, shape + (n,)),
+                                np.zeros(shape + (2,))], axis=-1)
+
+            def rate(y):
+                acc, _, power = dyn.arrays(0.3, y[..., :n], y[..., n:2 * n])
+                return np.concatenate([y[..., n:2 * n], acc, power], axis=-1)
+
+            J = state_jacobian(dyn, 0.3, y)
+            assert J.shape == shape + (2 * n + 2, 2 * n + 2)
+            e = 1e-6
+            diff = np.stack([(rate(y + e * d) - rate(y - e * d)) / (2 * e) for d in np.eye(2 * n + 2)], axis=-1)
+            assert np.abs(J - diff).max() < 1e-6 * np.abs(diff).max(), (shape, callable(torque))
+            assert np.all(J[..., 2 * n:] == 0)                               # nothing depends on the work
+
+
+@pytest.mark.parametrize("method", ["Radau", "BDF", "LSODA"])
+def test_implicit_methods_take_the_exact_jacobian(method):
+    """Craig's arm with stiff viscous friction; one arm and a batch (a sparse block-diagonal Jacobian)."""
+    from rne.simulation.adaptive import simulate_adaptive
+    from rne.simulation.system import System
+
+    m = rne.models.craig3(viscous=20.0)
+    q0 = np.stack([B0, -B0, 2 * B0])
+    ref = rne.simulate(m, q0, np.zeros((3, 3)), 0.5, dt=1e-3, method="rk4", every=0.5)        # error 3e-11
+    one = rne.simulate(m, B0, np.zeros(3), 0.5, dt=0.5, method=method, rtol=1e-7, atol=1e-10)
+    batch = rne.simulate(m, q0, np.zeros((3, 3)), 0.5, dt=0.5, method=method, rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(one.q[-1], ref.q[-1, 0], atol=1e-6)
+    np.testing.assert_allclose(batch.q[-1], ref.q[-1], atol=1e-6)
+    assert one.njev is not None and ref.njev is None
+    assert abs(one.energy_error()[-1]) < 1e-6 * one.work_friction[-1]          # the work rows are right
+    system = System(m, None, (3,), np.float64, method)                          # scipy's own differences
+    fd = simulate_adaptive(system, q0, np.zeros((3, 3)), (3,), 1, 0.5, 1, method, 1e-7, 1e-10, jacobian=False)
+    np.testing.assert_allclose(fd.q[-1], ref.q[-1], atol=1e-6)
+    if method != "LSODA":                                                        # the differences cost evaluations
+        assert batch.nfev < fd.nfev

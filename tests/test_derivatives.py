@@ -1,0 +1,267 @@
+"""Exact derivatives of the dynamics (rne.derivatives, rne.linearize) against Pinocchio and differences."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import rne
+from conftest import random_links, rel_err
+from rne.codegen import cache
+from rne.codegen.kernels import LOOP
+from rne.models import robots
+
+needs_data = pytest.mark.skipif(not robots.available(), reason="example-robot-data is not installed")
+
+
+def tree(rng, friction=True):
+    links = random_links(rng, 6, friction=friction)
+    return rne.Model.from_mdh(links).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+
+
+def arms(rng, friction=True):
+    """A chain with prismatic joints, a tree, the Puma 560: all with friction and armature."""
+    return {"chain": rne.Model.from_dh(random_links(rng, 5, friction=friction), gravity=rng.normal(size=3)),
+            "tree": tree(rng, friction), "puma560": rne.models.puma560(friction=friction)}
+
+
+def away_from_rest(rng, n, shape=()):
+    """States whose velocities are away from zero (Coulomb friction is smooth there)."""
+    qd = rng.uniform(0.3, 2.0, size=shape + (n,)) * rng.choice([-1, 1], size=shape + (n,))
+    return rng.normal(size=shape + (n,)), qd, 3 * rng.normal(size=shape + (n,))
+
+
+def central(f, x, h=1e-6):
+    """Central differences of ``f`` ((n,) -> (m,)) at ``x``: (m, n)."""
+    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]
+    return np.array(cols).T
+
+
+# ------------------------------------------------------------------ against Pinocchio
+def pinocchio_derivatives(pm, q, qd, x):
+    import pinocchio as pin
+
+    d = pm.createData()
+    pq = rne.urdf.pinocchio_configuration(pm, q)
+    rnea = [a.copy() for a in pin.computeRNEADerivatives(pm, d, pq, qd, x)[:2]]
+    aba = [a.copy() for a in pin.computeABADerivatives(pm, d, pq, qd, x)]
+    return rnea, aba
+
+
+def check_against_pinocchio(model, pm, rng, kernel, tol=1e-10, states=2):
+    for _ in range(states):
+        q, qd, x = rng.normal(size=(3, model.n))
+        rnea, aba = pinocchio_derivatives(pm, q, qd, x)
+        ours = rne.rnea_derivatives(model, q, qd, x, kernel=kernel)
+        for name, a, b in zip(("dtau_dq", "dtau_dqd"), ours, rnea):
+            assert rel_err(a, b) < tol, (model.name, name, rel_err(a, b))
+        ours = rne.forward_dynamics_derivatives(model, q, qd, x, kernel=kernel)
+        for name, a, b in zip(("dqdd_dq", "dqdd_dqd", "dqdd_dtau"), ours, aba):
+            assert rel_err(a, b) < tol, (model.name, name, rel_err(a, b))
+
+
+def test_puma560_against_pinocchio(rng):
+    """Puma 560 (armature, no friction: Pinocchio has none) through to_pinocchio."""
+    pytest.importorskip("pinocchio")
+    m = rne.models.puma560(friction=False)
+    for kernel in (None, False):
+        check_against_pinocchio(m, rne.urdf.to_pinocchio(m), rng, kernel)
+
+
+def test_random_tree_and_chain_against_pinocchio(rng):
+    pytest.importorskip("pinocchio")
+    for name, m in arms(rng, friction=False).items():
+        if name != "puma560":
+            check_against_pinocchio(m, rne.urdf.to_pinocchio(m), rng, None)
+
+
+@needs_data
+@pytest.mark.parametrize("name, kernel", [("ur5", None), ("panda", None), ("baxter", False), ("talos", False),
+                                          ("tiago", False)])
+def test_robots_against_pinocchio(rng, name, kernel):
+    """ur5; panda and baxter (prismatic fingers, baxter a tree); talos (a humanoid tree); tiago (prismatic torso)."""
+    pin = pytest.importorskip("pinocchio")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = rne.models.load(name)
+        pm = pin.buildModelFromUrdf(str(robots.urdf_path(name)))
+    model = model.replace(viscous=np.zeros(model.n), coulomb=np.zeros((model.n, 2)))     # Pinocchio applies none
+    assert name not in ("panda", "baxter", "tiago") or model.prismatic.any()
+    check_against_pinocchio(model, pm, rng, kernel, states=1 if kernel is False else 2)
+
+
+# ------------------------------------------------------------------ against differences, with friction
+def test_rnea_derivatives_equal_central_differences_with_friction(rng):
+    for name, m in arms(rng).items():
+        q, qd, qdd = away_from_rest(rng, m.n)
+        dq, dqd = rne.rnea_derivatives(m, q, qd, qdd)
+        assert rel_err(dq, central(lambda x: rne.rnea(m, x, qd, qdd), q)) < 1e-8, name
+        assert rel_err(dqd, central(lambda x: rne.rnea(m, q, x, qdd), qd)) < 1e-8, name
+
+
+def test_forward_dynamics_derivatives_equal_central_differences_with_friction(rng):
+    for name, m in arms(rng).items():
+        q, qd, tau = away_from_rest(rng, m.n)
+        dq, dqd, du = rne.forward_dynamics_derivatives(m, q, qd, tau)
+        assert rel_err(dq, central(lambda x: rne.forward_dynamics(m, x, qd, tau), q)) < 1e-7, name
+        assert rel_err(dqd, central(lambda x: rne.forward_dynamics(m, q, x, tau), qd)) < 1e-7, name
+        assert rel_err(du, np.linalg.inv(rne.mass_matrix(m, q))) < 1e-12, name
+
+
+def test_identities(rng):
+    """dtau/dqd = 2 C-like terms vanish at rest: at qd = 0, dtau/dqd is the viscous friction alone;
+    gravity only enters dtau/dq; M dqdd/dq = -dtau/dq at the forward-dynamics acceleration."""
+    for name, m in arms(rng).items():
+        q, qd, tau = away_from_rest(rng, m.n)
+        _, dqd = rne.rnea_derivatives(m, q, np.zeros(m.n), tau)
+        np.testing.assert_allclose(dqd, np.diag(m.viscous), atol=1e-14)          # Coulomb: zero at qd = 0
+        dq0, _ = rne.rnea_derivatives(m.replace(gravity=(0, 0, 0)), q, np.zeros(m.n), np.zeros(m.n), kernel=False)
+        assert np.abs(dq0).max() == 0.0, name                                      # no gravity, at rest: nothing
+        qdd = rne.forward_dynamics(m, q, qd, tau)
+        dq, dqd = rne.rnea_derivatives(m, q, qd, qdd)
+        M = rne.mass_matrix(m, q)
+        fq, fqd, _ = rne.forward_dynamics_derivatives(m, q, qd, tau)
+        assert rel_err(M @ fq, -dq) < 1e-12 and rel_err(M @ fqd, -dqd) < 1e-12, name
+
+
+def test_coulomb_friction_has_derivative_zero():
+    m = rne.models.puma560()
+    q = rne.models.puma560.qn
+    qd = np.array([0.5, -0.3, 0.0, 1.0, 0.0, -2.0])                 # two joints exactly at rest
+    frictionless = m.replace(coulomb=np.zeros((6, 2)))
+    for a, b in zip(rne.rnea_derivatives(m, q, qd, qd), rne.rnea_derivatives(frictionless, q, qd, qd)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_explicit_gravity(rng):
+    m = arms(rng)["chain"]
+    q, qd, x = away_from_rest(rng, m.n)
+    g = np.array([1.0, -2.0, 3.0])
+    for f in (rne.rnea_derivatives, rne.forward_dynamics_derivatives):
+        for kernel in (None, True, False):
+            for a, b in zip(f(m, q, qd, x, gravity=g, kernel=kernel), f(m.replace(gravity=g), q, qd, x)):
+                assert rel_err(a, b) < 1e-13, (f.__name__, kernel)
+
+
+# ------------------------------------------------------------------ paths, batches, dtypes
+@pytest.mark.parametrize("f", [rne.rnea_derivatives, rne.forward_dynamics_derivatives])
+def test_kernel_equals_reference_and_batch_equals_loop(rng, f):
+    for name, m in arms(rng).items():
+        for shape in ((), (3,), (2, 3), (LOOP + 6,)):
+            q, qd, x = away_from_rest(rng, m.n, shape)
+            outs = [f(m, q, qd, x, kernel=k) for k in (False, True, None)]
+            for ref, fast, auto in zip(*outs):
+                assert ref.shape == fast.shape == auto.shape == shape + (m.n, m.n), (name, shape)
+                assert rel_err(fast, ref) < 1e-12 and rel_err(auto, ref) < 1e-12, (name, shape)
+        q, qd, x = away_from_rest(rng, m.n, (2, 3))
+        batch = f(m, q, qd, x)
+        for i in range(2):
+            for j in range(3):
+                for a, b in zip(batch, f(m, q[i, j], qd[i, j], x[i, j])):
+                    assert rel_err(a[i, j], b) < 1e-13, name
+
+
+def test_broadcasting_and_float32(rng):
+    m = rne.models.craig3(viscous=0.5)
+    q = rng.normal(size=(4, 3))
+    dq, dqd = rne.rnea_derivatives(m, q, [0.1, 0.2, 0.3], np.zeros(3))
+    assert dq.shape == dqd.shape == (4, 3, 3)
+    out32 = rne.forward_dynamics_derivatives(m, q.astype(np.float32), np.ones(3, np.float32), np.ones(3, np.float32))
+    out64 = rne.forward_dynamics_derivatives(m, q, np.ones(3), np.ones(3))
+    for a, b in zip(out32, out64):
+        assert a.dtype == np.float32 and rel_err(a, b) < 1e-4
+
+
+def test_kernels_fold_structural_zeros(rng):
+    """On a tree, tau_i does not depend on the joints of another branch: those entries are folded constants."""
+    m = tree(rng)
+    kern = cache.of(m).get("rnea_derivatives")
+    n = m.n
+    related = {(i, j) for i in range(n) for j in range(n) if i in m.ancestors(j) or j in m.ancestors(i) or i == j}
+    for b in range(2):
+        for i in range(n):
+            for j in range(n):
+                out = kern.outputs[b * n * n + i * n + j]
+                if (i, j) not in related:
+                    assert out == 0.0 and not hasattr(out, "graph"), (b, i, j)
+    assert kern.ops < 12 * cache.of(m).get("rnea").ops
+
+
+def test_singular_mass_matrix_is_the_clear_error():
+    massless = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    for kernel in (None, True, False):
+        with pytest.raises(ValueError, match="singular"):
+            rne.forward_dynamics_derivatives(massless, [0, 0], [0, 0], [1, 1], kernel=kernel)
+        with pytest.raises(ValueError, match="singular"):
+            rne.forward_dynamics_derivatives(massless, np.zeros((30, 2)), np.zeros(2), np.ones(2), kernel=kernel)
+
+
+@pytest.mark.parametrize("call, error, match", [
+    (lambda m: rne.rnea_derivatives(m, [0, 0], [0, 0, 0], [0, 0, 0]), ValueError, r"q must have shape \(\.\.\., 3\)"),
+    (lambda m: rne.rnea_derivatives(m, [0, 0, 0], [0, np.nan, 0], [0, 0, 0]), ValueError, "qd contains NaN"),
+    (lambda m: rne.rnea_derivatives(m, [0, 0, 0], [0, 0, 0], ["a", "b", "c"]), TypeError, "qdd must be a real"),
+    (lambda m: rne.rnea_derivatives(m, np.zeros((2, 3)), np.zeros((4, 3)), [0, 0, 0]), ValueError, "broadcast"),
+    (lambda m: rne.rnea_derivatives(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], gravity=(0, 9.8)), ValueError,
+     "gravity must be a 3-vector"),
+    (lambda m: rne.forward_dynamics_derivatives(m, [0, 0, 0], [0, 0, 0], [0, 0, np.inf]), ValueError, "tau contains"),
+    (lambda m: rne.forward_dynamics_derivatives(m, [0, 0, 0], [0, 0, 0], None), TypeError, "tau must be an array"),
+    (lambda m: rne.rnea_derivatives("craig3", [0, 0, 0], [0, 0, 0], [0, 0, 0]), TypeError, "rne.Model"),
+    (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0]), ValueError, r"tau must have shape \(\.\.\., 3\)"),
+    (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], dt=-1.0), ValueError, "dt must be finite and > 0"),
+    (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], dt=0.01, method="implicit_damping"), ValueError,
+     "method must be one of"),
+])
+def test_bad_inputs(call, error, match):
+    with pytest.raises(error, match=match):
+        call(rne.models.craig3())
+
+
+# ------------------------------------------------------------------ linearize
+def test_linearize_continuous_time(rng):
+    m = arms(rng)["tree"]
+    n = m.n
+    q, qd, tau = away_from_rest(rng, n)
+    A, B = rne.linearize(m, q, qd, tau)
+    assert A.shape == (2 * n, 2 * n) and B.shape == (2 * n, n)
+
+    def f(x, u=tau):
+        return np.concatenate([x[n:], rne.forward_dynamics(m, x[:n], x[n:], u)])
+
+    x = np.concatenate([q, qd])
+    assert rel_err(A, central(f, x)) < 1e-7
+    assert rel_err(B, central(lambda u: f(x, u), tau)) < 1e-7
+    np.testing.assert_array_equal(A[:n], np.hstack([np.zeros((n, n)), np.eye(n)]))
+    batch = rne.linearize(m, np.stack([q, q]), qd, tau)
+    for a, b in zip(batch, (A, B)):
+        assert a.shape == (2,) + b.shape and rel_err(a[1], b) < 1e-14
+
+
+def test_craig3_upright_is_unstable_and_hanging_is_stable():
+    m = rne.models.craig3()
+    up, down = np.array([np.pi / 2, 0, 0]), np.array([-np.pi / 2, 0, 0])
+    A, B = rne.linearize(m, up, np.zeros(3), rne.gravity_torques(m, up))
+    assert np.linalg.eigvals(A).real.max() > 1.0
+    A, B = rne.linearize(m, down, np.zeros(3), rne.gravity_torques(m, down))
+    assert np.abs(np.linalg.eigvals(A).real).max() < 1e-6            # undamped: oscillation
+    assert np.linalg.matrix_rank(np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(6)])) == 6
+
+
+@pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
+def test_linearize_one_step_equals_differences_of_update(rng, method):
+    m = arms(rng)["chain"]
+    n, dt = m.n, 0.01
+    q, qd, tau = away_from_rest(rng, n)
+    A, B = rne.linearize(m, q, qd, tau, dt=dt, method=method)
+
+    def phi(x, u=tau):
+        return np.concatenate(rne.update(m, u, dt, x[:n], x[n:], dt=dt, method=method))
+
+    x = np.concatenate([q, qd])
+    assert rel_err(A, central(phi, x)) < 1e-8
+    assert rel_err(B, central(lambda u: phi(x, u), tau)) < 1e-7
+    # a small step is the continuous map to first order: A = I + dt Ac + O(dt^2)
+    Ac, Bc = rne.linearize(m, q, qd, tau)
+    small = rne.linearize(m, q, qd, tau, dt=1e-6, method=method)
+    assert rel_err((small[0] - np.eye(2 * n)) / 1e-6, Ac) < 1e-4 and rel_err(small[1] / 1e-6, Bc) < 1e-4
+    batch = rne.linearize(m, np.stack([q, q, q]), qd, tau, dt=dt, method=method)
+    assert batch[0].shape == (3, 2 * n, 2 * n) and rel_err(batch[0][2], A) < 1e-14 and rel_err(batch[1][0], B) < 1e-14
