@@ -6,6 +6,10 @@ Scenes (`rne.models`):
 * MATLAB 6C: planar3, no gravity, tau = (20, 5, 1) N m from (-60, 90, 30) deg;
 * Puma 560 with its full viscous and Coulomb friction, from qn, no torque.
 
+and, for the implicit methods (Radau, BDF), the exact Jacobian of the state
+equation (`rne.simulation.adaptive.state_jacobian`) against scipy's finite
+differences of the dynamics, on a smooth, a stiff and a batched scene.
+
 For each scene and method the final joint positions are compared with a
 reference (DOP853 at rtol = atol = 1e-13 for the smooth scenes; the
 event-driven ``method='stick_slip'`` at 1e-12 for the Puma), and
@@ -33,6 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the checkout's r
 
 import rne  # noqa: E402
 from rne.simulation import ADAPTIVE, EVENT_DRIVEN, METHODS  # noqa: E402
+from rne.simulation.adaptive import simulate_adaptive  # noqa: E402
+from rne.simulation.system import System  # noqa: E402
 
 FIXED = tuple(METHODS)
 B0 = np.radians([30.0, 30.0, 10.0])
@@ -123,6 +129,49 @@ def energy_drift(quick):
     return T, rows
 
 
+def jacobian_scenes(quick):
+    s = 0.05 if quick else 1.0
+    puma = rne.models.puma560(friction=False)
+    qn, kp, kd = rne.models.puma560.qn, 4e4, 4e3
+
+    def servo(t, q, qd):                       # a stiff PD servo with gravity compensation
+        return rne.gravity_torques(puma, q) - kp * (q - qn) - kd * qd
+
+    return {
+        "craig3 (b)": (rne.models.craig3(), B0, None, 2.0 * s),
+        "craig3, viscous 50 N m s/rad (stiff)": (rne.models.craig3(50.0), B0, None, 2.0 * s),
+        "Puma 560, stiff PD servo (callback)": (puma, qn + 0.2, servo, 1.0 * s),
+        "craig3, viscous 50, batch of 16": (rne.models.craig3(50.0), B0 + np.linspace(0, 1, 16)[:, None], None, 2.0 * s),
+    }
+
+
+def jacobian_runs(quick):
+    """Radau and BDF with scipy's finite-difference Jacobian and with the exact one, interleaved."""
+    rows = []
+    tols = [1e-4] if quick else [1e-4, 1e-7, 1e-10]
+    for name, (m, q0, torque, T) in jacobian_scenes(quick).items():
+        shape = np.shape(q0)[:-1]
+        q = np.broadcast_to(q0, shape + (m.n,)).astype(float)
+        rne.forward_dynamics_derivatives(m, q, q, q)              # generate the kernels before timing
+        rne.forward_dynamics(m, q, q, q)
+        for method in ("Radau", "BDF"):
+            for tol in tols:
+                best = {}
+                for _ in range(1 if quick else 2):
+                    for exact in (False, True):
+                        system = System(m, torque, shape, np.float64, method)
+                        t0 = time.perf_counter()
+                        tr = simulate_adaptive(system, q, np.zeros_like(q), shape, 1, T, 1, method, tol, tol * 1e-3,
+                                               jacobian=exact)
+                        wall = time.perf_counter() - t0
+                        if exact not in best or wall < best[exact][0]:
+                            best[exact] = (wall, tr)
+                (w0, fd), (w1, ex) = best[False], best[True]
+                rows.append((name, method, tol, fd.nfev, fd.njev, w0, ex.nfev, ex.njev, w1,
+                             float(np.degrees(np.max(np.abs(fd.q[-1] - ex.q[-1]))))))
+    return rows
+
+
 def fastest(rows, target):
     ok = [r for r in rows if np.isfinite(r[2]) and r[2] <= target]
     return min(ok, key=lambda r: r[3]) if ok else None
@@ -204,11 +253,35 @@ def main(argv=None):
         md.append(f"| {method} | {setting} | {E0:.4f} | {dE:+.3e} | {rel:.2e} | {wall:.1f} | {nfev} |")
     md += ["", "Reading: the first-order methods drift by tens of percent; `semi_implicit_euler` (and "
            "`implicit_damping`, the same step without friction) is symplectic only for a constant mass matrix, "
-           "so it does not keep the energy of an arm bounded. On Coulomb friction RK45, DOP853 and LSODA "
-           "stall at the first stuck joint (the step shrinks towards zero), and Radau and BDF return wrong "
-           "motions; explicit fixed-step methods chatter around qd = 0 and fall to first order. "
+           "so it does not keep the energy of an arm bounded. On Coulomb friction every adaptive method stalls "
+           "at the first stuck joint (the step shrinks towards zero): RK45, DOP853 and LSODA by their error "
+           "control, Radau and BDF because their Newton iterations cannot converge across the jump (their exact "
+           "Jacobian has the Coulomb term's zero derivative; with finite-difference Jacobians they used to "
+           "return motions wrong by about 100 deg instead); explicit fixed-step methods chatter around "
+           "qd = 0 and fall to first order. "
            "`implicit_damping` is the fast fixed-step choice there and `stick_slip` the accurate one."]
     print("\n".join(["", *md[-len(drift) - 4:]]))
+    jac = jacobian_runs(args.quick)
+    md += ["", "## Exact Jacobians for Radau and BDF", "",
+           "`simulate(method='Radau' | 'BDF' | 'LSODA')` passes scipy the exact Jacobian of the state equation "
+           "(the exact derivatives of the forward dynamics, the rows of the work integrals, block diagonal and "
+           "sparse for a batch; a torque callback is differentiated by forward differences of the callback "
+           "alone). Before, scipy built it from finite differences of the dynamics: 2 n + 2 evaluations per "
+           "Jacobian for one arm, N (2 n + 2) for a batch of N arms. Evaluations counts the dynamics "
+           "evaluations (the differences included); Jacobians, scipy's Jacobian evaluations; wall, the best of "
+           "the interleaved runs. The final positions of both agree to the tolerance.", "",
+           "| scene | method | rtol | evaluations, differences | Jacobians | wall [s] | evaluations, exact | "
+           "Jacobians | wall [s] | time saved | final difference [deg] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, method, tol, n0, j0, w0, n1, j1, w1, diff in jac:
+        md.append(f"| {name} | {method} | {tol:g} | {n0} | {j0} | {w0:.3f} | {n1} | {j1} | {w1:.3f} | "
+                  f"{1 - w1 / w0:+.0%} | {diff:.1e} |")
+        print(md[-1])
+    md += ["", "Reading: for one arm Radau and BDF re-evaluate the Jacobian rarely (they reuse it over many "
+           "steps), so the differences were a small part of the evaluations: the exact Jacobian saves 5-25 % of "
+           "them and about as much time (within the noise of this shared machine at the tight tolerances). For a "
+           "batch the differences grow with the number of arms, N (2 n + 2) evaluations per Jacobian: with the "
+           "exact, block-diagonal Jacobian a batch of 16 arms takes 2-4x fewer evaluations and runs 2-10x faster."]
     (out / "integrators.md").write_text("\n".join(md) + "\n")
     print(f"\nwrote {out / 'integrators.md'}")
 

@@ -44,8 +44,17 @@ def test_bench_integrators(tmp_path):
     spec.loader.exec_module(bench)
     bench.main(["--quick", "--out", str(tmp_path)])
     report = (tmp_path / "integrators.md").read_text()
-    for heading in ("craig3 (b)", "MATLAB 6C", "Puma 560 + friction", "Fastest method", "Energy drift"):
+    for heading in ("craig3 (b)", "MATLAB 6C", "Puma 560 + friction", "Fastest method", "Energy drift",
+                    "Exact Jacobians for Radau and BDF"):
         assert heading in report
     for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau", "stick_slip"):
         assert f"| {method} |" in report
     assert len(list(tmp_path.glob("wp_*.png"))) == 3
+
+
+def test_bench_derivatives(tmp_path):
+    pytest.importorskip("pinocchio")
+    out = run("bench_derivatives.py", tmp_path)
+    assert "## Targets" in out
+    md = (tmp_path / "derivatives.md").read_text()
+    assert "computeRNEADerivatives" in md and "Where the time goes" in md and "CPU:" in md
