@@ -1,5 +1,6 @@
 """Exact derivatives of the dynamics (rne.derivatives, rne.linearize) against Pinocchio and differences."""
 
+import cmath
 import warnings
 
 import numpy as np
@@ -7,9 +8,11 @@ import pytest
 
 import rne
 from conftest import random_links, rel_err
+from rne.algorithms import KINDS
 from rne.codegen import cache
 from rne.codegen.kernels import LOOP
 from rne.models import robots
+from rne.numbers import Numbers
 
 needs_data = pytest.mark.skipif(not robots.available(), reason="example-robot-data is not installed")
 
@@ -106,6 +109,47 @@ def test_forward_dynamics_derivatives_equal_central_differences_with_friction(rn
         assert rel_err(dq, central(lambda x: rne.forward_dynamics(m, x, qd, tau), q)) < 1e-7, name
         assert rel_err(dqd, central(lambda x: rne.forward_dynamics(m, q, x, tau), qd)) < 1e-7, name
         assert rel_err(du, np.linalg.inv(rne.mass_matrix(m, q))) < 1e-12, name
+
+
+class ComplexNumbers(Numbers):
+    """Complex scalars for the complex-step derivative: f(x + i h).imag / h = f'(x) + O(h^2), no cancellation."""
+
+    name = "complex"
+    cos, sin = staticmethod(cmath.cos), staticmethod(cmath.sin)
+
+    def positive(self, x):
+        return 1.0 if x.real > 0 else 0.0
+
+    def negative(self, x):
+        return 1.0 if x.real < 0 else 0.0
+
+    def pivot(self, d, tol):
+        assert d.real > tol.real
+        return d
+
+    def absmax(self, xs):
+        return max(abs(complex(x).real) for x in xs)
+
+
+def complex_step(kind, m, args, wrt, h=1e-30):
+    """d kind / d args[wrt] by the complex step, through the algorithm itself (friction included)."""
+    spec, c = KINDS[kind], m.constants
+    cols = []
+    for e in np.eye(m.n):
+        z = [list(map(complex, a)) for a in args]
+        z[wrt] = [complex(x, h * ej) for x, ej in zip(args[wrt], e)]
+        cols.append(np.imag(spec.fn(c, ComplexNumbers(), c.gravity, *z, eps=np.finfo(float).eps)) / h)
+    return np.array(cols).T
+
+
+def test_derivatives_equal_the_complex_step_with_friction(rng):
+    """Exact to rounding (the complex step has no cancellation): viscous and Coulomb friction, armature, trees."""
+    for name, m in arms(rng).items():
+        q, qd, x = away_from_rest(rng, m.n)
+        for k, exact in enumerate(rne.rnea_derivatives(m, q, qd, x)):
+            assert rel_err(exact, complex_step("rnea", m, (q, qd, x), k)) < 1e-13, (name, k)
+        for k, exact in enumerate(rne.forward_dynamics_derivatives(m, q, qd, x)):
+            assert rel_err(exact, complex_step("fd", m, (q, qd, x), k)) < 1e-12, (name, k)
 
 
 def test_identities(rng):
@@ -265,3 +309,17 @@ def test_linearize_one_step_equals_differences_of_update(rng, method):
     assert rel_err((small[0] - np.eye(2 * n)) / 1e-6, Ac) < 1e-4 and rel_err(small[1] / 1e-6, Bc) < 1e-4
     batch = rne.linearize(m, np.stack([q, q, q]), qd, tau, dt=dt, method=method)
     assert batch[0].shape == (3, 2 * n, 2 * n) and rel_err(batch[0][2], A) < 1e-14 and rel_err(batch[1][0], B) < 1e-14
+
+
+def test_large_models_take_the_reference_path_of_the_derivatives(rng):
+    """Derivative kernels grow with pairs x joints: beyond MAX_PAIRS_DIRECTIONS none is generated unasked."""
+    from rne.codegen import policy
+
+    m = rne.Model.from_dh(random_links(rng, 25))                  # 325 pairs x 25 joints
+    store = cache.of(m)
+    assert store.pairs * m.n > policy.MAX_PAIRS_DIRECTIONS and store.pairs <= policy.MAX_PAIRS
+    assert policy.use_kernel(store, None, "rnea") and not policy.use_kernel(store, None, "rnea_derivatives")
+    q, qd, x = away_from_rest(rng, m.n)
+    dq, _ = rne.rnea_derivatives(m, q, qd, x)
+    assert not any(key[0].endswith("derivatives") for key in store._kernels)
+    assert rel_err(dq, central(lambda y: rne.rnea(m, y, qd, x), q)) < 1e-7

@@ -176,7 +176,9 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         ``'LSODA'``), or ``'stick_slip'`` (event-driven Coulomb friction with
         DOP853, accurate to ``rtol``; one arm, no batch).  For stiff viscous
         friction or Coulomb friction use ``'implicit_damping'`` (fast, first
-        order) or ``'stick_slip'`` (accurate).
+        order) or ``'stick_slip'`` (accurate).  ``'Radau'``, ``'BDF'`` and
+        ``'LSODA'`` are given the exact Jacobian of the state equation
+        (`rne.simulation.adaptive.state_jacobian`).
     every : float, optional
         Recording interval [s], a multiple of ``dt``; default every step.
     rtol, atol : float
