@@ -278,10 +278,11 @@ def main(argv=None):
                   f"{1 - w1 / w0:+.0%} | {diff:.1e} |")
         print(md[-1])
     md += ["", "Reading: for one arm Radau and BDF re-evaluate the Jacobian rarely (they reuse it over many "
-           "steps), so the differences were a small part of the evaluations: the exact Jacobian saves 5-25 % of "
-           "them and about as much time (within the noise of this shared machine at the tight tolerances). For a "
-           "batch the differences grow with the number of arms, N (2 n + 2) evaluations per Jacobian: with the "
-           "exact, block-diagonal Jacobian a batch of 16 arms takes 2-4x fewer evaluations and runs 2-10x faster."]
+           "steps), so the differences were a small part of the evaluations: the exact Jacobian saves 1-27 % of "
+           "them, and the wall time moves within the noise of this shared machine, since one exact Jacobian of a "
+           "small arm costs about as much as the 2 n + 2 evaluations it replaces. For a batch the differences "
+           "grow with the number of arms, N (2 n + 2) evaluations per Jacobian: with the exact, block-diagonal "
+           "Jacobian a batch of 16 arms takes 2-4x fewer evaluations and runs 2x (BDF) to 8-11x (Radau) faster."]
     (out / "integrators.md").write_text("\n".join(md) + "\n")
     print(f"\nwrote {out / 'integrators.md'}")
 
