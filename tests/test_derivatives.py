@@ -1,6 +1,7 @@
 """Exact derivatives of the dynamics (rne.derivatives, rne.linearize) against Pinocchio and differences."""
 
 import cmath
+import functools
 import warnings
 
 import numpy as np
@@ -22,8 +23,11 @@ def tree(rng, friction=True):
     return rne.Model.from_mdh(links).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
 
 
-def arms(rng, friction=True):
-    """A chain with prismatic joints, a tree, the Puma 560: all with friction and armature."""
+@functools.lru_cache(maxsize=None)
+def arms(friction=True):
+    """A chain with prismatic joints, a tree, the Puma 560: all with friction and armature (built once, so
+    that their kernels are generated once for the module)."""
+    rng = np.random.default_rng(15)
     return {"chain": rne.Model.from_dh(random_links(rng, 5, friction=friction), gravity=rng.normal(size=3)),
             "tree": tree(rng, friction), "puma560": rne.models.puma560(friction=friction)}
 
@@ -73,7 +77,7 @@ def test_puma560_against_pinocchio(rng):
 
 def test_random_tree_and_chain_against_pinocchio(rng):
     pytest.importorskip("pinocchio")
-    for name, m in arms(rng, friction=False).items():
+    for name, m in arms(friction=False).items():
         if name != "puma560":
             check_against_pinocchio(m, rne.urdf.to_pinocchio(m), rng, None)
 
@@ -95,7 +99,7 @@ def test_robots_against_pinocchio(rng, name, kernel):
 
 # ------------------------------------------------------------------ against differences, with friction
 def test_rnea_derivatives_equal_central_differences_with_friction(rng):
-    for name, m in arms(rng).items():
+    for name, m in arms().items():
         q, qd, qdd = away_from_rest(rng, m.n)
         dq, dqd = rne.rnea_derivatives(m, q, qd, qdd)
         assert rel_err(dq, central(lambda x: rne.rnea(m, x, qd, qdd), q)) < 1e-8, name
@@ -103,7 +107,7 @@ def test_rnea_derivatives_equal_central_differences_with_friction(rng):
 
 
 def test_forward_dynamics_derivatives_equal_central_differences_with_friction(rng):
-    for name, m in arms(rng).items():
+    for name, m in arms().items():
         q, qd, tau = away_from_rest(rng, m.n)
         dq, dqd, du = rne.forward_dynamics_derivatives(m, q, qd, tau)
         assert rel_err(dq, central(lambda x: rne.forward_dynamics(m, x, qd, tau), q)) < 1e-7, name
@@ -144,7 +148,7 @@ def complex_step(kind, m, args, wrt, h=1e-30):
 
 def test_derivatives_equal_the_complex_step_with_friction(rng):
     """Exact to rounding (the complex step has no cancellation): viscous and Coulomb friction, armature, trees."""
-    for name, m in arms(rng).items():
+    for name, m in arms().items():
         q, qd, x = away_from_rest(rng, m.n)
         for k, exact in enumerate(rne.rnea_derivatives(m, q, qd, x)):
             assert rel_err(exact, complex_step("rnea", m, (q, qd, x), k)) < 1e-13, (name, k)
@@ -155,7 +159,7 @@ def test_derivatives_equal_the_complex_step_with_friction(rng):
 def test_identities(rng):
     """dtau/dqd = 2 C-like terms vanish at rest: at qd = 0, dtau/dqd is the viscous friction alone;
     gravity only enters dtau/dq; M dqdd/dq = -dtau/dq at the forward-dynamics acceleration."""
-    for name, m in arms(rng).items():
+    for name, m in arms().items():
         q, qd, tau = away_from_rest(rng, m.n)
         _, dqd = rne.rnea_derivatives(m, q, np.zeros(m.n), tau)
         np.testing.assert_allclose(dqd, np.diag(m.viscous), atol=1e-14)          # Coulomb: zero at qd = 0
@@ -178,19 +182,21 @@ def test_coulomb_friction_has_derivative_zero():
 
 
 def test_explicit_gravity(rng):
-    m = arms(rng)["chain"]
+    m = arms()["chain"]
     q, qd, x = away_from_rest(rng, m.n)
     g = np.array([1.0, -2.0, 3.0])
+    other = m.replace(gravity=g)
     for f in (rne.rnea_derivatives, rne.forward_dynamics_derivatives):
+        ref = f(other, q, qd, x, kernel=False)
         for kernel in (None, True, False):
-            for a, b in zip(f(m, q, qd, x, gravity=g, kernel=kernel), f(m.replace(gravity=g), q, qd, x)):
+            for a, b in zip(f(m, q, qd, x, gravity=g, kernel=kernel), ref):
                 assert rel_err(a, b) < 1e-13, (f.__name__, kernel)
 
 
 # ------------------------------------------------------------------ paths, batches, dtypes
 @pytest.mark.parametrize("f", [rne.rnea_derivatives, rne.forward_dynamics_derivatives])
 def test_kernel_equals_reference_and_batch_equals_loop(rng, f):
-    for name, m in arms(rng).items():
+    for name, m in arms().items():
         for shape in ((), (3,), (2, 3), (LOOP + 6,)):
             q, qd, x = away_from_rest(rng, m.n, shape)
             outs = [f(m, q, qd, x, kernel=k) for k in (False, True, None)]
@@ -262,7 +268,7 @@ def test_bad_inputs(call, error, match):
 
 # ------------------------------------------------------------------ linearize
 def test_linearize_continuous_time(rng):
-    m = arms(rng)["tree"]
+    m = arms()["tree"]
     n = m.n
     q, qd, tau = away_from_rest(rng, n)
     A, B = rne.linearize(m, q, qd, tau)
@@ -292,7 +298,7 @@ def test_craig3_upright_is_unstable_and_hanging_is_stable():
 
 @pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
 def test_linearize_one_step_equals_differences_of_update(rng, method):
-    m = arms(rng)["chain"]
+    m = arms()["chain"]
     n, dt = m.n, 0.01
     q, qd, tau = away_from_rest(rng, n)
     A, B = rne.linearize(m, q, qd, tau, dt=dt, method=method)
@@ -323,3 +329,21 @@ def test_large_models_take_the_reference_path_of_the_derivatives(rng):
     dq, _ = rne.rnea_derivatives(m, q, qd, x)
     assert not any(key[0].endswith("derivatives") for key in store._kernels)
     assert rel_err(dq, central(lambda y: rne.rnea(m, y, qd, x), q)) < 1e-7
+
+
+def test_numba_target_of_the_derivative_kinds(rng):
+    """The compiled tier's body of each derivative kind, run as plain Python: the same numbers, the pivot kept."""
+    import math
+
+    m = arms()["tree"]
+    q, qd, x = away_from_rest(rng, m.n)
+    for kind, f in (("rnea_derivatives", rne.rnea_derivatives), ("fd_derivatives", rne.forward_dynamics_derivatives)):
+        ns = {"cos": math.cos, "sin": math.sin}
+        exec(cache.of(m).get(kind).source("numba"), ns)
+        out = np.empty(len(f(m, q, qd, x)) * m.n * m.n)
+        assert ns["kernel"](q, qd, x, out) is True
+        assert rel_err(out, np.concatenate([a.ravel() for a in f(m, q, qd, x, kernel=False)])) < 1e-13, kind
+    massless = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
+    ns = {"cos": math.cos, "sin": math.sin}
+    exec(cache.of(massless).get("fd_derivatives").source("numba"), ns)
+    assert ns["kernel"](np.zeros(2), np.zeros(2), np.ones(2), np.empty(12)) is False
