@@ -260,6 +260,7 @@ def test_singular_mass_matrix_is_the_clear_error():
     (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], dt=-1.0), ValueError, "dt must be finite and > 0"),
     (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], dt=0.01, method="implicit_damping"), ValueError,
      "method must be one of"),
+    (lambda m: rne.linearize(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], method="RK45"), ValueError, "method must be one of"),
 ])
 def test_bad_inputs(call, error, match):
     with pytest.raises(error, match=match):

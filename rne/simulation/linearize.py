@@ -52,7 +52,9 @@ def linearize(model, q, qd, tau, gravity=None, dt=None, method="rk4"):
     dt : float, optional
         Step [s] of the discrete map; None for continuous time.
     method : {'rk4', 'midpoint', 'euler', 'semi_implicit_euler'}
-        The fixed-step method of the discrete map (see `rne.simulate`).
+        The fixed-step method of the discrete map (see `rne.simulate`);
+        ``implicit_damping`` has no smooth one-step map with Coulomb friction
+        and is not offered.
 
     Returns
     -------
@@ -71,6 +73,7 @@ def linearize(model, q, qd, tau, gravity=None, dt=None, method="rk4"):
     True
     """
     b = Batch(check_model(model), q=q, qd=qd, tau=tau)
+    choice("method", method, set(DISCRETE))
     n, dtype = model.n, b.dtype
     Q, V, U = (b.joints(b[k]) for k in ("q", "qd", "tau"))
     if dt is None:
@@ -81,7 +84,7 @@ def linearize(model, q, qd, tau, gravity=None, dt=None, method="rk4"):
         A[..., n:, :n], A[..., n:, n:], B[..., n:, :] = dq, dqd, du
         return A, B
     h = positive("dt", dt)
-    rule = TAYLOR.get(choice("method", method, set(DISCRETE))) or TABLEAUS[method]
+    rule = TAYLOR.get(method) or TABLEAUS[method]
     flat = [x.reshape(-1, n) for x in (Q, V, U)]
     A, B = _step_jacobians(model, *flat, gravity, h, rule)
     return A.reshape(b.shape + A.shape[1:]), B.reshape(b.shape + B.shape[1:])
