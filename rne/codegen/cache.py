@@ -60,7 +60,7 @@ class ModelKernels:
         pairs (see `rne.algorithms.Kind`).
         """
         dtype = np.dtype(dtype)
-        key = (kind, dtype.char if kind == "fd" else "d", gravity, options)
+        key = (kind, dtype.char if kind in ("fd", "fd_derivatives") else "d", gravity, options)
         kern = self._kernels.get(key)
         if kern is None:
             with self._lock:
@@ -141,7 +141,7 @@ class ModelKernels:
         run = self._fast.get(kind)
         if run is None:
             shape_out = KINDS[kind].shape(self.n)
-            if not use_kernel(self, None):
+            if not use_kernel(self, None, kind):
                 run = _declined
             else:
                 comp = self.compiled(kind)
