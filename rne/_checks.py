@@ -52,21 +52,25 @@ class Batch:
     Parameters
     ----------
     model : Model
+    shapes : dict of str to tuple, optional
+        The shape of one state of the arrays that are not joint arrays ``(n,)``,
+        e.g. ``{"f_ext": (n, 6)}``; they are laid out as ``(prod(shape), N)``.
     **arrays : array_like, shape (..., n)
         Named joint arrays.
     """
 
-    def __init__(self, model, **arrays):
+    def __init__(self, model, shapes=None, **arrays):
         n = check_model(model).n
-        given = {}
+        given, tails = {}, {}
         for name, value in arrays.items():
+            tail = (n,) if shapes is None or name not in shapes else tuple(shapes[name])
             if value is None:
-                raise TypeError(f"{name} must be an array of shape (..., {n}), got None")
+                raise TypeError(f"{name} must be an array of shape {_shape(tail)}, got None")
             arr = _numeric(name, value)
-            if arr.ndim == 0 or arr.shape[-1] != n:
-                raise ValueError(f"{name} must have shape (..., {n}) for this {n}-joint model, got {arr.shape}")
-            given[name] = _finite(name, arr)
-        shapes = {a.shape[:-1] for a in given.values()}
+            if arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail):] != tail:
+                raise ValueError(f"{name} must have shape {_shape(tail)} for this {n}-joint model, got {arr.shape}")
+            given[name], tails[name] = _finite(name, arr), tail
+        shapes = {a.shape[:a.ndim - len(tails[k])] for k, a in given.items()}
         try:
             self.shape = shapes.pop() if len(shapes) == 1 else np.broadcast_shapes(*shapes)
         except ValueError:
@@ -77,9 +81,10 @@ class Batch:
         self.size = math.prod(self.shape)
         self.rows = {}
         for name, arr in given.items():
-            if arr.shape[:-1] != self.shape:
-                arr = np.broadcast_to(arr, self.shape + (n,))
-            self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, n).T, dtype=self.dtype)
+            tail = tails[name]
+            if arr.shape[:arr.ndim - len(tail)] != self.shape:
+                arr = np.broadcast_to(arr, self.shape + tail)
+            self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, math.prod(tail)).T, dtype=self.dtype)
 
     def __getitem__(self, name):
         return self.rows[name]
@@ -91,6 +96,10 @@ class Batch:
     def matrix(self, x):
         """``(a, b, ..., N)`` -> ``(..., a, b, ...)``."""
         return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:-1])
+
+
+def _shape(tail):
+    return "(..., " + ", ".join(map(str, tail)) + ")"
 
 
 def gravity(model, value):

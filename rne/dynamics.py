@@ -22,12 +22,13 @@ import numpy as np
 
 from ._checks import Batch, chunked, gravity as _gravity, stack
 from ._vec import Vec
-from .algorithms import KINDS
+from .algorithms import KINDS, SHAPES
 from .algorithms.coriolis import coriolis
 from .algorithms.energy import energy as _energy
 from .algorithms.kinematics import joint_transforms, world_frames
 from .algorithms.rnea import friction
 from .codegen import cache, policy
+from .kinematics import tool_pose
 from .model import Model
 from .numbers import FLOATS, ROWS, Singular
 
@@ -47,7 +48,7 @@ __all__ = [
 ]
 
 
-def _evaluate(kind, model, gravity, kernel, arrays):
+def _evaluate(kind, model, gravity, kernel, arrays, options=()):
     """A checked call: the model's kernel where it pays, else the reference path.
 
     Parameters
@@ -57,13 +58,16 @@ def _evaluate(kind, model, gravity, kernel, arrays):
     model, gravity, kernel
         The caller's arguments.
     arrays : dict of array_like, shape (..., n)
-        The joint arrays by name, in the kind's argument order.
+        The joint arrays by name, in the kind's argument order (wrenches:
+        shape ``(..., 6)`` or ``(..., n, 6)``, `rne.algorithms.SHAPES`).
+    options : tuple of (str, value)
+        The kind's options (a tool point ...).
 
     Returns
     -------
     ndarray, shape (..., n) or (..., n, n)
     """
-    b = Batch(model, **arrays)
+    b = Batch(model, {k: SHAPES[k](model.n) for k in arrays if k in SHAPES}, **arrays)
     spec = KINDS[kind]
     g = _gravity(model, gravity) if spec.gravity else None
     rows = [b[name] for name in arrays]
@@ -71,15 +75,15 @@ def _evaluate(kind, model, gravity, kernel, arrays):
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
         if store is not None and policy.use_kernel(store, kernel, kind, b.size):
             mode = "arg" if g is not None and g != store.gravity else "model"
-            out = store.get(kind, b.dtype, mode).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+            out = store.get(kind, b.dtype, mode, options).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
         else:
-            out = reference(kind, model.constants, g, rows, b.dtype)
+            out = reference(kind, model.constants, g, rows, b.dtype, options)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
     return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
 
 
-def reference(kind, c, g, rows, dtype):
+def reference(kind, c, g, rows, dtype, options=()):
     """The reference path: the algorithm itself on ``(n, N)`` rows, in bounded chunks.
 
     Parameters
@@ -91,6 +95,8 @@ def reference(kind, c, g, rows, dtype):
         Gravity [m/s^2]; None is the model's.
     rows : list of ndarray, shape (n, N)
     dtype : numpy dtype
+    options : tuple of (str, value)
+        The kind's options.
 
     Returns
     -------
@@ -98,11 +104,11 @@ def reference(kind, c, g, rows, dtype):
     """
     spec = KINDS[kind]
     g = Vec(*(g if g is not None else c.gravity))
-    eps = float(np.finfo(dtype).eps)
-    return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps), r[0].shape[-1], dtype), *rows)
+    eps, kw = float(np.finfo(dtype).eps), dict(options)
+    return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps, **kw), r[0].shape[-1], dtype), *rows)
 
 
-def on_floats(kind, model, kernel=None):
+def on_floats(kind, model, kernel=None, options=()):
     """``fn(*lists) -> list``: one kind of one model for repeated one-state calls on floats.
 
     The model's kernel on Python floats where the policy takes it, else the
@@ -111,12 +117,12 @@ def on_floats(kind, model, kernel=None):
     """
     store = cache.of(model)
     if policy.use_kernel(store, kernel, kind, 1):
-        return store.get(kind).single
-    spec, c = KINDS[kind], model.constants
-    return lambda *x: spec.fn(c, FLOATS, c.gravity, *x)
+        return store.get(kind, options=options).single
+    spec, c, kw = KINDS[kind], model.constants, dict(options)
+    return lambda *x: spec.fn(c, FLOATS, c.gravity, *x, **kw)
 
 
-def on_rows(kind, model, size, dtype, kernel=None):
+def on_rows(kind, model, size, dtype, kernel=None, options=()):
     """``fn(*rows) -> (size, N)``: one kind for repeated batched calls on ``(n, N)`` rows.
 
     Chosen once, by the policy, for batches of ``size`` states; no argument
@@ -124,9 +130,9 @@ def on_rows(kind, model, size, dtype, kernel=None):
     """
     store = cache.of(model)
     if policy.use_kernel(store, kernel, kind, size):
-        kern = store.get(kind, dtype)
+        kern = store.get(kind, dtype, options=options)
         return lambda *rows: kern.rows([np.asarray(r) for r in rows], len(rows[0][0]), dtype)
-    return lambda *rows: reference(kind, model.constants, None, [np.asarray(r) for r in rows], dtype)
+    return lambda *rows: reference(kind, model.constants, None, [np.asarray(r) for r in rows], dtype, options)
 
 
 def singular_error(model, q, index=None):
@@ -140,8 +146,18 @@ def singular_error(model, q, index=None):
         f"(smallest eigenvalue {smallest:.3g}); check for massless links or zero inertia about a joint axis")
 
 
-def rnea(model, q, qd, qdd, gravity=None, kernel=None):
-    """Inverse dynamics by recursive Newton-Euler (Craig sec. 6.5).
+def _wrenched(base, model, gravity, kernel, arrays, f_tool, f_ext, tool):
+    """A call of kind ``base`` with external wrenches: the kind ``base_f_tool``, ``base_f_ext`` ..."""
+    if f_tool is None and f_ext is None:
+        raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
+    names = tuple(k for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None)
+    arrays.update({k: v for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None})
+    options = () if f_tool is None or tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
+    return _evaluate("_".join((base, *names)), model, gravity, kernel, arrays, options)
+
+
+def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
+    """Inverse dynamics by recursive Newton-Euler (Craig sec. 6.5), with external wrenches.
 
     Parameters
     ----------
@@ -158,12 +174,62 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
         (the algorithm itself on NumPy rows); True: always the kernel.  The
         results agree to rounding.  The same holds for `bias_torques`,
         `gravity_torques`, `mass_matrix` and `forward_dynamics`.
+    f_tool : array_like, shape (..., 6), optional
+        ``[f; n]``: the wrench the end effector exerts ON the environment
+        (Craig's ``f_{N+1}, n_{N+1}``, sec. 6.5), base-frame axes [N, N m],
+        the moment taken about the tool point: the origin of the last link's
+        frame (the frame ``fkine(model, q)`` reports), or ``tool``.  ``tau``
+        gains ``jacobian(model, q, frame="base", tool=tool).T @ f_tool``.
+        Batched like ``q``.
+    tool : array_like, shape (3,) or (4, 4), optional
+        The tool point [m] in the last link's frame (of a pose, only the origin
+        matters: ``f_tool`` is in base axes), e.g. Craig's tool frame {T}.
+    f_ext : array_like, shape (..., n, 6), optional
+        ``f_ext[..., i, :] = [f; n]``: the wrench the environment exerts ON
+        body ``i`` (link ``i + 1``), base-frame axes [N, N m], the moment
+        about the origin of that link's frame, ``fkine(model, q, link=i + 1)``.
+        ``tau`` loses ``sum_i jacobian(model, q, link=i + 1).T @ f_ext[..., i, :]``.
+        Batched like ``q``.
 
     Returns
     -------
     tau : ndarray, shape (..., n)
-        ``M qdd + C qd + g + F(qd)`` [N m or N], armature included.
+        ``M qdd + C qd + g + F(qd)`` [N m or N], armature included, plus the
+        wrenches' ``J^T`` terms.
+
+    Examples
+    --------
+    The Puma 560 at rest pressing on a table: its hand pushes 20 N down (the
+    table pushes 20 N up on the hand)::
+
+        arm, q, zero = rne.models.puma560(), rne.models.puma560.qn, np.zeros(6)
+        push = np.array([0.0, 0.0, -20.0, 0.0, 0.0, 0.0])          # f_{N+1}: hand ON the table
+        tau = rne.rnea(arm, q, zero, zero, f_tool=push)
+        J = rne.jacobian(arm, q)                                    # (6, 6), base axes
+        np.allclose(tau, rne.gravity_torques(arm, q) + J.T @ push)  # True
+        table = np.zeros((6, 6)); table[5] = -push                  # the same, as what acts ON link 6
+        np.allclose(tau, rne.rnea(arm, q, zero, zero, f_ext=table))  # True
+
+    Pinocchio's ``pin.rnea(pm, data, q, qd, qdd, fext)`` takes, per joint, the
+    wrench ON the body in the body's local joint frame, moment about the
+    joint-frame origin.  For ``pm = rne.urdf.to_pinocchio(arm)`` (its joint
+    frames are rne's joint frames) the conversion of ``f_ext`` is::
+
+        pin.forwardKinematics(pm, data, q)
+        fext = pin.StdVec_Force()
+        fext.append(pin.Force.Zero())                               # the universe
+        for i in range(arm.n):
+            R, o = data.oMi[i + 1].rotation, data.oMi[i + 1].translation
+            p = rne.fkine(arm, q, link=i + 1)[:3, 3]                # f_ext's moment point
+            f, n = f_ext[i, :3], f_ext[i, 3:] + np.cross(p - o, f_ext[i, :3])
+            fext.append(pin.Force(R.T @ f, R.T @ n))
+        pin.rnea(pm, data, q, qd, qdd, fext) + rne.friction_torques(arm, qd)   # == rne.rnea(..., f_ext=f_ext)
+
+    and ``f_tool`` is ``f_ext[n - 1] = -f_tool`` with the moment moved from the
+    tool point to the last link frame's origin.
     """
+    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
+        return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
     if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
         out = cache.of(model).one_state("rnea")(q, qd, qdd)
         if out is not None:
@@ -241,8 +307,11 @@ def mass_matrix(model, q, kernel=None):
     return _evaluate("mass", model, None, kernel, dict(q=q))
 
 
-def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
+def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
     """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA and a sparse ``L^T D L``).
+
+    With external wrenches ``h`` is the bias of `rnea` with them, so that
+    ``forward_dynamics(model, q, qd, rnea(model, q, qd, qdd, **w), **w) == qdd``.
 
     Parameters
     ----------
@@ -253,6 +322,10 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
     gravity : array_like, shape (3,), optional
     kernel : bool, optional
         See `rnea`.
+    f_tool, tool, f_ext : optional
+        External wrenches, as in `rnea`: ``f_tool`` (..., 6) exerted BY the end
+        effector on the environment at the tool point, ``f_ext`` (..., n, 6)
+        exerted ON the bodies, base-frame axes [N, N m].
 
     Returns
     -------
@@ -265,6 +338,8 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
         If ``M`` is singular at some state (massless bodies behind a joint, zero
         inertia about a joint axis); the message gives the joint positions.
     """
+    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
+        return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
     if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
         out = cache.of(model).one_state("fd")(q, qd, tau)
         if out is not None:

@@ -530,6 +530,108 @@ class Model:
 
         return reduced(self, lock=lock, tip=tip, drop=drop)
 
+    def with_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=None, link=None) -> "Model":
+        """A copy with a rigid payload added to (never replacing) a link's inertia.
+
+        The payload's mass properties are combined with the link's exactly
+        (parallel-axis theorem), as if welded to it: the gravity load grows by
+        ``-jacobian(model, q, link, tool=com).T @ [mass * gravity; 0]`` and the
+        mass matrix by the payload's own inertia seen through that Jacobian.
+
+        Parameters
+        ----------
+        mass : float
+            Payload mass [kg], >= 0.
+        com : array_like, shape (3,)
+            Its centre of mass in the link's frame (the frame `fkine` reports
+            for ``link``) [m].
+        inertia : array_like, shape (3, 3), optional
+            Its rotational inertia about its own centre of mass, in the link
+            frame's axes [kg m^2]; None is a point mass.
+        link : None, int or str
+            The link that carries it: None (the last), a frame number ``1..n``,
+            a link name or a name of ``model.frames`` (``com`` and ``inertia``
+            are then in that frame).
+
+        Returns
+        -------
+        Model
+
+        Examples
+        --------
+        >>> arm = rne.models.puma560()
+        >>> loaded = arm.with_payload(2.0, com=(0, 0, 0.1))     # 2 kg, 10 cm out along z6
+        """
+        from .transform import with_payload
+
+        return with_payload(self, mass, com, inertia, link)
+
+    def mounted(self, T, gravity=(0.0, 0.0, -9.81)) -> "Model":
+        """The arm with its base at pose ``T`` in the world: on a wall, a ceiling, a tilted stand.
+
+        ``T`` is folded into the placements of the root joints (and into the
+        base-frame entries of ``frames``), so the new model's base frame *is*
+        the world: `fkine` and ``jacobian(frame="base")`` report world
+        coordinates, ``gravity`` is given in world axes, external wrenches are
+        in world axes, and every algorithm runs unchanged.  The arm's own base
+        frame stays reachable by name as ``frames["mount"]`` (``fkine(model, q,
+        link="mount")`` is ``T``).
+
+        Parameters
+        ----------
+        T : array_like, shape (4, 4)
+            Pose of the arm's base frame {0} in the world: a rotation matrix and
+            a translation [m], last row ``(0, 0, 0, 1)``.
+        gravity : array_like, shape (3,)
+            Gravity in world axes [m/s^2].
+
+        Returns
+        -------
+        Model
+
+        Examples
+        --------
+        A Puma on the ceiling, 3 m up, upside down::
+
+            T = np.diag([1.0, -1.0, -1.0, 1.0]); T[2, 3] = 3.0
+            ceiling = rne.models.puma560().mounted(T)
+        """
+        from .transform import mounted
+
+        return mounted(self, T, gravity)
+
+    def with_parameters(self, pi, check_inertia=None) -> "Model":
+        """A copy with the inertial, armature and friction parameters ``pi``.
+
+        The inverse of `rne.parameters`: ``rne.parameters(model.with_parameters(pi))``
+        equals ``pi`` (to rounding).
+
+        Parameters
+        ----------
+        pi : array_like, shape (14 n,)
+            Per body ``m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz``
+            (inertia about the origin of joint frame {i}, joint-frame axes);
+            then per joint the reflected armature ``gear_ratio**2 armature``,
+            viscous, Coulomb (+) and Coulomb (-) (see `rne.transform`).
+        check_inertia : bool, optional
+            Reject rotational inertias about the centres of mass that no mass
+            distribution has; default the model's own setting.
+
+        Returns
+        -------
+        Model
+            The armature is stored motor-side (divided by ``gear_ratio**2``).
+
+        Raises
+        ------
+        ValueError
+            A negative mass, armature or friction coefficient, a first moment
+            without mass, or (with ``check_inertia``) a non-physical inertia.
+        """
+        from .transform import with_parameters
+
+        return with_parameters(self, pi, check_inertia)
+
     def ancestors(self, i) -> tuple:
         """Bodies from the root down to body ``i`` (inclusive)."""
         chain = []

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .._vec import ZERO, Vec, add, congruence, div, mat_mat, mat_t_vec, mat_vec, mul, sub
 
-__all__ = ["Joint", "joint_transforms", "world_frames", "frame_velocities", "point_jacobian"]
+__all__ = ["Joint", "joint_transforms", "world_frames", "world_rotation", "frame_velocities", "point_jacobian"]
 
 
 class Joint:
@@ -82,12 +82,17 @@ def world_frames(c, X):
     for i, J in enumerate(X):
         lam = c.parent[i]
         Rl, ol = out[lam] if lam >= 0 else (None, ZERO)
-        A = J.R0 if Rl is None else mat_mat(Rl, J.R0)
-        if J.cs is not None:                     # A Rz(q): columns 0 and 1 turn
-            cq, sq = J.cs
-            A = tuple((add(mul(cq, r[0]), mul(sq, r[1])), sub(mul(cq, r[1]), mul(sq, r[0])), r[2]) for r in A)
-        out.append((A, ol + (J.p if Rl is None else mat_vec(Rl, J.p))))
+        out.append((world_rotation(Rl, J), ol + (J.p if Rl is None else mat_vec(Rl, J.p))))
     return out
+
+
+def world_rotation(Rl, J):
+    """``^0_i R = ^0_lambda R  R0 Rz(q)`` from the parent's rotation ``Rl`` (None: the base)."""
+    A = J.R0 if Rl is None else mat_mat(Rl, J.R0)
+    if J.cs is not None:                         # A Rz(q): columns 0 and 1 turn
+        cq, sq = J.cs
+        A = tuple((add(mul(cq, r[0]), mul(sq, r[1])), sub(mul(cq, r[1]), mul(sq, r[0])), r[2]) for r in A)
+    return A
 
 
 def frame_velocities(c, frames, qd):

@@ -5,17 +5,25 @@ The equations of motion, Craig's eq. 6.59 with joint friction and armature::
     tau = M(q) qdd + C(q, qd) qd + g(q) + F(qd)
 
 Gravity enters as a fictitious upward acceleration of the base, ``vd_0 = -g``
-(Craig's trick after eq. 6.54).
+(Craig's trick after eq. 6.54).  External wrenches -- what the environment
+exerts on the bodies, Craig's ``-f_{N+1}, -n_{N+1}`` at the hand among them --
+enter the inward iteration's start values, so that::
+
+    tau = M qdd + C qd + g + F(qd) - sum_k J_k^T w_k
+
+with ``J_k`` the geometric Jacobian (base axes) of the point the wrench ``w_k``
+acts at.
 """
 
 from __future__ import annotations
 
-from .._vec import ZERO, Z, add, gyroscopic, mat_vec, mul
+from .._vec import ZERO, Z, Vec, add, gyroscopic, mat_t_vec, mat_vec, mul
+from .kinematics import world_rotation
 
 __all__ = ["newton_euler", "passive", "friction"]
 
 
-def newton_euler(c, X, qd, qdd, g, record=None):
+def newton_euler(c, X, qd, qdd, g, record=None, wrenches=()):
     """Craig's iterative Newton-Euler equations (6.45-6.53), on a tree of bodies.
 
     Outward, each body's velocities and accelerations from its parent's; then
@@ -41,6 +49,14 @@ def newton_euler(c, X, qd, qdd, g, record=None):
         ``w, wd, vd`` (outward), ``F`` (= m vd_C) and ``N`` (the moment of the
         body's inertia forces about its frame origin, Craig's ``N + P_C x F``),
         then ``f, n`` (inward) -- what a worked example by hand shows.
+    wrenches : sequence of (body, point, wrench), optional
+        External wrenches the environment exerts on the bodies: ``wrench`` is
+        6 scalars ``(f, n)`` in base-frame axes [N, N m], ``n`` the moment
+        about ``point``, a `Vec` of plain numbers in joint frame {body} [m].
+        Each is turned into the body's frame with the body's rotation in the
+        base frame (accumulated only for the bodies that carry one and their
+        ancestors), and taken off the body's ``f, n`` before the inward
+        iteration: Craig's 6.51-6.52 with ``f_{N+1}, n_{N+1}`` given.
 
     Returns
     -------
@@ -49,6 +65,15 @@ def newton_euler(c, X, qd, qdd, g, record=None):
         no armature).
     """
     n = c.n
+    loads = [[] for _ in range(n)]
+    for body, point, w in wrenches:
+        loads[body].append((point, w))
+    turn = set()                                    # the bodies whose base-frame rotation is needed
+    for body, _, _ in wrenches:
+        while body >= 0 and body not in turn:
+            turn.add(body)
+            body = c.parent[body]
+    R0 = [None] * n
     qd = qd if qd is not None else (0.0,) * n
     qdd = qdd if qdd is not None else (0.0,) * n
     w, wd, vd, F, N, f, nm = ([None] * n for _ in range(7))
@@ -65,6 +90,11 @@ def newton_euler(c, X, qd, qdd, g, record=None):
         m, h, Io = c.mass[i], c.h[i], c.Io[i]
         f[i] = F[i] = vd[i].scale(m) + wd[i].cross(h) + w[i].cross(w[i].cross(h))  # m vd_C: 6.48, 6.49
         nm[i] = N[i] = mat_vec(Io, wd[i]) + gyroscopic(Io, w[i]) + h.cross(vd[i])  # N + P_C x F: 6.50
+        if i in turn:
+            R0[i] = world_rotation(R0[lam] if lam >= 0 else None, J)
+        for point, wr in loads[i]:                                           # the environment's push
+            fe = mat_t_vec(R0[i], Vec(*wr[:3]))
+            f[i], nm[i] = f[i] - fe, nm[i] - (mat_t_vec(R0[i], Vec(*wr[3:])) + point.cross(fe))
     tau = [None] * n
     for i in range(n - 1, -1, -1):                                           # inward iteration
         tau[i] = nm[i][2] if c.revolute[i] else f[i][2]                             # 6.53

@@ -18,6 +18,7 @@ source code for several targets.
 from __future__ import annotations
 
 import math
+import numbers
 
 from ..numbers import Numbers
 
@@ -73,6 +74,11 @@ def _plain(x):
     return type(x) in (float, int)
 
 
+def _real(x):
+    """``x`` is a real number (a Python or NumPy scalar), not another number type."""
+    return type(x) in (float, int) or isinstance(x, numbers.Real)
+
+
 class Sym:
     """A traced value: ``sign * node``.  Arithmetic with plain numbers folds."""
 
@@ -94,6 +100,8 @@ class Sym:
     def __add__(self, o):
         g, s = self.graph, self.sign
         if not isinstance(o, Sym):
+            if not _real(o):                                 # a number type over traced values
+                return NotImplemented
             o = float(o)
             if o == 0.0:
                 return self
@@ -124,6 +132,8 @@ class Sym:
     def __mul__(self, o):
         g = self.graph
         if not isinstance(o, Sym):
+            if not _real(o):                                 # e.g. a linear form with traced coefficients
+                return NotImplemented
             o = float(o)
             if o == 0.0:
                 return 0.0
