@@ -12,6 +12,7 @@ from .dynamics import (
     mass_matrix,
     rnea,
 )
+from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
 from .simulation import StabilityWarning, Trajectory, simulate, update
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
@@ -52,4 +53,11 @@ __all__ = [
     "simulate",
     "Trajectory",
     "StabilityWarning",
+    "parameters",
+    "parameter_names",
+    "regressor",
+    "base_parameters",
+    "BaseParameters",
+    "identify",
+    "Identified",
 ]

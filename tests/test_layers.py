@@ -15,11 +15,11 @@ ROOT = Path(__file__).resolve().parents[1] / "rne"
 #: its own layer or below.
 LAYERS = [
     ("math", ["rne._vec", "rne.inertia", "rne.numbers"]),
-    ("model", ["rne.model", "rne._checks", "rne.reduce"]),
+    ("model", ["rne.model", "rne._checks", "rne.reduce", "rne.transform"]),
     ("algorithms", ["rne.algorithms"]),
     ("builders", ["rne.urdf", "rne.models"]),
     ("codegen", ["rne.codegen"]),
-    ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian"]),
+    ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian", "rne.identification"]),
     ("simulation", ["rne.simulation"]),
     ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne"]),
 ]

@@ -153,7 +153,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     return system.array(x[:model.n]), system.array(x[model.n:2 * model.n])
 
 
-def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12):
+def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12, *,
+             f_tool=None, f_ext=None, tool=None):
     """Simulate the arm from ``(q0, qd0)`` for ``duration`` seconds.
 
     Parameters
@@ -181,10 +182,24 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         Recording interval [s], a multiple of ``dt``; default every step.
     rtol, atol : float
         Tolerances of the adaptive and event-driven methods.
+    f_tool : None, array_like of shape (..., 6), or callable
+        The wrench the end effector exerts ON the environment at the tool
+        point, base-frame axes [N, N m] (Craig's ``f_{N+1}, n_{N+1}``; see
+        `rne.rnea`): constant, or ``f_tool(t, q, qd)`` evaluated like
+        ``torque``.  E.g. ``f_tool=lambda t, q, qd: -k * (p(q) - p0)`` for a
+        spring the hand pulls on.
+    f_ext : None, array_like of shape (..., n, 6), or callable
+        The wrenches the environment exerts ON the bodies, base-frame axes,
+        moments about the link-frame origins (see `rne.rnea`); constant or
+        ``f_ext(t, q, qd)``.
+    tool : array_like, shape (3,) or (4, 4), optional
+        Where ``f_tool`` acts, in the last link's frame (default its origin).
 
     Returns
     -------
     Trajectory
+        ``tau`` records the applied joint torques; ``work_tau`` includes the
+        work of the external wrenches, so that the energy balance still closes.
 
     Warns
     -----
@@ -203,7 +218,7 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     duration, dt = positive("duration", duration), positive("dt", dt)
     choice("method", method, set(METHODS) | set(ADAPTIVE) | set(EVENT_DRIVEN))
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
-    system = System(model, torque, shape, dtype, method)
+    system = System(model, torque, shape, dtype, method, f_tool=f_tool, f_ext=f_ext, tool=tool)
     steps = _steps(duration, dt)
     h = duration / steps
     stride = 1

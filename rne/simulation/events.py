@@ -27,19 +27,20 @@ class _Modes:
 
     def _terms(self, t, q, qd):
         tau = self.dyn.torque_array(t, q, qd)
+        u = self.dyn.load_array(t, q, qd, tau)                                          # with the wrenches
         self.dyn.nfev += 1
         rigid = bias_torques(self.model, q, qd) - friction_torques(self.model, qd)       # C qd + g
-        rhs = tau - rigid - self.model.viscous * qd
-        return mass_matrix(self.model, q), rhs, tau
+        rhs = u - rigid - self.model.viscous * qd
+        return mass_matrix(self.model, q), rhs, tau, u
 
     def accel(self, t, q, qd, mode):
-        """Accelerations, Coulomb torques and applied torques in ``mode``."""
-        M, rhs, tau = self._terms(t, q, qd)
+        """Accelerations, Coulomb torques, applied torques and generalized forces in ``mode``."""
+        M, rhs, tau, u = self._terms(t, q, qd)
         free = mode != 0
         f = np.where(mode > 0, self.cp, np.where(mode < 0, -self.cm, 0.0))
         a = np.zeros_like(rhs)
         a[free] = np.linalg.solve(M[np.ix_(free, free)], rhs[free] - f[free])
-        return a, rhs - M @ a, tau
+        return a, rhs - M @ a, tau, u
 
     def mode(self, t, q, qd, push=None):
         """The mode at a state: moving joints slip their way, the others by the acceleration-level problem.
@@ -47,7 +48,7 @@ class _Modes:
         ``push`` (n,) gives the slip direction of joints that just broke free
         (their friction reached a limit, so the problem is degenerate for them).
         """
-        M, rhs, _ = self._terms(t, q, qd)
+        M, rhs = self._terms(t, q, qd)[:2]
         way = np.sign(qd) if push is None else np.where(push != 0, push, np.sign(qd))
         moving = (way != 0) | ~self.coulomb
         rhs = rhs - np.where(way > 0, self.cp, np.where(way < 0, -self.cm, 0.0))
@@ -72,9 +73,9 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
         y[n:2 * n][stuck] = 0.0
 
         def rhs(t, y):
-            a, lam, tau = arm.accel(t, y[:n], y[n:2 * n], mode)
+            a, lam, _, u = arm.accel(t, y[:n], y[n:2 * n], mode)
             v = y[n:2 * n]
-            return np.concatenate([v, a, [v @ tau, v @ (dyn.model.viscous * v + lam)]])
+            return np.concatenate([v, a, [v @ u, v @ (dyn.model.viscous * v + lam)]])
 
         def event(i):
             if stuck[i]:                   # > 0 while the stuck joint's friction is within its limits

@@ -33,7 +33,8 @@ def implicit_step(system, t, x, h):
     system.check(t, x)
     q, qd, w = x[:n], x[n:2 * n], x[2 * n:]
     tau = system.torque(t, q, qd)
-    Q, V, U = system.array(q), system.array(qd), system.array(tau)
+    u = system.load(t, q, qd, tau)                                     # with the external wrenches
+    Q, V, U = system.array(q), system.array(qd), system.array(u)
     M = mass_matrix(model, Q)
     rigid = bias_torques(model, Q, V) - friction_torques(model, V)     # C qd + g
     system.nfev += 1
@@ -43,7 +44,7 @@ def implicit_step(system, t, x, h):
     v = v.astype(V.dtype)
     F = model.viscous * v + fc / h                          # the torque friction applied [N m]
     vs = system._scalars(v)
-    power = system.power(vs, tau, system._scalars(F))
+    power = system.power(vs, u, system._scalars(F))
     new = [a + h * b for a, b in zip(q, vs)] + vs + [a + h * b for a, b in zip(w, power)]
     return new, (system._scalars((v - V) / h), tau)
 

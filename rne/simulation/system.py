@@ -16,6 +16,7 @@ import numpy as np
 from .._checks import Batch
 from ..algorithms.rnea import friction
 from ..dynamics import on_floats, on_rows, singular_error
+from ..kinematics import tool_pose
 from ..numbers import FLOATS, ROWS, Singular
 
 __all__ = ["System"]
@@ -36,6 +37,14 @@ class System:
         For the messages.
     name : str
         The torque argument's name, for the messages.
+    f_tool, f_ext : None, array_like or callable, optional
+        External wrenches (see `rne.rnea`): ``f_tool`` (..., 6) exerted BY the
+        end effector at ``tool``, ``f_ext`` (..., n, 6) ON the bodies, base
+        axes; constant arrays or ``f(t, q, qd)`` returning them.  They enter
+        the dynamics as the generalized force ``-(J_tool^T f_tool - sum_i J_i^T
+        f_ext_i)`` (`load`), computed by the Newton-Euler recursion itself
+        (kind ``wrench_*``).
+    tool : array_like, shape (3,) or (4, 4), optional
 
     Attributes
     ----------
@@ -45,7 +54,7 @@ class System:
         Dynamics evaluations so far.
     """
 
-    def __init__(self, model, torque, shape, dtype, method, name="torque"):
+    def __init__(self, model, torque, shape, dtype, method, name="torque", f_tool=None, f_ext=None, tool=None):
         self.model, self.shape, self.dtype, self.method = model, shape, np.dtype(dtype), method
         self.n = n = model.n
         self.size = int(np.prod(shape, dtype=np.int64))
@@ -71,6 +80,17 @@ class System:
                 tau = np.broadcast_to(np.asarray(torque, self.dtype), shape + (n,))
             self._constant = self._scalars(tau)
         self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
+        self._wrenches = [(key, value, tail) for key, value, tail in (("f_tool", f_tool, (6,)), ("f_ext", f_ext, (n, 6)))
+                          if value is not None]
+        if self._wrenches:
+            self._wrenches = [(key, value if callable(value) else self._wrench_scalars(key, value, tail), tail)
+                              for key, value, tail in self._wrenches]
+            kind = "_".join(["wrench"] + [key for key, _, _ in self._wrenches])
+            options = () if tool is None or f_tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
+            self._wrench = (on_floats(kind, model, options=options) if self.floats
+                            else on_rows(kind, model, self.size, self.dtype, options=options))
+        elif tool is not None:
+            raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
 
     # ------------------------------------------------------------------ layout
     def _scalars(self, x):
@@ -86,6 +106,19 @@ class System:
         for i, x in enumerate(xs):
             out[i] = x
         return out.T.reshape(self.shape + (len(xs),))
+
+    def _wrench_scalars(self, key, value, tail, t=None):
+        """A wrench array (a constant, or what a callback returned at ``t``), checked -> scalars."""
+        full = self.shape + tail
+        arr = np.asarray(value)
+        if arr.dtype == object or arr.dtype.kind not in "iuf":
+            raise TypeError(f"{key} must be a real array of shape {full}, got dtype {arr.dtype}")
+        if arr.shape != full and arr.shape != tail:
+            where = "" if t is None else " from its callback"
+            raise ValueError(f"{key} must have shape {tail} or {full}{where}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{key} contains NaN or inf" + ("" if t is None else f" at t = {t:g}"))
+        return self._scalars(np.broadcast_to(arr, full).reshape(self.shape + (-1,)))
 
     # ------------------------------------------------------------------ evaluation
     def torque(self, t, q, qd):
@@ -111,12 +144,35 @@ class System:
         q, qd = x[:n], x[n:2 * n]
         self.check(t, x)
         tau = self.torque(t, q, qd)
+        u = self.load(t, q, qd, tau)
         try:
-            acc = self._fd(q, qd, tau)
+            acc = self._fd(q, qd, u)
         except Singular as err:
             raise singular_error(self.model, self.array(q).reshape(-1, n)[err.index or 0]) from None
         self.nfev += 1
-        return [*qd, *acc, *self.power(qd, tau)], (acc, tau)
+        return [*qd, *acc, *self.power(qd, u)], (acc, tau)
+
+    def load(self, t, q, qd, tau):
+        """The generalized force the motion gets: ``tau`` plus the external wrenches' (n scalars).
+
+        ``tau - wrench(q)`` with ``wrench = J_tool^T f_tool - sum_i J_i^T f_ext_i``;
+        ``tau`` itself without wrenches.
+        """
+        if not self._wrenches:
+            return tau
+        Q = QD = None
+        values = []
+        for key, value, tail in self._wrenches:
+            if callable(value):
+                if Q is None:
+                    Q, QD = self.array(q), self.array(qd)
+                value = self._wrench_scalars(key, value(t, Q, QD), tail, t)
+            values.append(value)
+        return [u - w for u, w in zip(tau, self._wrench(q, *values))]
+
+    def load_array(self, t, q, qd, tau):
+        """`load` on arrays ``shape + (n,)``."""
+        return self.array(self.load(t, self._scalars(q), self._scalars(qd), self._scalars(tau)))
 
     def state(self, q, qd):
         """The flat state ``(q, qd, w = 0)`` of arrays ``shape + (n,)``."""

@@ -28,9 +28,10 @@ class Trajectory:
     model : Model
     method : str
     work_tau, work_friction : ndarray, shape (T, ...)
-        Work done on the arm by the applied torques, and work taken out by
-        friction (>= 0), from ``t = 0`` [J]; integrated with the state by the
-        same method and steps (see `work`).
+        Work done on the arm by the applied torques (and by the external
+        wrenches, if any), and work taken out by friction (>= 0), from
+        ``t = 0`` [J]; integrated with the state by the same method and steps
+        (see `work`).
     nfev : int
         Number of dynamics evaluations of the run (one ``forward_dynamics``,
         or one mass matrix plus bias torques for ``implicit_damping``).
