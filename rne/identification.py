@@ -380,7 +380,8 @@ def identify(model, q, qd, qdd, tau, weights=None, base=None):
     C = np.empty((b, b))
     C[np.ix_(piv, piv)] = (Rinv @ Rinv.T) * sigma2 / np.outer(scale[piv], scale[piv])
     raw = tau - A @ x
+    sv = np.linalg.svd(R * scale[piv], compute_uv=False)          # A_w's singular values (Q is orthonormal)
     return Identified(
-        values=x, std=np.sqrt(np.diag(C)), names=base.names, cond=float(np.linalg.cond(Aw)),
+        values=x, std=np.sqrt(np.diag(C)), names=base.names, cond=float(sv[0] / sv[-1]),
         residual=float(np.linalg.norm(raw) / max(np.linalg.norm(tau), 1e-300)),
         rms=np.sqrt(np.mean(raw.reshape(-1, n) ** 2, axis=0)), covariance=C, base=base, model=model)

@@ -6,7 +6,7 @@ import pytest
 import rne
 from conftest import random_links
 from rne._vec import Vec
-from rne.algorithms import KINDS
+from rne.algorithms import INPUTS, KINDS
 from rne.algorithms.crba import mass_matrix
 from rne.algorithms.kinematics import joint_transforms
 from rne.algorithms.ltdl import solve
@@ -25,7 +25,7 @@ def test_floats_and_rows_give_the_same_numbers(rng, kind):
     spec = KINDS[kind]
     for m in arms(rng):
         c = m.constants
-        x = rng.normal(size=(len(spec.inputs), m.n, 4))
+        x = [rng.normal(size=(INPUTS[name][1](m.n), 4)) for name in spec.inputs]
         rows = spec.fn(c, ROWS, c.gravity, *x)
         for k in range(4):
             one = spec.fn(c, FLOATS, c.gravity, *(a[:, k].tolist() for a in x))

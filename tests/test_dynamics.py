@@ -234,3 +234,165 @@ def test_large_batches_run_in_chunks(rng, monkeypatch):
     monkeypatch.setattr(rne._checks, "CHUNK", 7)
     for f, ref in zip(calls, whole):
         np.testing.assert_array_equal(f(), ref)
+
+
+# ---------------------------------------------------------------------------- external wrenches
+def wrench_models(rng):
+    """A DH arm with its link frames off the joint frames, a random chain with prismatic joints, a tree."""
+    chain = rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3))
+    tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+    return [rne.models.puma560(), chain, tree]
+
+
+def jt(J, f):
+    """``J^T f`` over batches: J (..., 6, n), f (..., 6)."""
+    return np.einsum("...ji,...j->...i", J, f)
+
+
+@pytest.mark.parametrize("kernel", [None, False, True])
+def test_wrenches_are_jacobian_transposes(rng, kernel):
+    """tau gains J_tool^T f_tool and loses sum_i J_i^T f_ext_i, to 1e-12, one state and batches."""
+    for m in wrench_models(rng):
+        n = m.n
+        for shape in ((), (3,), (30,)):
+            q, qd, qdd = rng.normal(size=(3,) + shape + (n,))
+            f_tool, f_ext = 10 * rng.normal(size=shape + (6,)), 10 * rng.normal(size=shape + (n, 6))
+            base = rne.rnea(m, q, qd, qdd, kernel=kernel)
+            for tool in (None, rng.normal(size=3), rne.fkine(m, rng.normal(size=n))):   # a point, a pose
+                got = rne.rnea(m, q, qd, qdd, f_tool=f_tool, tool=tool, kernel=kernel)
+                want = base + jt(rne.jacobian(m, q, frame="base", tool=tool), f_tool)
+                assert rel_err(got, want) < 1e-12, (m.name, shape, rel_err(got, want))
+            want = base - sum(jt(rne.jacobian(m, q, link=i + 1, frame="base"), f_ext[..., i, :]) for i in range(n))
+            got = rne.rnea(m, q, qd, qdd, f_ext=f_ext, kernel=kernel)
+            assert rel_err(got, want) < 1e-12, (m.name, shape, rel_err(got, want))
+            both = rne.rnea(m, q, qd, qdd, f_tool=f_tool, f_ext=f_ext, kernel=kernel)
+            assert rel_err(both, want + jt(rne.jacobian(m, q), f_tool)) < 1e-12
+
+
+def test_forward_dynamics_inverts_inverse_dynamics_with_wrenches(rng):
+    for m in wrench_models(rng):
+        q, qd, qdd = rng.normal(size=(3, 20, m.n))
+        w = dict(f_tool=10 * rng.normal(size=(20, 6)), tool=rng.normal(size=3), f_ext=10 * rng.normal(size=(20, m.n, 6)))
+        for kernel in (None, False):
+            for keys in (("f_tool", "tool"), ("f_ext",), ("f_tool", "tool", "f_ext")):
+                kw = {k: w[k] for k in keys}
+                tau = rne.rnea(m, q, qd, qdd, kernel=kernel, **kw)
+                assert rel_err(rne.forward_dynamics(m, q, qd, tau, kernel=kernel, **kw), qdd) < 1e-10
+                one = rne.forward_dynamics(m, q[0], qd[0], tau[0], **{k: (v[0] if k != "tool" else v)
+                                                                    for k, v in kw.items()})
+                assert rel_err(one, qdd[0]) < 1e-10
+
+
+def test_wrench_on_the_last_link_is_the_tool_wrench(rng):
+    """The hand pushing f_tool on the table is the table pushing -f_tool on the last link."""
+    m = rne.models.puma560()
+    q, qd, qdd = rng.normal(size=(3, m.n))
+    push = rng.normal(size=6)
+    table = np.zeros((m.n, 6))
+    table[-1] = -push
+    np.testing.assert_allclose(rne.rnea(m, q, qd, qdd, f_tool=push), rne.rnea(m, q, qd, qdd, f_ext=table),
+                               rtol=1e-13, atol=1e-13)
+    # a weight hanging from the tool point is the payload's gravity (Craig: f_{N+1} = -m g at the hand)
+    mass, point = 2.5, np.array([0.0, 0.05, 0.2])
+    hang = np.concatenate([-mass * m.gravity, [0.0, 0.0, 0.0]])          # the hand holds the weight up
+    loaded = m.with_payload(mass, com=point)
+    np.testing.assert_allclose(rne.gravity_torques(loaded, q), rne.rnea(m, q, 0 * q, 0 * q, f_tool=hang, tool=point),
+                               rtol=1e-12, atol=1e-12)
+
+
+def pinocchio_forces(pin, pm, m, q, f_ext):
+    """rne's f_ext (base axes, moments about the link frames' origins) -> Pinocchio's fext (local joint frames)."""
+    data = pm.createData()
+    pin.forwardKinematics(pm, data, q)
+    fext = pin.StdVec_Force()
+    fext.append(pin.Force.Zero())                                       # the universe
+    for i in range(m.n):
+        R, o = data.oMi[i + 1].rotation, data.oMi[i + 1].translation
+        p = rne.fkine(m, q, link=i + 1)[:3, 3]                            # where f_ext[i]'s moment is taken
+        f, n = f_ext[i, :3], f_ext[i, 3:] + np.cross(p - o, f_ext[i, :3])
+        fext.append(pin.Force(R.T @ f, R.T @ n))
+    return fext
+
+
+def test_wrenches_agree_with_pinocchio_fext(rng):
+    """pin.rnea and pin.aba with fext (forces in the local joint frames), friction added back."""
+    pin = pytest.importorskip("pinocchio")
+    from rne.urdf import to_pinocchio
+
+    for m in wrench_models(rng):
+        pm = to_pinocchio(m)
+        for _ in range(3):
+            q, qd, qdd = rng.normal(size=(3, m.n))
+            f_ext, f_tool = 10 * rng.normal(size=(m.n, 6)), 10 * rng.normal(size=6)
+            F = rne.friction_torques(m, qd)
+            fext = pinocchio_forces(pin, pm, m, q, f_ext)
+            ref = pin.rnea(pm, pm.createData(), q, qd, qdd, fext) + F
+            assert rel_err(rne.rnea(m, q, qd, qdd, f_ext=f_ext), ref) < 1e-12
+            tau = rng.normal(size=m.n)
+            ref = pin.aba(pm, pm.createData(), q, qd, tau - F, fext)
+            assert rel_err(rne.forward_dynamics(m, q, qd, tau, f_ext=f_ext), ref) < 1e-10
+            # f_tool at a tool point: the wrench ON the last body, moment moved to the link frame's origin
+            tool = rng.normal(size=3)
+            T = rne.fkine(m, q)
+            on_last = np.zeros((m.n, 6))
+            point = T[:3, :3] @ tool + T[:3, 3]
+            on_last[-1] = np.concatenate([-f_tool[:3], -f_tool[3:] - np.cross(point - T[:3, 3], f_tool[:3])])
+            ref = pin.rnea(pm, pm.createData(), q, qd, qdd, pinocchio_forces(pin, pm, m, q, on_last)) + F
+            assert rel_err(rne.rnea(m, q, qd, qdd, f_tool=f_tool, tool=tool), ref) < 1e-12
+
+
+def test_rnea_docstring_example():
+    arm, q, zero = rne.models.puma560(), rne.models.puma560.qn, np.zeros(6)
+    push = np.array([0.0, 0.0, -20.0, 0.0, 0.0, 0.0])
+    tau = rne.rnea(arm, q, zero, zero, f_tool=push)
+    J = rne.jacobian(arm, q)
+    assert np.allclose(tau, rne.gravity_torques(arm, q) + J.T @ push)
+    table = np.zeros((6, 6))
+    table[5] = -push
+    assert np.allclose(tau, rne.rnea(arm, q, zero, zero, f_ext=table))
+
+
+def test_wrenches_keep_float32_and_broadcast(rng):
+    m = rne.models.craig3()
+    q = rng.normal(size=(4, 3)).astype(np.float32)
+    out = rne.rnea(m, q, q, q, f_tool=np.ones(6, np.float32))
+    assert out.dtype == np.float32 and out.shape == (4, 3)
+    ref = rne.rnea(m, q.astype(float), q.astype(float), q.astype(float), f_tool=np.ones((4, 6)))
+    assert rel_err(out, ref) < 1e-5
+    one = rne.rnea(m, q[0].astype(float), q[0].astype(float), q[0].astype(float), f_ext=np.ones((4, 3, 6)))
+    assert one.shape == (4, 3)                      # the wrench's batch shape broadcasts with q's
+
+
+@pytest.mark.parametrize("kw, error, match", [
+    (dict(f_tool=np.zeros(5)), ValueError, r"f_tool must have shape \(\.\.\., 6\)"),
+    (dict(f_ext=np.zeros(6)), ValueError, r"f_ext must have shape \(\.\.\., 3, 6\)"),
+    (dict(f_ext=np.zeros((2, 6))), ValueError, r"f_ext must have shape \(\.\.\., 3, 6\)"),
+    (dict(f_tool=[0, 0, np.nan, 0, 0, 0]), ValueError, "f_tool contains NaN"),
+    (dict(f_ext=np.full((3, 6), np.inf)), ValueError, "f_ext contains NaN or inf"),
+    (dict(f_tool=["a"] * 6), TypeError, "f_tool must be a real"),
+    (dict(tool=(0, 0, 1)), ValueError, "tool locates f_tool"),
+    (dict(f_tool=np.zeros(6), tool=np.zeros((3, 3))), ValueError, "tool must be a point"),
+    (dict(f_tool=np.zeros((2, 6)), f_ext=np.zeros((3, 3, 6))), ValueError, "broadcast"),
+])
+def test_bad_wrenches(kw, error, match):
+    m = rne.models.craig3()
+    for call in (lambda: rne.rnea(m, np.zeros(3), np.zeros(3), np.zeros(3), **kw),
+                 lambda: rne.forward_dynamics(m, np.zeros(3), np.zeros(3), np.zeros(3), **kw)):
+        with pytest.raises(error, match=match):
+            call()
+
+
+def test_readme_wrench_example():
+    """The README's wrench, payload and mounting lines run, and say what they claim."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = text[text.index("## External wrenches, payloads, mounting"):]
+    code = section[section.index("```python") + len("```python"):]
+    env = {"np": np, "rne": rne}
+    exec(compile(code[:code.index("```")], "README.md", "exec"), env)
+    arm, q = env["arm"], env["q"]
+    J = rne.jacobian(arm, q, tool=(0, 0, 0.1))
+    assert np.allclose(env["tau"], rne.gravity_torques(arm, q) + J.T @ env["push"], rtol=1e-12, atol=1e-12)
+    assert env["loaded"].mass[-1] == arm.mass[-1] + 2.0
+    assert np.allclose(rne.fkine(env["ceiling"], q)[2, 3], -rne.fkine(arm, q)[2, 3])

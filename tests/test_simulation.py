@@ -358,3 +358,59 @@ def test_the_fixed_step_loop_records_every_stride_and_the_end():
     assert [r[0] for r in rec] == [0.0, 1.5, 3.0, 3.5] and [r[1] for r in rec] == [0, 3, 6, 7]
     assert rec[-1][2] == ("end", 3.5) and rec[0][2] == ("start", 0.0)
     assert fixed_steps(lambda t, x, h: (x + 1, None), None, 0, 0.1, 4, 0, None) == 4   # stride 0: no records
+
+
+# ---------------------------------------------------------------------------- external wrenches
+def antigravity(model, q):
+    """Per body, the wrench that holds its weight: -m g at its centre of mass, moment about its link frame."""
+    out = []
+    for i in range(model.n):
+        T = rne.fkine(model, q, link=i + 1)
+        F = model.frame[i]                                         # link frame in joint frame: com to link frame
+        com = np.linalg.solve(F, np.append(model.com[i], 1.0))[:3]
+        c = T[..., :3, :3] @ com + T[..., :3, 3]
+        f = np.broadcast_to(-model.mass[i] * model.gravity, c.shape)
+        out.append(np.concatenate([f, np.cross(c - T[..., :3, 3], f)], axis=-1))
+    return np.stack(out, axis=-2)
+
+
+@pytest.mark.parametrize("method", ["rk4", "implicit_damping", "RK45", "stick_slip"])
+def test_wrenches_that_hold_the_weights_cancel_gravity(method):
+    """A callback f_ext carrying every body's weight: the arm moves as without gravity, every method."""
+    m = rne.models.puma560(friction=False)
+    q0, qd0 = np.radians([10, 20, -30, 40, 50, 60]), np.array([0.5, -0.3, 0.2, 1.0, -1.0, 0.5])
+    a = rne.simulate(m, q0, qd0, 0.1, dt=5e-3, method=method, f_ext=lambda t, q, qd: antigravity(m, q))
+    b = rne.simulate(m.replace(gravity=(0, 0, 0)), q0, qd0, 0.1, dt=5e-3, method=method)
+    tol = 1e-8 if method == "RK45" else 1e-12
+    np.testing.assert_allclose(a.q, b.q, atol=tol)
+    assert np.array_equal(a.tau, b.tau)                           # tau records the applied torques (zero)
+
+
+def test_wrenches_in_a_batch_and_the_energy_balance():
+    m = rne.models.puma560(friction=False)
+    q0 = np.radians([[10, 20, -30, 40, 50, 60], [0, 45, -180, 0, 45, 0]])
+    qd0 = np.array([[0.5, -0.3, 0.2, 1.0, -1.0, 0.5], [0.0] * 6])
+    a = rne.simulate(m, q0, qd0, 0.1, dt=5e-3, f_ext=lambda t, q, qd: antigravity(m, q))
+    b = rne.simulate(m.replace(gravity=(0, 0, 0)), q0, qd0, 0.1, dt=5e-3)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+    # a constant push at a tool point: E - E0 = W_tau (the push's work included) to the integrator's error
+    push = rne.simulate(m, q0[0], qd0[0], 0.3, f_tool=np.array([0.0, 0.0, -30.0, 1.0, 0.0, 0.0]), tool=(0, 0, 0.1))
+    free = rne.simulate(m, q0[0], qd0[0], 0.3)
+    assert np.max(np.abs(push.q[-1] - free.q[-1])) > 1e-3           # the push moves the arm
+    assert np.max(np.abs(push.energy_error())) < 1e-9
+    assert np.max(np.abs(push.work()[0])) > 1e-2
+
+
+def test_bad_wrench_arguments_in_simulate():
+    m = rne.models.craig3()
+    q0 = np.zeros(3)
+    with pytest.raises(ValueError, match=r"f_tool must have shape \(6,\)"):
+        rne.simulate(m, q0, q0, 0.01, f_tool=np.zeros(3))
+    with pytest.raises(ValueError, match="f_ext contains NaN"):
+        rne.simulate(m, q0, q0, 0.01, f_ext=np.full((3, 6), np.nan))
+    with pytest.raises(ValueError, match="from its callback"):
+        rne.simulate(m, q0, q0, 0.01, f_ext=lambda t, q, qd: np.zeros(6))
+    with pytest.raises(ValueError, match="at t = "):
+        rne.simulate(m, q0, q0, 0.01, f_tool=lambda t, q, qd: np.full(6, np.inf))
+    with pytest.raises(ValueError, match="tool locates f_tool"):
+        rne.simulate(m, q0, q0, 0.01, tool=(0, 0, 1))
