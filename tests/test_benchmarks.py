@@ -49,3 +49,13 @@ def test_bench_integrators(tmp_path):
     for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau", "stick_slip"):
         assert f"| {method} |" in report
     assert len(list(tmp_path.glob("wp_*.png"))) == 3
+
+
+def test_bench_identification(tmp_path):
+    pytest.importorskip("pinocchio")
+    out = run("bench_identification.py", tmp_path)
+    assert "computeJointTorqueRegressor" in out
+    text = (tmp_path / "identification.md").read_text()
+    for heading in ("## The joint torque regressor", "## A parameter sweep", "## Identification", "## External wrenches"):
+        assert heading in text
+    assert "| Puma 560 |" in text and "| UR5 |" in text and "CPU:" in text

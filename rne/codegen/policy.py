@@ -28,9 +28,12 @@ __all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS"]
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
 ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 250, "fd": 450}
-#: The same rule for the kinds with external wrenches and for the regressor.
-ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 200), ("fd", 500), ("wrench", 160))
-                  for w in ("f_tool", "f_ext", "f_tool_f_ext")}, regressor=400)
+#: The same rule for the kinds with external wrenches (fully general chains tie
+#: at about 250 / 490 operations per joint for rnea / fd with f_ext) and for
+#: the regressor, whose kernel beats the reference path (linear forms on rows)
+#: 1.7-3x at any size measured (up to 740 operations per joint).
+ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 220), ("fd", 480), ("wrench", 160))
+                  for w in ("f_tool", "f_ext", "f_tool_f_ext")}, regressor=2000)
 
 #: Models with more (joint, ancestor) pairs than this take the reference path
 #: when the caller lets `rne` choose (600: a chain of 34 joints).

@@ -1,0 +1,200 @@
+"""The torque regressor, parameter sweeps, identification and external wrenches against Pinocchio.
+
+    python benchmarks/bench_identification.py            # full run, writes benchmarks/results/identification.md
+    python benchmarks/bench_identification.py --quick    # a few seconds: the smoke test of the test suite
+
+* ``rne.regressor`` on N = 10^4 random states in one call against a Python loop
+  of ``pin.computeJointTorqueRegressor`` (Pinocchio has no batch API), on the
+  Puma 560 (through ``rne.urdf.to_pinocchio``) and the UR5 (its URDF), and one
+  state against one call;
+* a parameter sweep: torques along a trajectory for S parameter sets, by one
+  regressor evaluation and ``Y @ Pi`` against ``rnea`` of S models;
+* ``rne.identify`` on a Puma trajectory;
+* ``rnea`` with per-body wrenches ``f_ext`` against ``pin.rnea`` with ``fext``.
+
+The two sides are measured interleaved, best of several rounds (the machine may
+be shared), float64.  rne's numbers are those of the path ``rne`` chooses by
+default: the generated NumPy-row kernels here, the compiled tier where it is
+installed and pays.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
+from common import RESULTS, machine, pinocchio_model, table, us, write  # noqa: E402
+
+import rne  # noqa: E402
+from rne.urdf import pinocchio_configuration, to_pinocchio  # noqa: E402
+
+
+def robots():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        puma = rne.models.puma560()
+        return {"Puma 560": (puma, to_pinocchio(puma)), "UR5": pinocchio_model("ur5")}
+
+
+def states(model, N, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-2, 2, (N, model.n)), rng.uniform(-2, 2, (N, model.n)), rng.uniform(-3, 3, (N, model.n))
+
+
+def interleaved(fns, repeat):
+    """Best wall time [s] of each callable, the rounds interleaved."""
+    for f in fns:
+        f()                                                      # warm up: kernels, caches
+    best = [np.inf] * len(fns)
+    for _ in range(repeat):
+        for k, f in enumerate(fns):
+            t = time.perf_counter()
+            f()
+            best[k] = min(best[k], time.perf_counter() - t)
+    return best
+
+
+def regressor_table(N, repeat):
+    import pinocchio as pin
+
+    rows = []
+    for label, (model, pm) in robots().items():
+        q, qd, qdd = states(model, N)
+        d = pm.createData()
+        pq = [pinocchio_configuration(pm, x) for x in q]
+        Y = rne.regressor(model, q, qd, qdd)
+        ref = np.array([pin.computeJointTorqueRegressor(pm, d, a, b, c) for a, b, c in zip(pq[:50], qd, qdd)])
+        pi_pin = np.concatenate([pm.inertias[j].toDynamicParameters() for j in range(1, pm.njoints)])
+        rigid = slice(0, 10 * model.n)                            # Pinocchio's regressor has no armature, no friction
+        err = np.max(np.abs(ref @ pi_pin - Y[:50, :, rigid] @ rne.parameters(model)[rigid]))
+        t_rne, t_pin = interleaved([lambda: rne.regressor(model, q, qd, qdd),
+                                    lambda: [pin.computeJointTorqueRegressor(pm, d, a, b, c)
+                                             for a, b, c in zip(pq, qd, qdd)]], repeat)
+        one = [lambda: rne.regressor(model, q[0], qd[0], qdd[0]),
+               lambda: pin.computeJointTorqueRegressor(pm, d, pq[0], qd[0], qdd[0])]
+        t1 = [t / 200 for t in interleaved([lambda f=f: [f() for _ in range(200)] for f in one], repeat)]
+        ops = rne.codegen.cache.of(model).get("regressor").ops
+        rows.append([label, model.n, Y.shape[-1], ops, us(t_rne / N), us(t_pin / N), f"{t_pin / t_rne:.2f}x",
+                     us(t1[0]), us(t1[1]), f"{err:.1e}"])
+    return rows
+
+
+def sweep_table(T, S, repeat):
+    model = rne.models.puma560()
+    q, qd, qdd = states(model, T)
+    rng = np.random.default_rng(1)
+    pi = rne.parameters(model)
+    Pi = pi * (1 + 0.1 * rng.uniform(-1, 1, (S, pi.size)))        # +-10 %: all physical for this arm
+    sets = [model.with_parameters(p) for p in Pi]
+
+    def by_regressor():
+        return rne.regressor(model, q, qd, qdd) @ Pi.T           # (T, n, S)
+
+    def by_models():
+        return np.stack([rne.rnea(m, q, qd, qdd) for m in sets], axis=-1)
+
+    err = np.max(np.abs(by_regressor() - by_models())) / np.max(np.abs(by_models()))
+    t_reg, t_models = interleaved([by_regressor, by_models], repeat)
+    return [["Puma 560", T, S, f"{t_reg * 1e3:.3g}", f"{t_models * 1e3:.3g}", f"{t_models / t_reg:.1f}x",
+             f"{err:.1e}"]]
+
+
+def identify_table(T, repeat):
+    model = rne.models.puma560()
+    t = np.linspace(0, 10, T)[:, None]
+    w = 2 * np.pi * 0.1 * np.arange(1, 6)
+    a, b = np.random.default_rng(1).normal(0, 0.5, (2, 5, 6)) / w[:, None]
+
+    def fourier(k):
+        return (w ** k * np.cos(w * t + k * np.pi / 2)) @ a + (w ** k * np.sin(w * t + k * np.pi / 2)) @ b
+
+    q, qd, qdd = fourier(0), fourier(1), fourier(2)
+    tau = rne.rnea(model, q, qd, qdd) + np.random.default_rng(2).normal(0, 0.05, q.shape)
+    base = rne.base_parameters(model)
+    truth = base.of(rne.parameters(model))
+    t_base, t_id = interleaved([lambda: rne.base_parameters(model),
+                                lambda: rne.identify(model, q, qd, qdd, tau, base=base)], repeat)
+    est = rne.identify(model, q, qd, qdd, tau, base=base)
+    return [["Puma 560", T, base.b, f"{t_base * 1e3:.3g}", f"{t_id * 1e3:.3g}", f"{est.cond:.0f}",
+             f"{np.max(np.abs(est.values - truth) / est.std):.2f}"]]
+
+
+def wrench_table(N, repeat):
+    import pinocchio as pin
+
+    rows = []
+    for label, (model, pm) in robots().items():
+        q, qd, qdd = states(model, N)
+        f_ext = np.random.default_rng(3).normal(size=(N, model.n, 6))
+        d = pm.createData()
+        pq = [pinocchio_configuration(pm, x) for x in q]
+        fext = []
+        for k in range(N):                                        # Pinocchio's forces: local joint frames
+            pin.forwardKinematics(pm, d, pq[k])
+            fk = pin.StdVec_Force()
+            fk.append(pin.Force.Zero())
+            for i in range(model.n):
+                R, o = d.oMi[i + 1].rotation, d.oMi[i + 1].translation
+                p = rne.fkine(model, q[k], link=i + 1)[:3, 3] if k < 20 else o    # moment point (check the first 20)
+                fk.append(pin.Force(R.T @ f_ext[k, i, :3], R.T @ (f_ext[k, i, 3:] + np.cross(p - o, f_ext[k, i, :3]))))
+            fext.append(fk)
+        ours = rne.rnea(model, q[:20], qd[:20], qdd[:20], f_ext=f_ext[:20]) - rne.friction_torques(model, qd[:20])
+        ref = np.array([pin.rnea(pm, d, pq[k], qd[k], qdd[k], fext[k]) for k in range(20)])
+        err = np.max(np.abs(ours - ref)) / np.max(np.abs(ref))
+        t_w, t_plain, t_pin = interleaved([lambda: rne.rnea(model, q, qd, qdd, f_ext=f_ext),
+                                           lambda: rne.rnea(model, q, qd, qdd),
+                                           lambda: [pin.rnea(pm, d, a, b, c, f) for a, b, c, f in zip(pq, qd, qdd, fext)]],
+                                          repeat)
+        rows.append([label, us(t_w / N), us(t_plain / N), us(t_pin / N), f"{t_pin / t_w:.2f}x", f"{err:.1e}"])
+    return rows
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless")
+    parser.add_argument("--out", default=str(RESULTS), help="results folder (default benchmarks/results)")
+    args = parser.parse_args(argv)
+    quick = args.quick
+    N, repeat = (200, 2) if quick else (10_000, 7)
+    out = ["# Regressor, parameter sweeps, identification, external wrenches: rne vs Pinocchio", "",
+           *(f"- {line}" for line in machine()),
+           f"- N = {N} random states per call, float64; Pinocchio: a Python loop over the states; "
+           "best of interleaved rounds", ""]
+    out += ["## The joint torque regressor", "",
+            "rne: `rne.regressor(model, q, qd, qdd)` on all N states (p = 14 n columns: inertial, armature, "
+            "friction); Pinocchio: `computeJointTorqueRegressor` (10 n columns) per state. `ops`: arithmetic "
+            "operations of rne's generated kernel. `error`: max |Y_pin pi_pin - Y pi| over the inertial columns [N m].", "",
+            table(["robot", "n", "p", "ops", "rne [us/state]", "pinocchio loop [us/state]", "speed-up",
+                   "rne one state [us]", "pinocchio one call [us]", "error"], regressor_table(N, repeat)), ""]
+    T, S = (50, 20) if quick else (1000, 200)
+    out += ["## A parameter sweep", "",
+            f"Torques along T states for S parameter sets (+-10 % around the Puma's): one regressor "
+            "evaluation and `Y @ Pi.T`, against `rnea` on S models built with `with_parameters`.", "",
+            table(["robot", "T", "S", "regressor [ms]", "S x rnea [ms]", "speed-up", "rel. difference"],
+                  sweep_table(T, S, repeat)), ""]
+    T = 200 if quick else 1001
+    out += ["## Identification", "",
+            "A 10 s Fourier excitation (5 harmonics of 0.1 Hz) of the Puma 560, torques with 0.05 N m noise; "
+            "`base_parameters` (random states, QR) and `identify` (regressor, QR least squares, covariance).", "",
+            table(["robot", "samples", "base parameters", "base_parameters [ms]", "identify [ms]", "cond",
+                   "max |error| / std"], identify_table(T, repeat)), ""]
+    out += ["## External wrenches", "",
+            "`rnea(..., f_ext=)` with a wrench on every body (base axes) against `pin.rnea(..., fext)` with the "
+            "same forces in Pinocchio's local joint frames (converted beforehand, not timed).", "",
+            table(["robot", "rne with f_ext [us/state]", "rne without [us/state]", "pinocchio loop [us/state]",
+                   "speed-up", "rel. error"], wrench_table(N, repeat)), ""]
+    text = "\n".join(out)
+    print(text)
+    path = write("identification.md", text, args.out)
+    print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()
