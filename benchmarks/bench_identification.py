@@ -119,7 +119,7 @@ def identify_table(T, repeat):
     tau = rne.rnea(model, q, qd, qdd) + np.random.default_rng(2).normal(0, 0.05, q.shape)
     base = rne.base_parameters(model)
     truth = base.of(rne.parameters(model))
-    t_base, t_id = interleaved([lambda: rne.base_parameters(model),
+    t_base, t_id = interleaved([lambda: rne.base_parameters(model, seed=1),           # not the cached default
                                 lambda: rne.identify(model, q, qd, qdd, tau, base=base)], repeat)
     est = rne.identify(model, q, qd, qdd, tau, base=base)
     return [["Puma 560", T, base.b, f"{t_base * 1e3:.3g}", f"{t_id * 1e3:.3g}", f"{est.cond:.0f}",

@@ -65,7 +65,8 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
 
     Returns
     -------
-    ndarray, shape (..., n) or (..., n, n)
+    ndarray, shape (..., *shape(n))
+        ``(..., n)``, ``(..., n, n)``, ``(..., n, p)``: the kind's `rne.algorithms.Kind.shape`.
     """
     b = Batch(model, {k: SHAPES[k](model.n) for k in arrays if k in SHAPES}, **arrays)
     spec = KINDS[kind]
@@ -148,7 +149,7 @@ def singular_error(model, q, index=None):
 
 def _wrenched(base, model, gravity, kernel, arrays, f_tool, f_ext, tool):
     """A call of kind ``base`` with external wrenches: the kind ``base_f_tool``, ``base_f_ext`` ..."""
-    if f_tool is None and f_ext is None:
+    if f_tool is None and tool is not None:
         raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
     names = tuple(k for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None)
     arrays.update({k: v for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None})

@@ -22,6 +22,7 @@ estimates them from measured motion by (weighted) least squares.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -156,6 +157,10 @@ def _term(coef, name):
     return (" - " if coef < 0 else " + ") + text
 
 
+#: The base parameters of each model for the default arguments, dropped with the model.
+_BASE = weakref.WeakKeyDictionary()
+
+
 def base_parameters(model, states=None, seed=0, rtol=1e-9):
     """The base parameters of a model, by Gautier's numerical QR method.
 
@@ -204,8 +209,13 @@ def base_parameters(model, states=None, seed=0, rtol=1e-9):
     Returns
     -------
     BaseParameters
+        Computed once per model for the default arguments (its arrays are
+        read-only).
     """
     check_model(model)
+    default = states is None and seed == 0 and rtol == 1e-9
+    if default and model in _BASE:
+        return _BASE[model]
     n = model.n
     names = _parameter_names(model)
     p = len(names)
@@ -237,8 +247,12 @@ def base_parameters(model, states=None, seed=0, rtol=1e-9):
     K[:, ~live] = 0.0
     labels = tuple(names[c] + "".join(_term(K[k, j], names[j]) for j in rest if K[k, j] != 0)
                    for k, c in enumerate(columns))
-    return BaseParameters(columns=columns, combination=K, names=labels,
-                          unidentifiable=tuple(names[j] for j in np.flatnonzero(~live)), parameter_names=names)
+    columns.flags.writeable = K.flags.writeable = False
+    out = BaseParameters(columns=columns, combination=K, names=labels,
+                         unidentifiable=tuple(names[j] for j in np.flatnonzero(~live)), parameter_names=names)
+    if default:
+        _BASE[model] = out
+    return out
 
 
 @dataclass(frozen=True)

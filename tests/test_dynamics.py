@@ -371,6 +371,7 @@ def test_wrenches_keep_float32_and_broadcast(rng):
     (dict(f_ext=np.full((3, 6), np.inf)), ValueError, "f_ext contains NaN or inf"),
     (dict(f_tool=["a"] * 6), TypeError, "f_tool must be a real"),
     (dict(tool=(0, 0, 1)), ValueError, "tool locates f_tool"),
+    (dict(tool=(0, 0, 1), f_ext=np.zeros((3, 6))), ValueError, "tool locates f_tool"),
     (dict(f_tool=np.zeros(6), tool=np.zeros((3, 3))), ValueError, "tool must be a point"),
     (dict(f_tool=np.zeros((2, 6)), f_ext=np.zeros((3, 3, 6))), ValueError, "broadcast"),
 ])

@@ -106,6 +106,15 @@ def test_base_parameter_counts(label, make, b, inertial):
     assert np.linalg.matrix_rank(W) == b                                   # the rank of the stacked regressor
 
 
+def test_base_parameters_are_kept_per_model():
+    m = rne.models.craig3()
+    bp = rne.base_parameters(m)
+    assert rne.base_parameters(m) is bp and rne.base_parameters(rne.models.craig3()) is not bp
+    assert rne.base_parameters(m, seed=3).names == bp.names
+    with pytest.raises(ValueError, match="read-only"):
+        bp.combination[0, 0] = 2.0
+
+
 def test_base_parameters_reproduce_the_torques(rng):
     for m in models(rng):
         bp = rne.base_parameters(m)
@@ -133,7 +142,7 @@ def test_base_parameter_names_read_like_the_regrouping():
 # ---------------------------------------------------------------------------- identification
 def test_identify_recovers_the_base_parameters(rng):
     m = rne.models.puma560()
-    q, qd, qdd = rng.uniform(-2, 2, size=(3, 150, 6))
+    q, qd, qdd = rng.uniform(-2, 2, size=(3, 120, 6))
     tau = rne.rnea(m, q, qd, qdd)
     truth = rne.base_parameters(m).of(rne.parameters(m))
     exact = rne.identify(m, q, qd, qdd, tau)

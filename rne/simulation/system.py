@@ -82,6 +82,8 @@ class System:
         self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
         self._wrenches = [(key, value, tail) for key, value, tail in (("f_tool", f_tool, (6,)), ("f_ext", f_ext, (n, 6)))
                           if value is not None]
+        if tool is not None and f_tool is None:
+            raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
         if self._wrenches:
             self._wrenches = [(key, value if callable(value) else self._wrench_scalars(key, value, tail), tail)
                               for key, value, tail in self._wrenches]
@@ -89,8 +91,6 @@ class System:
             options = () if tool is None or f_tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
             self._wrench = (on_floats(kind, model, options=options) if self.floats
                             else on_rows(kind, model, self.size, self.dtype, options=options))
-        elif tool is not None:
-            raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
 
     # ------------------------------------------------------------------ layout
     def _scalars(self, x):
