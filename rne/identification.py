@@ -229,14 +229,13 @@ def base_parameters(model, states=None, seed=0, rtol=1e-9):
     Ws = W / scale
     from scipy.linalg import qr
 
-    R = qr(Ws[:, live], mode="r", pivoting=True)[0]
+    R, piv = qr(Ws[:, live], mode="r", pivoting=True)
     d = np.abs(np.diag(R))
     b = int(np.sum(d > rtol * d[0]))
     r = np.abs(np.diag(qr(Ws[:, live], mode="r")[0]))
     order = np.flatnonzero(live)
     columns = order[r > rtol * max(r.max(), 1e-300)]
     if len(columns) != b:                        # the natural order is ill-conditioned here: take the pivots
-        piv = qr(Ws[:, live], mode="r", pivoting=True)[1]
         columns = np.sort(order[piv[:b]])
     rest = np.setdiff1d(np.arange(p), columns)
     K = np.zeros((b, p))
@@ -368,7 +367,8 @@ def identify(model, q, qd, qdd, tau, weights=None, base=None):
         if weights != "joint":
             raise ValueError(f"weights must be None, an array or 'joint', got {weights!r}")
         first = identify(model, q, qd, qdd, tau.reshape(shape), base=base)
-        w = np.broadcast_to(1.0 / np.maximum(first.rms, 1e-12 * max(first.rms.max(), 1e-300)), shape).reshape(-1)
+        floor = 1e-9 * first.rms.max() if first.rms.max() > 0 else 1.0       # exact data: any weights
+        w = np.broadcast_to(1.0 / np.maximum(first.rms, floor), shape).reshape(-1)
     else:
         w = _weights(weights, shape, n)
         w = None if w is None else w.reshape(-1)
@@ -389,7 +389,10 @@ def identify(model, q, qd, qdd, tau, weights=None, base=None):
     x = np.empty(b)
     x[piv] = z / scale[piv]
     res = yw - Aw @ x
-    sigma2 = float(res @ res) / (m - b)
+    used = m if w is None else int(np.count_nonzero(w))            # equations with a weight
+    if used <= b:
+        raise ValueError(f"too few data to identify {b} base parameters: {used} equations have a nonzero weight")
+    sigma2 = float(res @ res) / (used - b)
     Rinv = solve_triangular(R, np.eye(b))
     C = np.empty((b, b))
     C[np.ix_(piv, piv)] = (Rinv @ Rinv.T) * sigma2 / np.outer(scale[piv], scale[piv])
