@@ -14,6 +14,7 @@ from .dynamics import (
     rnea,
 )
 from .derivatives import forward_dynamics_derivatives, rnea_derivatives
+from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
 from .simulation import StabilityWarning, Trajectory, simulate, update
 from .simulation.linearize import linearize
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
@@ -59,4 +60,11 @@ __all__ = [
     "simulate",
     "Trajectory",
     "StabilityWarning",
+    "parameters",
+    "parameter_names",
+    "regressor",
+    "base_parameters",
+    "BaseParameters",
+    "identify",
+    "Identified",
 ]

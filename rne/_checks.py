@@ -52,21 +52,25 @@ class Batch:
     Parameters
     ----------
     model : Model
+    shapes : dict of str to tuple, optional
+        The shape of one state of the arrays that are not joint arrays ``(n,)``,
+        e.g. ``{"f_ext": (n, 6)}``; they are laid out as ``(prod(shape), N)``.
     **arrays : array_like, shape (..., n)
         Named joint arrays.
     """
 
-    def __init__(self, model, **arrays):
+    def __init__(self, model, shapes=None, **arrays):
         n = check_model(model).n
-        given = {}
+        given, tails = {}, {}
         for name, value in arrays.items():
+            tail = (n,) if shapes is None or name not in shapes else tuple(shapes[name])
             if value is None:
-                raise TypeError(f"{name} must be an array of shape (..., {n}), got None")
+                raise TypeError(f"{name} must be an array of shape {_shape(tail)}, got None")
             arr = _numeric(name, value)
-            if arr.ndim == 0 or arr.shape[-1] != n:
-                raise ValueError(f"{name} must have shape (..., {n}) for this {n}-joint model, got {arr.shape}")
-            given[name] = _finite(name, arr)
-        shapes = {a.shape[:-1] for a in given.values()}
+            if arr.ndim < len(tail) or arr.shape[arr.ndim - len(tail):] != tail:
+                raise ValueError(f"{name} must have shape {_shape(tail)} for this {n}-joint model, got {arr.shape}")
+            given[name], tails[name] = _finite(name, arr), tail
+        shapes = {a.shape[:a.ndim - len(tails[k])] for k, a in given.items()}
         try:
             self.shape = shapes.pop() if len(shapes) == 1 else np.broadcast_shapes(*shapes)
         except ValueError:
@@ -75,24 +79,24 @@ class Batch:
         self.dtype = result_dtype(*given.values())
         self.n = n
         self.size = math.prod(self.shape)
-        self._given, self.rows = given, {}
+        self._given, self._tails, self.rows = given, tails, {}
+
+    def _broadcast(self, name):
+        arr, tail = self._given[name], self._tails[name]
+        if arr.shape[:arr.ndim - len(tail)] != self.shape:
+            arr = np.broadcast_to(arr, self.shape + tail)
+        return arr.reshape(self.size, math.prod(tail))
 
     def __getitem__(self, name):
-        """Joint array ``name`` as ``(n, N)`` rows of the result dtype (one row per joint)."""
+        """Array ``name`` as ``(size, N)`` rows of the result dtype (one row per scalar of a state)."""
         rows = self.rows.get(name)
         if rows is None:
-            arr = self._given[name]
-            if arr.shape[:-1] != self.shape:
-                arr = np.broadcast_to(arr, self.shape + arr.shape[-1:])
-            rows = self.rows[name] = np.ascontiguousarray(arr.reshape(self.size, -1).T, dtype=self.dtype)
+            rows = self.rows[name] = np.ascontiguousarray(self._broadcast(name).T, dtype=self.dtype)
         return rows
 
     def states(self, name):
-        """Joint array ``name`` as ``(N, n)``, C-contiguous, of the result dtype (one row per state)."""
-        arr = self._given[name]
-        if arr.shape[:-1] != self.shape:
-            arr = np.broadcast_to(arr, self.shape + arr.shape[-1:])
-        return np.ascontiguousarray(arr.reshape(self.size, -1), dtype=self.dtype)
+        """Array ``name`` as ``(N, size)``, C-contiguous, of the result dtype (one row per state)."""
+        return np.ascontiguousarray(self._broadcast(name), dtype=self.dtype)
 
     def joints(self, x):
         """``(n, N)`` -> ``(..., n)``."""
@@ -101,6 +105,10 @@ class Batch:
     def matrix(self, x):
         """``(a, b, ..., N)`` -> ``(..., a, b, ...)``."""
         return np.moveaxis(x, -1, 0).reshape(self.shape + x.shape[:-1])
+
+
+def _shape(tail):
+    return "(..., " + ", ".join(map(str, tail)) + ")"
 
 
 def gravity(model, value):

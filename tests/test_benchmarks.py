@@ -58,3 +58,13 @@ def test_bench_derivatives(tmp_path):
     assert "## Targets" in out
     md = (tmp_path / "derivatives.md").read_text()
     assert "computeRNEADerivatives" in md and "Where the time goes" in md and "CPU:" in md
+
+
+def test_bench_identification(tmp_path):
+    pytest.importorskip("pinocchio")
+    out = run("bench_identification.py", tmp_path)
+    assert "computeJointTorqueRegressor" in out
+    text = (tmp_path / "identification.md").read_text()
+    for heading in ("## The joint torque regressor", "## A parameter sweep", "## Identification", "## External wrenches"):
+        assert heading in text
+    assert "| Puma 560 |" in text and "| UR5 |" in text and "CPU:" in text

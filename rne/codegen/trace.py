@@ -18,6 +18,7 @@ source code for several targets.
 from __future__ import annotations
 
 import math
+import numbers
 
 from ..numbers import Numbers
 
@@ -86,6 +87,11 @@ def _plain(x):
     return type(x) in (float, int)
 
 
+def _real(x):
+    """``x`` is a real number (a Python or NumPy scalar), not another number type."""
+    return type(x) in (float, int) or isinstance(x, numbers.Real)
+
+
 class Sym:
     """A traced value: ``sign * node``.  Arithmetic with plain numbers folds."""
 
@@ -107,10 +113,9 @@ class Sym:
     def __add__(self, o):
         g, s = self.graph, self.sign
         if not isinstance(o, Sym):
-            try:
-                o = float(o)
-            except TypeError:                                # a composite number (a dual number) takes over
+            if not _real(o):                                 # a number type over traced values
                 return NotImplemented
+            o = float(o)
             if o == 0.0:
                 return self
             off = g._offset.get(self.index)
@@ -140,10 +145,9 @@ class Sym:
     def __mul__(self, o):
         g = self.graph
         if not isinstance(o, Sym):
-            try:
-                o = float(o)
-            except TypeError:                                # a composite number (a dual number) takes over
+            if not _real(o):                                 # e.g. a linear form with traced coefficients
                 return NotImplemented
+            o = float(o)
             if o == 0.0:
                 return 0.0
             if abs(o) == 1.0:
