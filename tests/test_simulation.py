@@ -7,7 +7,7 @@ import pytest
 
 import rne
 from rne.simulation import ADAPTIVE, METHODS, STABILITY, TABLEAUS, StabilityWarning, damping_rate, solve_stick_slip
-from rne.simulation.implicit import _coordinate_descent
+from rne.simulation.implicit import coordinate_descent
 
 B0 = np.radians([30.0, 30.0, 10.0])
 Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])
@@ -110,7 +110,7 @@ def test_stick_slip_solves_the_step_problem(rng):
         np.testing.assert_allclose(f[v > 0], cp[v > 0], atol=1e-12)
         np.testing.assert_allclose(f[v < 0], -cm[v < 0], atol=1e-12)
         assert np.all((f >= -cm - 1e-12) & (f <= cp + 1e-12))
-        np.testing.assert_allclose(_coordinate_descent(A, r, cp, cm), v, atol=1e-9)  # the fallback agrees
+        np.testing.assert_allclose(coordinate_descent(A, r, cp, cm), v, atol=1e-9)  # the fallback agrees
 
 
 def test_puma560_with_friction_is_fast_and_never_gains_energy():

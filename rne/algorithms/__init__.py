@@ -85,6 +85,11 @@ def bias(c, num, g, q, qd, eps=None):
     return inverse_dynamics(c, num, g, q, qd, None)
 
 
+def rigid_bias(c, num, g, q, qd, eps=None):
+    """``C qd + g``: the rigid bodies' bias, without friction (what ``implicit_damping`` treats explicitly)."""
+    return newton_euler(c, joint_transforms(c, q, num), qd, None, g)
+
+
 def gravity_load(c, num, g, q, eps=None):
     """``g(q)``: the torques that hold the arm still (no friction)."""
     return newton_euler(c, joint_transforms(c, q, num), None, None, g)
@@ -240,6 +245,7 @@ WRENCHES = (("f_tool",), ("f_ext",), ("f_tool", "f_ext"))
 KINDS = {k.name: k for k in (
     Kind("rnea", ("q", "qd", "qdd"), _joints, True, inverse_dynamics),
     Kind("bias", ("q", "qd"), _joints, True, bias),
+    Kind("rigid_bias", ("q", "qd"), _joints, True, rigid_bias),
     Kind("gravity", ("q",), _joints, True, gravity_load),
     Kind("mass", ("q",), _square, False, inertia_matrix),
     Kind("fd", ("q", "qd", "tau"), _joints, True, forward_dynamics),

@@ -36,7 +36,7 @@ __all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "BACK
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
-ROW_LIMIT = {"rnea": 160, "bias": 160, "gravity": 160, "mass": 250, "fd": 450,
+ROW_LIMIT = {"rnea": 160, "bias": 160, "rigid_bias": 160, "gravity": 160, "mass": 250, "fd": 450,
              "rnea_derivatives": 2500, "fd_derivatives": 2500}
 #: The same rule for the kinds with external wrenches (fully general chains tie
 #: at about 250 / 490 operations per joint for rnea / fd with f_ext) and for

@@ -94,10 +94,7 @@ def _implicit_loop_step(system):
     def step(t, h, x, u, torque, out):
         if h == 0.0:
             return evaluate(t, h, x, u, torque, out)
-        new, (acc, tau) = implicit_step(system, t, x.tolist() if system.floats else list(x), h)
-        for i, r in enumerate([*new, *acc, *tau]):
-            out[i] = r
-        return True
+        return implicit_step(system, t, x, h, out)
     return step
 
 
@@ -157,7 +154,7 @@ def _compiled_run(system, method, steps, stages):
     model and method reaches its compile time (or at once with
     ``RNE_BACKEND=numba``, see `rne.codegen.policy.pays`).
     """
-    if not (TIER and system.dtype == np.float64 and method in STABILITY) or system._wrenches:
+    if not (TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
         return None
     torque = torque_function(system._user) if system.callback else None
     if system.callback and (torque is None or system.shape != ()):

@@ -90,6 +90,38 @@ def _loop_key():
     return source, "loop" + hashlib.sha256((source + _LOOP_TAIL + _compiled.code_version()).encode()).hexdigest()[:24]
 
 
+#: ``implicit_damping``: the numba-compatible core of `rne.simulation.implicit`
+#: compiled, with ``M`` and ``C qd + g`` from the compiled kernels.
+_IMPLICIT = '''"""rne compiled step: implicit_damping, {label}.  Generated; safe to delete."""
+import numpy as np
+from numba import njit
+from {loop} import STEP_SIG
+from {mass} import state as mass
+from {rigid} import state as rigid_bias
+from {evaluate} import step as evaluate
+
+{core}
+stick_slip_one = njit(cache={cache}, nogil=True)(stick_slip_one)
+coordinate_descent = njit(cache={cache}, nogil=True)(coordinate_descent)
+implicit_state = njit(cache={cache}, nogil=True)(implicit_state)
+N = {n}
+VISCOUS, CP, CM = {viscous}, {cp}, {cm}
+
+
+@njit(STEP_SIG, cache={cache}, nogil=True)
+def step(t, h, x, u, torque, out):
+    if h == 0.0:                                   # the last sample: the dynamics at x
+        return evaluate(t, h, x, u, torque, out)
+    q, qd = x[:N].copy(), x[N:2 * N].copy()
+    tau = {torque}
+    M, rigid = np.empty(N * N), np.empty(N)
+    if not (mass(q, M) and rigid_bias(q, qd, rigid)):
+        return False
+    implicit_state(x, tau, tau, M.reshape(N, N), rigid, h, np.array(VISCOUS), np.array(CP), np.array(CM), out)
+    return True
+'''
+
+
 def loop_module():
     """The compiled loop module (`_LOOP_TAIL` after the source of `rne.simulation.loop`)."""
     source, key = _loop_key()
@@ -118,6 +150,8 @@ def step_function(store, method, mode):
     numba dispatcher ``step(t, h, x, u, torque, out) -> bool``
     """
     loop = loop_module()
+    if method == "implicit_damping":
+        return _implicit_function(store, mode, loop)
     fd = store.compiled("fd", force=True)
     kernel = store.get("fd")
     key = "step" + _compiled.digest(store.constants, f"step {method} {mode}", "f8", "model", ())[:24]
@@ -133,6 +167,24 @@ def step_function(store, method, mode):
                                      body=step_source(*traced, "numba"), cache=cache)
 
     module, _ = _compiled.load_module(key, source)
+    return module.step
+
+
+def _implicit_function(store, mode, loop):
+    from . import implicit
+
+    mass, rigid = store.compiled("mass", force=True), store.compiled("rigid_bias", force=True)
+    evaluate = step_function(store, "euler", mode)
+    c = store.constants
+    key = "step" + _compiled.digest(c, f"step implicit_damping {mode}", "f8", "model", ())[:24]
+    core = "\n\n".join(inspect.getsource(f) for f in (implicit.implicit_state, implicit.stick_slip_one,
+                                                      implicit.coordinate_descent))
+    fields = dict(label=f"torque {mode}, {store.label}", loop=loop.__name__, mass=mass.module.__name__,
+                  rigid=rigid.module.__name__, evaluate=evaluate.py_func.__module__, core=core, n=c.n,
+                  viscous=repr(tuple(map(float, c.viscous))), cp=repr(tuple(float(p[0]) for p in c.coulomb)),
+                  cm=repr(tuple(float(p[1]) for p in c.coulomb)),
+                  torque="u" if mode == CONSTANT else "torque(t, q, qd)")
+    module, _ = _compiled.load_module(key, lambda cache: _IMPLICIT.format(cache=cache, **fields))
     return module.step
 
 

@@ -17,36 +17,70 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import bias_torques, friction_torques, mass_matrix
 
-__all__ = ["implicit_step", "solve_stick_slip"]
+__all__ = ["implicit_step", "implicit_state", "solve_stick_slip", "stick_slip_one", "coordinate_descent"]
 
 
-def implicit_step(system, t, x, h):
-    """One ``implicit_damping`` step of a `rne.simulation.system.System`.
+def implicit_state(x, u, tau, M, rigid, h, viscous, cp, cm, out):
+    """One ``implicit_damping`` step of one arm, given ``M`` and ``C qd + g`` at its start.
 
-    Same interface as `rne.simulation.methods.step`; the start value of
-    ``qdd`` is the step's mean acceleration ``(qd' - qd) / h`` (zero for a
-    stuck joint).
+    Written in the subset of Python that numba compiles: the pure path runs it
+    per arm, the compiled tier compiles this module's source into its step
+    (`rne.simulation.compiled`).
+
+    Parameters
+    ----------
+    x : ndarray, shape (2 n + 2,)
+        The flat state ``(q, qd, w)``.
+    u : ndarray, shape (n,)
+        The generalized force the motion gets (the applied torque, less the
+        external wrenches' load).
+    tau : ndarray, shape (n,)
+        The applied torque (recorded).
+    M : ndarray, shape (n, n)
+    rigid : ndarray, shape (n,)
+        ``C qd + g`` (no friction).
+    h : float
+    viscous, cp, cm : ndarray, shape (n,)
+        Viscous coefficients, Coulomb magnitudes for ``qd > 0`` and ``qd < 0``.
+    out : ndarray, shape (4 n + 2,)
+        Receives the state after the step, then the step's mean acceleration
+        ``(qd' - qd) / h`` (zero for a stuck joint) and ``tau``.
+    """
+    n = u.shape[0]
+    q, qd, w = x[:n], x[n:2 * n], x[2 * n:]
+    A = M + h * np.diag(viscous)
+    r = M @ qd + h * (u - rigid)
+    v = stick_slip_one(A, r, h * cp, h * cm, np.sign(qd))
+    F = viscous * v + (r - A @ v) / h                   # the torque friction applied [N m]
+    out[:n] = q + h * v
+    out[n:2 * n] = v
+    out[2 * n] = w[0] + h * np.dot(v, u)
+    out[2 * n + 1] = w[1] + h * np.dot(v, F)
+    out[2 * n + 2:3 * n + 2] = (v - qd) / h
+    out[3 * n + 2:] = tau
+
+
+def implicit_step(system, t, x, h, out):
+    """One ``implicit_damping`` step of a `rne.simulation.system.System` (one arm or a batch).
+
+    ``x`` is ``(2 n + 2,)`` or ``(2 n + 2, N)``; the results go into ``out``
+    as in the loop's protocol (`rne.simulation.loop.fixed_steps`).
     """
     n, model = system.n, system.model
-    system.check(t, x)
-    q, qd, w = x[:n], x[n:2 * n], x[2 * n:]
+    xs = x.tolist() if system.floats else list(x)
+    q, qd = xs[:n], xs[n:2 * n]
     tau = system.torque(t, q, qd)
     u = system.load(t, q, qd, tau)                                     # with the external wrenches
-    Q, V, U = system.array(q), system.array(qd), system.array(u)
-    M = mass_matrix(model, Q)
-    rigid = bias_torques(model, Q, V) - friction_torques(model, V)     # C qd + g
+    M, rigid = system.rigid_terms(q, qd)                               # (N, n, n), (N, n)
     system.nfev += 1
-    A = M + h * np.diag(model.viscous).astype(M.dtype)
-    r = np.einsum("...ij,...j->...i", M, V) + h * (U - rigid)
-    v, fc = solve_stick_slip(A, r, h * model.coulomb[:, 0], h * model.coulomb[:, 1], np.sign(V))
-    v = v.astype(V.dtype)
-    F = model.viscous * v + fc / h                          # the torque friction applied [N m]
-    vs = system._scalars(v)
-    power = system.power(vs, u, system._scalars(F))
-    new = [a + h * b for a, b in zip(q, vs)] + vs + [a + h * b for a, b in zip(w, power)]
-    return new, (system._scalars((v - V) / h), tau)
+    X, U, T = (np.asarray(system.array(a)).reshape(-1, len(a)) for a in (xs, u, tau))
+    cp, cm = model.coulomb[:, 0].copy(), model.coulomb[:, 1].copy()
+    res = np.empty((X.shape[0], 4 * n + 2))
+    for j in range(X.shape[0]):
+        implicit_state(X[j], U[j], T[j], M[j], rigid[j], h, model.viscous, cp, cm, res[j])
+    out[:] = res[0] if system.floats else res.T
+    return True
 
 
 def solve_stick_slip(A, r, cp, cm, sign=None):
@@ -84,40 +118,50 @@ def solve_stick_slip(A, r, cp, cm, sign=None):
     Af, rf, sf = A.reshape(-1, n, n), r.reshape(-1, n), sign.reshape(-1, n)
     v = np.empty_like(rf)
     for k in range(len(rf)):
-        v[k] = _stick_slip_one(Af[k], rf[k], cp, cm, sf[k])
+        v[k] = stick_slip_one(np.ascontiguousarray(Af[k]), rf[k], np.ascontiguousarray(cp), np.ascontiguousarray(cm),
+                              sf[k])
     v = v.reshape(r.shape)
     return v, r - np.einsum("...ij,...j->...i", A, v)
 
 
-def _stick_slip_one(A, r, cp, cm, s):
+def stick_slip_one(A, r, cp, cm, s0):
+    """`solve_stick_slip` for one arm (numba-compatible)."""
+    n = r.shape[0]
     coulomb = (cp > 0) | (cm > 0)
     if not coulomb.any():
         return np.linalg.solve(A, r)
-    s = np.where(coulomb, np.sign(s), 1.0)       # joints without Coulomb friction never stick
-    for _ in range(4 * len(r) + 4):
-        free = s != 0
-        f = np.where(s > 0, cp, np.where(s < 0, -cm, 0.0))
-        v = np.zeros_like(r)
-        if free.any():
-            v[free] = np.linalg.solve(A[np.ix_(free, free)], r[free] - f[free])
-        lam = r - A @ v                          # the friction each joint gets
+    s = np.ones(n)                                # joints without Coulomb friction never stick
+    for i in range(n):
+        if coulomb[i]:
+            s[i] = np.sign(s0[i])
+    for _ in range(4 * n + 4):
+        free = np.nonzero(s != 0)[0]
+        v = np.zeros(n)
+        if free.size:
+            f = np.where(s > 0, cp, np.where(s < 0, -cm, 0.0))
+            v[free] = np.linalg.solve(A[free][:, free], r[free] - f[free])
+        lam = r - A @ v                           # the friction each joint gets
         new = s.copy()
-        new[coulomb & (s * v < 0)] = 0.0         # a slipping joint reversed: it sticks
-        stuck = coulomb & (s == 0)
-        new[stuck & (lam > cp)] = 1.0            # a stuck joint needs more than its limit: it slips
-        new[stuck & (lam < -cm)] = -1.0
-        if np.array_equal(new, s):
+        for i in range(n):
+            if coulomb[i]:
+                if s[i] * v[i] < 0:
+                    new[i] = 0.0                  # a slipping joint reversed: it sticks
+                elif s[i] == 0 and lam[i] > cp[i]:
+                    new[i] = 1.0                  # a stuck joint needs more than its limit: it slips
+                elif s[i] == 0 and lam[i] < -cm[i]:
+                    new[i] = -1.0
+        if (new == s).all():
             return v
         s = new
-    return _coordinate_descent(A, r, cp, cm)     # the active set cycled: the slow, sure way
+    return coordinate_descent(A, r, cp, cm)       # the active set cycled: the slow, sure way
 
 
-def _coordinate_descent(A, r, cp, cm, sweeps=10_000):
+def coordinate_descent(A, r, cp, cm, sweeps=10_000):
     """Exact minimisation over one velocity at a time (converges for SPD ``A``)."""
     v = np.zeros_like(r)
     for _ in range(sweeps):
         old = v.copy()
-        for i in range(len(r)):
+        for i in range(r.shape[0]):
             g = r[i] - A[i] @ v + A[i, i] * v[i]
             v[i] = (g - cp[i] if g > cp[i] else g + cm[i] if g < -cm[i] else 0.0) / A[i, i]
         if np.max(np.abs(v - old)) <= 1e-15 * (1 + np.max(np.abs(v))):

@@ -136,6 +136,20 @@ class System:
                 return True
         return step
 
+    def rigid_terms(self, q, qd):
+        """``M`` and ``C qd + g`` at n scalars each, as arrays ``(N, n, n)`` and ``(N, n)`` (``N = 1`` for one arm)."""
+        terms = self.store.memo(("rigid terms", self.floats, self.size, self.dtype.char), lambda: (
+            (on_floats("mass", self.model), on_floats("rigid_bias", self.model)) if self.floats else
+            (on_rows("mass", self.model, self.size, self.dtype), on_rows("rigid_bias", self.model, self.size, self.dtype))))
+        n = self.n
+        try:
+            M, rigid = terms[0](q), terms[1](q, qd)
+        except Singular as err:                         # pragma: no cover - M itself never pivots
+            raise singular_error(self.model, self.array(q).reshape(-1, n)[err.index or 0]) from None
+        M = np.asarray(M, float).reshape(-1, n * n) if self.floats else np.asarray(M).T
+        rigid = np.asarray(rigid, float).reshape(-1, n) if self.floats else np.asarray(rigid).T
+        return M.reshape(-1, n, n), rigid
+
     def state_array(self, q, qd):
         """The flat state ``(q, qd, w = 0)``: ``(2 n + 2,)`` for one arm, ``(2 n + 2, N)`` for a batch."""
         x = np.array(self.state(q, qd), self.dtype) if self.floats else np.stack(
