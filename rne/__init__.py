@@ -12,7 +12,7 @@ from .dynamics import (
     mass_matrix,
     rnea,
 )
-from .simulation import StabilityWarning, Trajectory, simulate, update
+from .simulation import CoulombWarning, StabilityWarning, Trajectory, simulate, update
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
 
@@ -52,4 +52,5 @@ __all__ = [
     "simulate",
     "Trajectory",
     "StabilityWarning",
+    "CoulombWarning",
 ]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -38,7 +39,7 @@ def plot_craig3(runs, path):
     ax.legend()
     fig.savefig(path, dpi=100)
     plt.close(fig)
-    return f"plot written to {path}"
+    return f"plot written to {os.path.abspath(path)}"
 
 
 def demo(plot="craig3_demo.png", out=sys.stdout, scale=1.0):
@@ -74,8 +75,56 @@ def _floats(text, name, n):
     return values
 
 
+def _gravity(text):
+    """``--gravity``: three numbers [m/s^2], or a single 0 for none; None keeps the scene's."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if values == [0.0]:
+        return (0.0, 0.0, 0.0)
+    if len(values) != 3:
+        raise SystemExit(f"rne simulate: --gravity must be gx,gy,gz [m/s^2] (base frame) or 0 for none, got {text!r}")
+    return tuple(values)
+
+
+def _locks(text, model):
+    """``--lock``: ``joint[=value],...`` -> ``{index: value [rad or m]}`` (values in deg, or m for prismatic)."""
+    out = {}
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        key, _, value = item.partition("=")
+        key = key.strip()
+        try:
+            j = model.joint_index(int(key) if key.lstrip("-").isdigit() else key, "--lock")
+        except (TypeError, ValueError) as exc:
+            raise SystemExit(f"rne simulate: {exc}") from None
+        try:
+            v = float(value) if value.strip() else 0.0
+        except ValueError:
+            raise SystemExit(f"rne simulate: --lock {item!r}: the value must be a number "
+                             "[deg, or m for prismatic]") from None
+        out[j] = v if model.prismatic[j] else float(np.radians(v))
+    return out
+
+
+def _writable(path, option):
+    """Fail before the run, with a clear message, when ``path`` cannot be written."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder) or not os.access(folder, os.W_OK) or os.path.isdir(path):
+        raise SystemExit(f"rne simulate: cannot write {option} {path}: "
+                         + ("it is a directory" if os.path.isdir(path) else f"no writable directory {folder}"))
+
+
+def _units(model, quantity):
+    revolute, prismatic = {"q": ("rad", "m"), "qd": ("rad/s", "m/s"), "qdd": ("rad/s^2", "m/s^2"),
+                           "tau": ("N m", "N")}[quantity]
+    return [prismatic if p else revolute for p in model.prismatic]
+
+
 def simulate_scene(args, out=sys.stdout):
-    """``rne simulate``: run a scene, write a CSV trajectory and a plot."""
+    """``rne simulate``: run a scene, write a CSV trajectory and a plot, print the final state."""
     if args.scene in SCENES:
         model = SCENES[args.scene]()
     else:
@@ -83,16 +132,41 @@ def simulate_scene(args, out=sys.stdout):
             model = models.load(args.scene)
         except (ValueError, ModuleNotFoundError) as exc:
             raise SystemExit(f"rne simulate: {exc}") from None
+    if args.lock:
+        model = model.reduced(lock=_locks(args.lock, model))
+    gravity = _gravity(args.gravity)
+    if gravity is not None:
+        model = model.replace(gravity=gravity)
+    _writable(args.csv, "--csv")
+    if args.plot:
+        _writable(args.plot, "--plot")
     n = model.n
     q0 = _floats(args.q0, "--q0", n)
     q0 = np.where(model.prismatic, q0, np.radians(q0))
     qd0, tau = _floats(args.qd0, "--qd0", n), _floats(args.tau, "--tau", n)
     traj = simulate(model, q0, qd0, args.duration, torque=tau, dt=args.dt, method=args.method, every=args.every)
-    header = ["t"] + [f"{k}_{j}" for k in ("q", "qd", "qdd", "tau") for j in model.joint_names]
+    header = ["t [s]"] + [f"{k}_{j} [{u}]" for k in ("q", "qd", "qdd", "tau")
+                          for j, u in zip(model.joint_names, _units(model, k))]
     table = np.column_stack([traj.t, traj.q, traj.qd, traj.qdd, traj.tau])
     np.savetxt(args.csv, table, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
-    print(f"{model.name}: {n} joints, {args.duration:g} s with {args.method} (dt = {args.dt:g} s); "
-          f"{len(traj.t)} samples written to {args.csv} (SI units, angles in rad)", file=out)
+    steps = round(args.duration / traj.dt)
+    if args.method in ADAPTIVE + EVENT_DRIVEN:
+        how = f"{args.method} (adaptive), output every {traj.dt:g} s"
+    elif traj.dt == args.dt:
+        how = f"{args.method}, dt = {traj.dt:g} s ({steps} steps)"
+    else:
+        how = (f"{args.method}, dt = {traj.dt:.6g} s ({args.duration:g} s in {steps} equal steps; "
+               f"--dt {args.dt:g} is the largest step)")
+    g = ", ".join(f"{x:g}" for x in model.gravity)
+    print(f"{model.name}: {n} joints ({', '.join(model.joint_names)}), gravity ({g}) m/s^2; "
+          f"{args.duration:g} s with {how}", file=out)
+    qf = np.where(model.prismatic, traj.q[-1], np.degrees(traj.q[-1]))
+    qu = "deg" if not model.prismatic.any() else "m" if model.prismatic.all() else "deg or m"
+    qdu = "rad/s" if not model.prismatic.any() else "m/s" if model.prismatic.all() else "rad/s or m/s"
+    print(f"final state at t = {traj.t[-1]:g} s: q = ({', '.join(f'{v:.2f}' for v in qf)}) {qu}, "
+          f"qd = ({', '.join(f'{v:.4f}' for v in traj.qd[-1])}) {qdu}", file=out)
+    print(f"{len(traj.t)} samples written to {args.csv} (t [s], q [rad or m], qd [rad/s or m/s], "
+          "qdd [rad/s^2 or m/s^2], tau [N m or N]: angles in rad, as the header says)", file=out)
     if args.plot:
         try:
             import matplotlib
@@ -102,9 +176,9 @@ def simulate_scene(args, out=sys.stdout):
         except ImportError:
             print("matplotlib is not installed: no plot written (pip install 'rne[plot]')", file=out)
             return traj
-        fig = plot.trajectory(traj, ("q", "qd", "tau"), title=f"{model.name}: {args.method}, dt = {args.dt:g} s")
+        fig = plot.trajectory(traj, ("q", "qd", "tau"), title=f"{model.name}: {how}")
         fig.savefig(args.plot, dpi=100)
-        print(f"plot written to {args.plot}", file=out)
+        print(f"plot written to {os.path.abspath(args.plot)}", file=out)
     return traj
 
 
@@ -137,13 +211,24 @@ def main(argv=None):
     p = sub.add_parser("simulate", help="simulate a scene and write its trajectory (CSV) and a plot")
     p.add_argument("scene", help=f"one of {', '.join(SCENES)} or a robot of rne.models.available()")
     p.add_argument("--duration", type=float, default=1.0, help="simulated time [s] (default 1)")
-    p.add_argument("--dt", type=float, default=1e-3, help="integration step [s] (default 0.001)")
+    p.add_argument("--dt", type=float, default=1e-3,
+                   help="largest integration step [s] (default 0.001): the run takes ceil(duration / dt) equal steps")
     p.add_argument("--method", default="rk4", choices=sorted(METHODS) + list(ADAPTIVE) + list(EVENT_DRIVEN))
     p.add_argument("--every", type=float, default=None, help="recording interval [s] (default every step)")
-    p.add_argument("--q0", default="", help="initial joint positions, comma-separated [deg, or m for prismatic]; write --q0=-60,90,30 when the first is negative")
-    p.add_argument("--qd0", default="", help="initial joint velocities, comma-separated [rad/s or m/s]")
+    p.add_argument("--gravity", default=None, metavar="GX,GY,GZ",
+                   help="gravity in the base frame [m/s^2], or 0 for none (default: the scene's; "
+                        "MATLAB 6C has none: --gravity 0)")
+    p.add_argument("--lock", default="", metavar="JOINT[=VALUE],...",
+                   help="joints to lock, by name or 0-based index, at VALUE [deg, or m for prismatic; default 0], "
+                        "e.g. --lock panda_finger_joint1,panda_finger_joint2; the other options then refer to "
+                        "the joints left")
+    p.add_argument("--q0", default="", help="initial joint positions, comma-separated, in DEGREES (m for prismatic); "
+                                            "write --q0=-60,90,30 when the first is negative")
+    p.add_argument("--qd0", default="", help="initial joint velocities, comma-separated, in rad/s (m/s for prismatic)")
     p.add_argument("--tau", default="", help="constant joint torques, comma-separated [N m or N]")
-    p.add_argument("--csv", default="trajectory.csv", help="CSV file to write (default trajectory.csv)")
+    p.add_argument("--csv", default="trajectory.csv",
+                   help="CSV file to write (default trajectory.csv), SI units: angles in rad, rates in rad/s; "
+                        "the header names each column's unit")
     p.add_argument("--plot", default="trajectory.png", help="PNG file to write ('' for none)")
     args = parser.parse_args(argv)
     if args.command == "demo":
@@ -155,6 +240,8 @@ def main(argv=None):
             simulate_scene(args)
         except (ValueError, TypeError) as exc:
             parser.exit(2, f"rne simulate: {exc}\n")
+        except OSError as exc:
+            parser.exit(2, f"rne simulate: cannot write the output: {exc}\n")
     return 0
 
 

@@ -47,7 +47,7 @@ __all__ = [
 ]
 
 
-def _evaluate(kind, model, gravity, kernel, arrays):
+def _evaluate(kind, model, gravity, kernel, arrays, options=()):
     """A checked call: the model's kernel where it pays, else the reference path.
 
     Parameters
@@ -58,10 +58,12 @@ def _evaluate(kind, model, gravity, kernel, arrays):
         The caller's arguments.
     arrays : dict of array_like, shape (..., n)
         The joint arrays by name, in the kind's argument order.
+    options : tuple of (str, value)
+        The kind's options (see `rne.algorithms.Kind`).
 
     Returns
     -------
-    ndarray, shape (..., n) or (..., n, n)
+    ndarray, shape (...,) + the kind's shape
     """
     b = Batch(model, **arrays)
     spec = KINDS[kind]
@@ -69,17 +71,17 @@ def _evaluate(kind, model, gravity, kernel, arrays):
     rows = [b[name] for name in arrays]
     try:
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
-        if store is not None and policy.use_kernel(store, kernel, kind, b.size):
+        if store is not None and policy.use_kernel(store, kernel, kind, b.size, options):
             mode = "arg" if g is not None and g != store.gravity else "model"
-            out = store.get(kind, b.dtype, mode).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+            out = store.get(kind, b.dtype, mode, options).rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
         else:
-            out = reference(kind, model.constants, g, rows, b.dtype)
+            out = reference(kind, model.constants, g, rows, b.dtype, options)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
     return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
 
 
-def reference(kind, c, g, rows, dtype):
+def reference(kind, c, g, rows, dtype, options=()):
     """The reference path: the algorithm itself on ``(n, N)`` rows, in bounded chunks.
 
     Parameters
@@ -91,15 +93,17 @@ def reference(kind, c, g, rows, dtype):
         Gravity [m/s^2]; None is the model's.
     rows : list of ndarray, shape (n, N)
     dtype : numpy dtype
+    options : tuple of (str, value)
+        The kind's options.
 
     Returns
     -------
     ndarray, shape (size, N)
     """
-    spec = KINDS[kind]
+    spec, kw = KINDS[kind], dict(options)
     g = Vec(*(g if g is not None else c.gravity))
     eps = float(np.finfo(dtype).eps)
-    return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps), r[0].shape[-1], dtype), *rows)
+    return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps, **kw), r[0].shape[-1], dtype), *rows)
 
 
 def on_floats(kind, model, kernel=None):

@@ -242,7 +242,10 @@ def check(inertia, name="inertia", rtol=1e-9):
     if moments[0] + moments[1] < moments[2] - tol:
         raise ValueError(
             f"{name} violates the triangle inequality I1 + I2 >= I3 "
-            f"(principal moments {moments.tolist()}); no mass distribution has it"
+            f"(principal moments {moments.tolist()}); no mass distribution has it. Data that give only "
+            "Izz (a planar arm, as in Craig's exercises) can use the thin link along x, diag(0, Izz, Izz): "
+            "the same Izz, and physical; or pass check_inertia=False (Model.from_mdh, from_dh, from_urdf) "
+            "to keep the data as given"
         )
     return (I + I.T) / 2
 

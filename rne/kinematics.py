@@ -1,10 +1,17 @@
 """Forward kinematics and Jacobians: the public functions.
 
-`fkine` and `jacobian` take a ``link``: None (the last body), a frame number
-``0..n`` in Craig's numbering (0 is the base frame {0}, ``i`` the frame of link
-``i``), a link name, or the name of one of ``model.frames``.  Frames are the
-user's link frames: the modified-DH frame {i}, the standard-DH frame {i}, or the
-URDF link frame.
+Frames are named as everywhere in `rne` (see `rne.model`): a ``link`` is None
+(the last link), a frame number ``0..n`` in Craig's numbering (0 is the base
+frame {0}, ``i`` the frame of link ``i``, carried by joint ``i - 1`` in
+0-based joint indices), a link name, or the name of one of ``model.frames``.
+Frames are the user's link frames: the modified-DH frame {i}, the
+standard-DH frame {i}, or the URDF link frame.
+
+`fkine` and `jacobian` are the kinds ``fkine`` and ``jacobian`` of
+`rne.algorithms`: like the dynamics, each call is check, choose, run, and the
+link, the tool and the frame of the rows are the kernel's options (folded into
+its code).  ``kernel=False`` takes the reference path (the algorithm itself on
+NumPy rows).
 """
 
 from __future__ import annotations
@@ -12,11 +19,15 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import Batch
-from ._vec import IDENTITY, ZERO, Vec, mat_mat, mat_vec
-from .algorithms.kinematics import frame_velocities, joint_transforms, point_jacobian, world_frames
+from ._vec import IDENTITY, ZERO, Vec
+from .algorithms.kinematics import frame_velocities, jacobian_columns, joint_transforms, world_frames
+from .codegen import cache
+from .dynamics import _evaluate
+from .model import Model
 from .numbers import ROWS
 
-__all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics", "tool_pose", "check_frame", "tool_jacobians"]
+__all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics", "tool_pose", "check_frame", "tool_jacobians",
+           "target", "kind_options"]
 
 
 def tool_pose(tool, dtype=float):
@@ -54,15 +65,6 @@ def _pose(T):
     return tuple(map(tuple, T[:3, :3].tolist())), Vec(*T[:3, 3].tolist())
 
 
-def _attached(frames, body, pose):
-    """Rotation and origin, base axes, of a frame given by its pose in joint frame {body}."""
-    R, p = pose
-    if body < 0:
-        return R, p
-    Rb, ob = frames[body]
-    return mat_mat(Rb, R), ob + mat_vec(Rb, p)
-
-
 def _array(x, N, dtype):
     """Nested scalars (rows or plain numbers) -> an array ``x.shape + (N,)``."""
     if isinstance(x, (tuple, list)):
@@ -72,31 +74,84 @@ def _array(x, N, dtype):
     return out
 
 
-def _link_pose(model, q, link, tool):
-    """The body, rotation and origin (base axes) of a link frame times a tool, and the joint frames."""
-    c = model.constants
+def _named(model, link):
+    """``link`` names one of ``model.frames`` (not a link)."""
+    return isinstance(link, str) and link not in model.link_names and link in model.frames
+
+
+def target(model, link=None, tool=None):
+    """The body and pose (plain floats) of frame ``link`` times ``tool``.
+
+    Returns
+    -------
+    body : int
+        ``-1`` for the base, else the body index ``0..n-1``.
+    pose : (R, p)
+        In joint frame {body} (see `rne.algorithms.kinematics.attached`).
+    """
     body, F = model.link_frame(link)
-    frames = world_frames(c, joint_transforms(c, q, ROWS))
-    R, p = _attached(frames, body, _pose(np.asarray(F, float) @ tool_pose(tool)))
-    return body, R, p, frames
+    if tool is None and not _named(model, link):
+        return body, (model.constants.frame[body] if body >= 0 else (IDENTITY, ZERO))
+    return body, _pose(np.asarray(F, float) @ tool_pose(tool))
 
 
-def _frame_rotation(model, frame, R_tool, frames):
-    """Rotation (base axes) of the frame results are written in, and the body it moves with."""
+def _frame_option(model, frame, body, pose):
+    """The ``frame`` option of the kind ``jacobian``: None (base axes) or ``(body, R)``."""
     if frame == "base":
-        return None, -1
+        return None
     if frame == "tool":
-        return R_tool, None
-    body, F = model.link_frame(frame)
-    R = _attached(frames, body, _pose(F))[0]
-    return (None if body < 0 and R == IDENTITY else R), body
+        fbody, R = body, pose[0]
+    else:
+        fbody, R = target(model, frame)
+        R = R[0]
+    return None if fbody < 0 and R == IDENTITY else (fbody, R)
+
+
+def kind_options(model, kind, link=None, tool=None, frame="base"):
+    """The options of the kind ``fkine`` or ``jacobian`` for a call (defaults left out).
+
+    Returns a tuple of ``(name, value)`` pairs, hashable: the kernel's key.
+    """
+    if kind == "jacobian":
+        check_frame(model, frame)
+    c = model.constants
+    body, pose = target(model, link, tool)
+    out = []
+    if body != c.n - 1:
+        out.append(("body", body))
+    if pose != (c.frame[body] if body >= 0 else (IDENTITY, ZERO)):
+        out.append(("pose", pose))
+    if kind == "jacobian":
+        f = _frame_option(model, frame, body, pose)
+        if f is not None:
+            out.append(("frame", f))
+    return tuple(out)
+
+
+def _fast(model, kind, link, frame):
+    """The one-state runner of ``kind`` for ``(link, frame)``, kept in the model's store."""
+    store = cache.of(model)
+    key = (kind, type(link), link, type(frame), frame)
+    try:
+        return store.calls[key]
+    except KeyError:
+        pass
+    except TypeError:                       # unhashable: the checked path says what is wrong
+        return cache.declined
+    options = kind_options(model, kind, link, None, frame)
+    if options and not store.has(kind, options):
+        return cache.declined                   # the checked path counts the call, generates the kernel when due
+    run = store.one_state(kind, options)
+    if run is not cache.declined:
+        store.calls[key] = run
+    return run
 
 
 def tool_jacobians(model, q, qd, link, tool, frame):
     """Jacobian of a tool on ``link`` and its time derivative, written in ``frame``.
 
-    In a moving frame {f} the derivative is that of the components,
-    ``d/dt (fR^T J) = fR^T (dJ/dt - [w_f] J)`` (Craig's convention in 6.101).
+    The reference path of `jacobian` with the rates of `jacobian_dot`
+    (`rne.algorithms.kinematics.jacobian_columns` on NumPy rows).
 
     Parameters
     ----------
@@ -113,40 +168,14 @@ def tool_jacobians(model, q, qd, link, tool, frame):
     """
     check_frame(model, frame)
     c, (n, N), dtype = model.constants, q.shape, q.dtype
-    body, Rl, ol, frames = _link_pose(model, q, link, tool)
-    J = np.zeros((6, n, N), dtype)
-    Jd = None if qd is None else np.zeros_like(J)
-    if body < 0:
-        return J, Jd
-    rates = None
-    if qd is not None:
-        w, od = frame_velocities(c, frames, qd)
-        rates = (w, od, od[body] + w[body].cross(ol - frames[body][1]))
-    cols, dcols = point_jacobian(c, frames, body, ol, rates)
-    Rf, fbody = _frame_rotation(model, frame, Rl, frames)
-    wf = None
-    if qd is not None and Rf is not None:
-        wf = w[body] if fbody is None else (ZERO if fbody < 0 else w[fbody])
-    for j, col in enumerate(cols):
-        if col is None:
-            continue
-        v, om = col
-        if qd is not None:
-            dv, dom = dcols[j]
-            if wf is not None:
-                dv, dom = dv - wf.cross(v), dom - wf.cross(om)
-        if Rf is not None:
-            rot = lambda x: Vec(*(Vec(Rf[0][k], Rf[1][k], Rf[2][k]).dot(x) for k in range(3)))  # noqa: E731  R^T x
-            v, om = rot(v), rot(om)
-            if qd is not None:
-                dv, dom = rot(dv), rot(dom)
-        J[:, j] = _array((*v, *om), N, dtype)
-        if qd is not None:
-            Jd[:, j] = _array((*dv, *dom), N, dtype)
-    return J, Jd
+    body, pose = target(model, link, tool)
+    frames = world_frames(c, joint_transforms(c, q, ROWS))
+    rates = None if qd is None else frame_velocities(c, frames, qd)
+    J, Jd = jacobian_columns(c, frames, body, pose, _frame_option(model, frame, body, pose), rates)
+    return _array(J, N, dtype), (None if Jd is None else _array(Jd, N, dtype))
 
 
-def fkine(model, q, link=None, tool=None):
+def fkine(model, q, link=None, tool=None, kernel=None):
     """Pose of a link frame (or of a tool on it) in the base frame.
 
     Parameters
@@ -155,23 +184,29 @@ def fkine(model, q, link=None, tool=None):
     q : array_like, shape (..., n)
         Joint positions [rad or m].
     link : None, int or str
-        Which frame (see the module docstring); default the last link.
+        Which frame (see the module docstring); default the last link: the
+        link of the last joint (for a URDF robot the child link of its last
+        joint, e.g. ``panda_link7`` for the Panda with its fingers locked; the
+        hand and tool frames are named frames: ``link="panda_hand_tcp"``).
     tool : array_like, shape (3,) or (4, 4), optional
         A point [m] or pose in that link frame; default the frame itself.
+    kernel : bool, optional
+        As in `rne.rnea`: None lets `rne` choose, False takes the reference
+        path, True the generated kernel (the frame and tool folded in).
 
     Returns
     -------
     T : ndarray, shape (..., 4, 4)
         Homogeneous transform ``^0_iT`` (times the tool pose).
     """
-    b = Batch(model, q=q)
-    _, R, p, _ = _link_pose(model, b["q"], link, tool)
-    T = np.zeros((4, 4, b.size), b.dtype)
-    T[:3, :3], T[:3, 3], T[3, 3] = _array(R, b.size, b.dtype), _array(p, b.size, b.dtype), 1
-    return b.matrix(T)
+    if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
+        out = _fast(model, "fkine", link, "base")(q)
+        if out is not None:
+            return out
+    return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
 
 
-def jacobian(model, q, link=None, frame="base", tool=None):
+def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
     """Geometric Jacobian of a link frame's origin (or of a tool point).
 
     Parameters
@@ -180,13 +215,15 @@ def jacobian(model, q, link=None, frame="base", tool=None):
     q : array_like, shape (..., n)
         Joint positions [rad or m].
     link : None, int or str
-        Which frame (see the module docstring); default the last link.
+        Which frame (see the module docstring); default the last link (as in `fkine`).
     frame : 'base', 'tool', int or str
         The axes the rows are written in: the base frame, the tool's own axes
         (the link frame, or the axes of the ``tool`` pose when one is given),
         or any link frame (a frame number ``0..n`` or a link name).
     tool : array_like, shape (3,) or (4, 4), optional
         A point [m] or pose in the link frame; default the link frame's origin.
+    kernel : bool, optional
+        As in `fkine`.
 
     Returns
     -------
@@ -195,8 +232,11 @@ def jacobian(model, q, link=None, frame="base", tool=None):
         [m/s] and ``w`` the link's angular velocity [rad/s].  Columns of joints
         that do not move the link are zero.
     """
-    b = Batch(model, q=q)
-    return b.matrix(tool_jacobians(model, b["q"], None, link, tool, frame)[0])
+    if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
+        out = _fast(model, "jacobian", link, frame)(q)
+        if out is not None:
+            return out
+    return _evaluate("jacobian", model, None, kernel, dict(q=q), kind_options(model, "jacobian", link, tool, frame))
 
 
 def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):

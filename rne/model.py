@@ -14,6 +14,20 @@ URDF), it is converted once, at construction, into this form:
   report that frame.
 
 No algorithm ever branches on the convention the model came from.
+
+Numbering, the same in every function of `rne`:
+
+* a *joint* is its 0-based index ``0..n-1`` (as in ``q[j]``) or its name
+  (``model.joint_names``): ``Model.reduced(lock=...)``, `Model.joint_index`,
+  ``rne simulate --lock``;
+* a *link frame* is Craig's frame number ``0..n`` -- 0 is the base frame {0},
+  ``i`` the frame of link ``i`` -- or a link name, or the name of one of
+  ``model.frames``: ``fkine``/``jacobian``/``cartesian_dynamics``/
+  ``link_kinematics(link=...)``, ``jacobian(frame=...)``, ``reduced(tip=...)``,
+  `Model.link_index`;
+* link ``i`` is *body* ``i - 1``, moved by joint ``i - 1``: frame 3 is carried
+  by joint 2 (``q[2]``), and per-body arrays (``model.mass[2]``, an external
+  wrench ``f_ext[2]``) belong to it.
 """
 
 from __future__ import annotations
@@ -32,12 +46,15 @@ from .numbers import FLOATS
 __all__ = ["Link", "Model", "Constants", "dh_frames"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Link:
     """One row of a Denavit-Hartenberg table with the link's dynamic data.
 
     A plain record: it stores what it is given (numbers, or sympy expressions for
-    `rne.symbolic`).  `Model.from_mdh` and `Model.from_dh` validate it.
+    `rne.symbolic`).  `Model.from_mdh` and `Model.from_dh` validate it.  Every
+    field is a keyword (``Link(alpha=np.pi / 2, a=1.0)``): the two DH
+    conventions order the same four parameters differently, so a positional
+    ``Link(np.pi / 2, 1.0)`` would be ambiguous and raises TypeError.
 
     Parameters
     ----------
@@ -164,12 +181,41 @@ def _readonly(arr):
 class Model:
     """A kinematic tree of rigid bodies with revolute and prismatic joints.
 
-    Build one with `from_mdh`, `from_dh`, `from_urdf` or `from_pinocchio`; the
-    constructor itself takes the normal form directly (see the module docstring)
-    and validates it.  Models are immutable; `replace` returns a modified copy.
+    Build one from a table or a file::
+
+        Model.from_mdh(links)          # Craig's modified DH rows (rne.Link), the book's frames
+        Model.from_dh(links)           # standard DH rows
+        Model.from_urdf("robot.urdf")  # fixed joints merged; or rne.models.load("panda")
+        Model.from_pinocchio(pin_model)
+
+    Models are immutable: `replace` returns a copy with fields changed (e.g.
+    ``gravity=(0, 0, 0)``, ``viscous=[5, 5, 5]``), `reduced` one with joints
+    locked, welded or dropped.
+
+    The normal form.  Whatever the source, the model is a tree of ``n``
+    bodies; body ``i`` is moved by joint ``i`` and carries a *joint frame*
+    {i} that turns about (revolute) or slides along (prismatic) its own z
+    axis, as in Craig.  ``placement[i]`` is the pose of {i} in its parent's
+    joint frame at ``q_i = 0``.  The user's *link frame* -- the frame a DH row
+    or a URDF link defines -- sits at ``frame[i]`` in {i}: the same frame for
+    modified DH, the DH x-screw away for standard DH, the joint axis folded in
+    for URDF.  Dynamic data are *stored in the joint frames* (``com``,
+    ``inertia``); `link_com` and `link_inertia` give them back in the link
+    frames they were given in (``Model.from_dh([Link(a=1, com=(-0.5, 0, 0),
+    ...)])`` stores ``com = (0.5, 0, 0)`` in the joint frame and reads back
+    ``link_com = (-0.5, 0, 0)``).  `constants` holds the numbers the
+    algorithms read, derived once.
+
+    Numbering (the same in every function): joints are 0-based indices or
+    names; link frames are Craig's numbers ``0..n`` (0 the base frame {0},
+    ``i`` link ``i``, which is body and joint ``i - 1``) or names
+    (`joint_index`, `link_index`).  The constructor takes the normal form
+    directly and validates it.
 
     Attributes
     ----------
+    n : int
+        Number of joints (degrees of freedom).
     parent : ndarray of int, shape (n,)
         Parent body of each body, ``-1`` for the base; ``parent[i] < i``.
     prismatic : ndarray of bool, shape (n,)
@@ -181,9 +227,10 @@ class Model:
     mass : ndarray, shape (n,)
         Body masses [kg].
     com : ndarray, shape (n, 3)
-        Centres of mass in the joint frames [m].
+        Centres of mass in the joint frames [m] (`link_com`: in the link frames).
     inertia : ndarray, shape (n, 3, 3)
-        Rotational inertias about the centres of mass, joint-frame axes [kg m^2].
+        Rotational inertias about the centres of mass, joint-frame axes [kg m^2]
+        (`link_inertia`: in link-frame axes).
     armature : ndarray, shape (n,)
         Motor-side rotor inertias [kg m^2]; the joint sees ``gear_ratio**2 * armature``.
     gear_ratio : ndarray, shape (n,)
@@ -198,9 +245,12 @@ class Model:
     joint_names, link_names : tuple of str
     frames : dict of str to (int, ndarray of shape (4, 4))
         Further named frames (URDF links merged by fixed joints, the base link,
-        tool frames): name -> (body, pose in joint frame {body}); body ``-1``
-        is the base frame.  `fkine` and `jacobian` accept these names too.
+        tool frames such as the Panda's ``panda_hand_tcp``): name -> (body,
+        pose in joint frame {body}); body ``-1`` is the base frame.  `fkine`
+        and `jacobian` accept these names too.
     name : str or None
+    check_inertia : bool
+        Reject inertias no mass distribution has (the default).
     """
 
     parent: Any
@@ -441,6 +491,21 @@ class Model:
         """Joint-side armature ``gear_ratio**2 * armature``, shape (n,) [kg m^2 or kg]."""
         return self.gear_ratio**2 * self.armature
 
+    @property
+    def link_com(self):
+        """Centres of mass in the link frames (the frames the model was given in), shape (n, 3) [m].
+
+        ``com`` holds them in the joint frames; for modified DH the two agree.
+        """
+        R, p = self.frame[:, :3, :3], self.frame[:, :3, 3]
+        return np.einsum("nji,nj->ni", R, self.com - p)
+
+    @property
+    def link_inertia(self):
+        """Rotational inertias about the centres of mass in link-frame axes, shape (n, 3, 3) [kg m^2]."""
+        R = self.frame[:, :3, :3]
+        return np.swapaxes(R, -1, -2) @ self.inertia @ R
+
     def replace(self, **changes) -> "Model":
         """A copy with some fields changed.
 
@@ -451,18 +516,50 @@ class Model:
             per-joint quantity given as one value for all joints or a sequence of
             ``n`` values, e.g. ``viscous=[5, 5, 5]``, ``coulomb=0.1``,
             ``armature=...``, ``gear_ratio=...``, ``mass=...``, ``qlim=...``.
-            ``com`` and ``inertia`` are in the joint frames (see `Model`).
+            ``com`` and ``inertia`` are in the joint frames (see `Model`);
+            ``link_com`` (n, 3) and ``link_inertia`` (n, 3, 3) give them in the
+            link frames instead, as `Link` takes them.
         """
         fields = {f.name for f in dataclasses.fields(self) if f.init}
-        unknown = set(changes) - fields
+        unknown = set(changes) - fields - {"link_com", "link_inertia"}
         if unknown:
-            raise TypeError(f"replace() got unknown fields {sorted(unknown)}; known: {sorted(fields)}")
+            raise TypeError(f"replace() got unknown fields {sorted(unknown)}; known: {sorted(fields)}, "
+                            "link_com, link_inertia")
+        R, p = self.frame[:, :3, :3], self.frame[:, :3, 3]
+        for key, joint, shape in (("link_com", "com", (3,)), ("link_inertia", "inertia", (3, 3))):
+            if key not in changes:
+                continue
+            if joint in changes:
+                raise TypeError(f"replace() got both {joint} (joint frames) and {key} (link frames)")
+            value = np.asarray(changes.pop(key), dtype=float)
+            if value.shape != (self.n, *shape):
+                raise ValueError(f"{key} must have shape {(self.n, *shape)}, got {value.shape}")
+            changes[joint] = (np.einsum("nij,nj->ni", R, value) + p if key == "link_com"
+                              else R @ value @ np.swapaxes(R, -1, -2))
         return dataclasses.replace(self, **changes)
 
-    def link_index(self, link) -> int:
-        """Body index of ``link``: None (the last), 0..n (0 = base) or a link name.
+    def joint_index(self, joint, argument="joint") -> int:
+        """The 0-based index of a joint given by its index ``0..n-1`` or its name.
 
-        Returns ``-1`` for the base frame {0}, else the body index ``0..n-1``.
+        ``argument`` names the caller's argument in the errors.
+        """
+        if isinstance(joint, str):
+            if joint not in self.joint_names:
+                raise ValueError(f"{argument}: joint {joint!r} is not in this model; joints: {self.joint_names}")
+            return self.joint_names.index(joint)
+        if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)):
+            raise TypeError(f"{argument}: joints are 0-based indices 0..{self.n - 1} or names, got {joint!r}")
+        if not 0 <= joint < self.n:
+            raise ValueError(f"{argument}: joint index must be in 0..{self.n - 1} (0-based), got {joint}")
+        return int(joint)
+
+    def link_index(self, link) -> int:
+        """The body carrying link frame ``link``: None (the last), a frame number 0..n, or a link name.
+
+        Frame numbers are Craig's (0 the base frame {0}, ``i`` the frame of
+        link ``i``); bodies are 0-based like the joints that move them, so
+        frame ``i`` is body ``i - 1``: ``link_index(3) == 2``, the body of
+        joint 2 (``q[2]``).  Returns ``-1`` for the base frame {0}.
         """
         if link is None:
             return self.n - 1
@@ -510,13 +607,15 @@ class Model:
         Parameters
         ----------
         lock : dict or sequence, optional
-            Joints to lock (names or 0-based indices), as ``{joint: value}`` [rad
-            or m] or a sequence (locked at 0).
+            Joints to lock (0-based indices or names, as everywhere), as
+            ``{joint: value}`` [rad or m] or a sequence (locked at 0):
+            ``lock=[6]`` locks the seventh joint, ``q[6]``.
         tip : str or int or sequence, optional
-            Keep only the joints on the path from the base to this link (or to
-            each of these links): a link or frame name, or a frame number
-            ``1..n`` as in `rne.fkine`.  All other joints are locked, at their
-            ``lock`` value or 0.
+            Keep only the joints on the path from the base to this link frame
+            (or to each of these): a link or frame name, or a frame number
+            ``1..n`` as in `rne.fkine` (frame ``i`` is carried by joint
+            ``i - 1``, so ``tip=6`` keeps joints 0..5 of a chain, ``q[:6]``).
+            All other joints are locked, at their ``lock`` value or 0.
         drop : bool
             With ``tip``: discard, rather than weld, the bodies off the paths
             from the base to the tips (the subtree beyond a tip, side branches),

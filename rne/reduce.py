@@ -42,18 +42,6 @@ def combine_inertia(m1, c1, I1, m2, c2, I2):
     return m, c, parallel_axis(I1, m1, c1 - c) + parallel_axis(I2, m2, c2 - c)
 
 
-def _joint_index(model, key):
-    if isinstance(key, str):
-        if key not in model.joint_names:
-            raise ValueError(f"lock: joint {key!r} is not in this model; joints: {model.joint_names}")
-        return model.joint_names.index(key)
-    if isinstance(key, (bool, np.bool_)) or not isinstance(key, (int, np.integer)):
-        raise TypeError(f"lock: joints are names or 0-based indices, got {key!r}")
-    if not 0 <= key < model.n:
-        raise ValueError(f"lock: joint index must be in 0..{model.n - 1}, got {key}")
-    return int(key)
-
-
 def reduced(model, lock=None, tip=None, drop=False):
     """See `Model.reduced`."""
     n = model.n
@@ -66,7 +54,7 @@ def reduced(model, lock=None, tip=None, drop=False):
     value = np.zeros(n)
     locked = np.zeros(n, bool)
     for key, v in lock.items():
-        i = _joint_index(model, key)
+        i = model.joint_index(key, "lock")
         v = np.asarray(v, dtype=float)
         if v.shape != () or not np.isfinite(v):
             raise ValueError(f"lock: the value of joint {model.joint_names[i]!r} must be a finite number, got {v!r}")
@@ -77,6 +65,9 @@ def reduced(model, lock=None, tip=None, drop=False):
         on_path[:] = False
         for t in tips:
             body = model.link_frame(t)[0]
+            if body < 0:
+                raise ValueError(f"tip: {t!r} is the base frame, which no joint moves; tips are link frames "
+                                 f"1..{n} (frame i is carried by joint i - 1) or link/frame names")
             on_path[list(model.ancestors(body))] = True
         locked |= ~on_path
     elif drop:

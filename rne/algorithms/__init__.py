@@ -2,7 +2,8 @@
 
 One file per algorithm, named as in the books:
 
-* `kinematics` -- joint transforms, forward kinematics, frame velocities, Jacobians;
+* `kinematics` -- joint transforms, forward kinematics, frame velocities, Jacobians
+  (the kinds ``fkine`` and ``jacobian``, whose options are the frame);
 * `rnea` -- Craig's recursive Newton-Euler (eqs. 6.45-6.53), friction, armature;
 * `crba` -- the composite rigid body algorithm for ``M(q)``;
 * `ltdl` -- Featherstone's sparse ``L^T D L`` factorization of ``M`` and its solve;
@@ -23,7 +24,7 @@ from typing import Callable
 
 from .._vec import add, sub
 from .crba import mass_matrix
-from .kinematics import joint_transforms
+from .kinematics import frame_jacobian, frame_pose, joint_transforms
 from .ltdl import solve
 from .rnea import newton_euler, passive
 
@@ -107,10 +108,20 @@ def _square(n):
     return (n, n)
 
 
+def _pose(n):
+    return (4, 4)
+
+
+def _jacobian(n):
+    return (6, n)
+
+
 KINDS = {k.name: k for k in (
     Kind("rnea", ("q", "qd", "qdd"), _joints, True, inverse_dynamics),
     Kind("bias", ("q", "qd"), _joints, True, bias),
     Kind("gravity", ("q",), _joints, True, gravity_load),
     Kind("mass", ("q",), _square, False, inertia_matrix),
     Kind("fd", ("q", "qd", "tau"), _joints, True, forward_dynamics),
+    Kind("fkine", ("q",), _pose, False, frame_pose),
+    Kind("jacobian", ("q",), _jacobian, False, frame_jacobian),
 )}

@@ -3,13 +3,20 @@
 Every joint frame {i} turns about (revolute) or slides along (prismatic) its
 own z axis.  Its pose in the parent frame is the constant placement
 ``(R0, p0)`` times ``Rz(q_i)`` or ``Tz(q_i)`` (Craig's ``^{i-1}_i T``).
+
+A frame *fixed to a body* is given by the body (``-1``: the base) and its
+constant pose ``(R, p)`` in that body's joint frame: a link frame, a named
+URDF frame, a tool.  `frame_pose` and `frame_jacobian` are the kinds
+``fkine`` and ``jacobian`` (`rne.algorithms.KINDS`); their options are that
+body and pose, and for the Jacobian the frame its rows are written in.
 """
 
 from __future__ import annotations
 
-from .._vec import ZERO, Vec, add, congruence, div, mat_mat, mat_t_vec, mat_vec, mul, sub
+from .._vec import IDENTITY, ZERO, Vec, add, congruence, div, mat_mat, mat_t_vec, mat_vec, mul, sub
 
-__all__ = ["Joint", "joint_transforms", "world_frames", "frame_velocities", "point_jacobian"]
+__all__ = ["Joint", "joint_transforms", "world_frames", "frame_velocities", "point_jacobian", "attached",
+           "target", "jacobian_columns", "frame_pose", "frame_jacobian"]
 
 
 class Joint:
@@ -137,3 +144,105 @@ def point_jacobian(c, frames, body, point, rates=None):
             dcols[a] = (wz, ZERO) if not c.revolute[a] else (wz.cross(r) + z.cross(pd - od[a]), wz)
         a = c.parent[a]
     return cols, (dcols if rates is not None else None)
+
+
+def attached(frames, body, pose):
+    """Rotation and origin, base axes, of the frame at ``pose = (R, p)`` in joint frame {body}.
+
+    ``body = -1`` is the base: the pose is then already in base axes.
+    """
+    R, p = pose
+    if body < 0:
+        return R, p
+    Rb, ob = frames[body]
+    return mat_mat(Rb, R), ob + mat_vec(Rb, p)
+
+
+def target(c, body=None, pose=None):
+    """The defaults of the kinematic options: the last body, its link frame (``c.frame``)."""
+    body = c.n - 1 if body is None else body
+    if pose is None:
+        pose = c.frame[body] if body >= 0 else (IDENTITY, ZERO)
+    return body, pose
+
+
+def jacobian_columns(c, frames, body, pose, frame=None, rates=None):
+    """Jacobian of the origin of a frame fixed to ``body``, written in ``frame``, and its rate.
+
+    Parameters
+    ----------
+    c : rne.model.Constants
+    frames : from `world_frames`
+    body, pose
+        The frame (see `attached`).
+    frame : None or (int, R)
+        The axes the rows are written in: None for the base axes, else the
+        axes of the frame with rotation ``R`` in joint frame {body'} (``-1``:
+        a constant rotation in the base).
+    rates : (w, od), optional
+        From `frame_velocities`: the rates of the columns are returned too.
+        In a moving frame {f} they are the rates of the components,
+        ``d/dt (fR^T J) = fR^T (dJ/dt - [w_f] J)`` (Craig's convention in 6.101).
+
+    Returns
+    -------
+    J : list of 6 lists of n scalars
+        Rows ``(v, w)``: the velocity of the point and the body's angular
+        velocity per unit joint rate (zeros for joints that do not move the body).
+    Jd : like ``J``, or None without ``rates``.
+    """
+    n = c.n
+    J = [[0.0] * n for _ in range(6)]
+    Jd = None if rates is None else [[0.0] * n for _ in range(6)]
+    if body < 0:
+        return J, Jd
+    _, o = attached(frames, body, pose)
+    pr = None
+    if rates is not None:
+        w, od = rates
+        pr = (w, od, od[body] + w[body].cross(o - frames[body][1]))
+    cols, dcols = point_jacobian(c, frames, body, o, pr)
+    Rf = wf = None
+    if frame is not None:
+        fbody, R = frame
+        Rf = attached(frames, fbody, (R, ZERO))[0]
+        wf = ZERO if fbody < 0 or rates is None else rates[0][fbody]
+    for j, col in enumerate(cols):
+        if col is None:
+            continue
+        v, om = col
+        if rates is not None:
+            dv, dom = dcols[j]
+            if wf is not None:
+                dv, dom = dv - wf.cross(v), dom - wf.cross(om)
+        if Rf is not None:
+            v, om = mat_t_vec(Rf, v), mat_t_vec(Rf, om)
+            if rates is not None:
+                dv, dom = mat_t_vec(Rf, dv), mat_t_vec(Rf, dom)
+        for a in range(3):
+            J[a][j], J[3 + a][j] = v[a], om[a]
+            if rates is not None:
+                Jd[a][j], Jd[3 + a][j] = dv[a], dom[a]
+    return J, Jd
+
+
+def frame_pose(c, num, g, q, eps=None, body=None, pose=None):
+    """``^0T`` of a frame fixed to a body (the kind ``fkine``): 16 scalars, row-major.
+
+    Options: ``body`` (default the last) and ``pose`` ``(R, p)`` in its joint
+    frame (default the body's link frame), see `target`.
+    """
+    body, pose = target(c, body, pose)
+    R, p = attached(world_frames(c, joint_transforms(c, q, num)), body, pose)
+    return [*R[0], p[0], *R[1], p[1], *R[2], p[2], 0.0, 0.0, 0.0, 1.0]
+
+
+def frame_jacobian(c, num, g, q, eps=None, body=None, pose=None, frame=None):
+    """Geometric Jacobian (the kind ``jacobian``): ``6 n`` scalars, row-major ``(6, n)``.
+
+    Options: ``body`` and ``pose`` as in `frame_pose`; ``frame`` the axes of
+    the rows (see `jacobian_columns`; default the base axes).
+    """
+    body, pose = target(c, body, pose)
+    J, _ = jacobian_columns(c, world_frames(c, joint_transforms(c, q, num)), body, pose, frame)
+    return [x for row in J for x in row]

@@ -20,7 +20,7 @@ from ..numbers import Singular
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
-__all__ = ["ModelKernels", "of"]
+__all__ = ["ModelKernels", "of", "declined"]
 
 _STORE = {}
 _LOCK = threading.Lock()
@@ -38,6 +38,10 @@ class ModelKernels:
         Number of (joint, ancestor) pairs: what ``mass`` and ``fd`` grow with.
     gravity : tuple of float
         The model's gravity.
+    calls : dict
+        The public functions' own memo, per model: e.g. `rne.kinematics`
+        keeps there the one-state runner of each ``(link, frame)`` it has
+        resolved to kind options.
     """
 
     def __init__(self, model):
@@ -45,7 +49,8 @@ class ModelKernels:
         self.n = model.n
         self.pairs = sum(len(model.ancestors(i)) for i in range(model.n))
         self.gravity = tuple(float(x) for x in model.gravity)
-        self._kernels, self._fast, self._lock = {}, {}, threading.Lock()
+        self.calls = {}
+        self._kernels, self._fast, self._uses, self._lock = {}, {}, {}, threading.Lock()
 
     def get(self, kind, dtype=_F64, gravity="model", options=()):
         """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``).
@@ -64,8 +69,24 @@ class ModelKernels:
                     self._kernels[key] = kern
         return kern
 
-    def one_state(self, kind):
+    def variants(self, kind):
+        """The options of the kernels of ``kind`` generated so far (a set)."""
+        return {key[3] for key in list(self._kernels) if key[0] == kind}
+
+    def has(self, kind, options):
+        """A kernel of ``kind`` with these options exists (any dtype or gravity)."""
+        return any(key[0] == kind and key[3] == options for key in list(self._kernels))
+
+    def count(self, kind, options):
+        """Count one more call of ``kind`` with ``options``; returns the calls so far, this one included."""
+        key = (kind, options)
+        self._uses[key] = uses = self._uses.get(key, 0) + 1
+        return uses
+
+    def one_state(self, kind, options=()):
         """``run(*arrays)``: one float64 state, or a few, through the Python-float kernel.
+
+        ``options`` as in `get`; each ``(kind, options)`` has its own runner.
 
         Takes arrays of exactly type ``ndarray``, dtype float64 and one shape:
         ``(n,)``, or ``(..., n)`` with at most `rne.codegen.kernels.LOOP`
@@ -74,15 +95,18 @@ class ModelKernels:
         result array, or None for anything else and for a vanishing pivot: the
         caller's checked path then takes the call and raises the clear errors.
         """
-        run = self._fast.get(kind)
+        key = (kind, options) if options else kind
+        run = self._fast.get(key)
         if run is None:
-            run = (_one_state(self.get(kind).single, self.n, KINDS[kind].shape(self.n)) if use_kernel(self, None)
-                   else _declined)
-            self._fast[kind] = run
+            if not use_kernel(self, None, kind, 1, options):
+                return declined                  # not kept: the policy may take the kernel later
+            run = _one_state(self.get(kind, options=options).single, self.n, KINDS[kind].shape(self.n))
+            self._fast[key] = run
         return run
 
 
-def _declined(*arrays):
+def declined(*arrays):
+    """The runner `ModelKernels.one_state` returns when the policy declines: always None."""
     return None
 
 

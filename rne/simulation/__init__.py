@@ -40,10 +40,24 @@ acceleration-level stick-slip problem.  Accurate to the tolerance, for one arm
 
 Every run also integrates, with the same method and steps, the work done on the
 arm by the applied torques and by friction, so that ``E(t) - E(0) = W_tau -
-W_friction`` closes to the integrator's error (`Trajectory.work`).  Explicit
-methods check their step against the damping of the arm (`STABILITY`) and warn
-with a `StabilityWarning`; a run that blows up raises `FloatingPointError`
-naming a stable method instead of returning inf or NaN.
+W_friction`` closes to the integrator's error (`Trajectory.work`).
+
+Guards (`guards`): before stepping, a fixed-step method estimates the stiffest
+rate of the closed loop -- the arm's friction and gravity and the applied
+torque, a callback's damping and stiffness included -- and warns
+(`StabilityWarning`) when its step exceeds the largest stable one, giving
+that ``dt``; a run that blows up raises `FloatingPointError` with what would
+work (a smaller ``dt`` with its value, or a method that treats the stiffness
+implicitly), never the method that failed, instead of returning inf or NaN.
+A method that mistreats Coulomb friction (the explicit fixed-step ones, which
+take it as ``coulomb * sign(qd)`` and let stuck joints creep, and the adaptive
+ones, which crawl at its jumps) warns with a `CoulombWarning` naming
+``stick_slip`` and ``implicit_damping``.
+
+Steps: a fixed-step run covers ``duration`` with ``ceil(duration / dt)``
+equal steps ``h = duration / steps`` -- ``dt`` is the largest step, and is
+taken exactly when it divides the duration (``duration = 1``, ``dt = 0.3``:
+four steps of 0.25 s).  `Trajectory.dt` is the step taken; the messages name it.
 """
 
 from __future__ import annotations
@@ -53,7 +67,7 @@ import numpy as np
 from .._checks import Batch, check_model, choice, positive
 from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
-from .guards import StabilityWarning, check_stability, damping_rate, warn_adaptive_coulomb
+from .guards import CoulombWarning, StabilityWarning, check_stability, closed_loop_rates, damping_rate, warn_coulomb
 from .implicit import implicit_step, solve_stick_slip
 from .loop import fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor, step as explicit_step
@@ -62,7 +76,7 @@ from .trajectory import Trajectory
 
 __all__ = [
     "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
-    "update", "simulate", "Trajectory", "damping_rate", "solve_stick_slip",
+    "CoulombWarning", "update", "simulate", "Trajectory", "damping_rate", "closed_loop_rates", "solve_stick_slip",
 ]
 
 #: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
@@ -110,8 +124,9 @@ def _fixed(system, method, q, qd, steps, h, stride):
 def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     """Craig's ``UPDATE(tau, period, theta, thetadot)``: advance the arm by ``period``.
 
-    ``tau`` is held constant over the period, which is covered by equal steps
-    of at most ``dt`` (exactly ``dt`` when it divides ``period``).
+    ``tau`` is held constant over the period, which is covered by
+    ``ceil(period / dt)`` equal steps of ``period / steps`` (exactly ``dt``
+    when it divides ``period``).
 
     Parameters
     ----------
@@ -134,12 +149,14 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     Warns
     -----
     StabilityWarning
-        An explicit method's step exceeds the stability limit of the damping.
+        The step exceeds the estimated stability limit of the arm (see `simulate`).
+    CoulombWarning
+        An explicit method on a model with Coulomb friction.
 
     Raises
     ------
     FloatingPointError
-        The integration blew up; the message names a stable method.
+        The integration blew up; the message says what would work.
     """
     check_model(model)
     period, dt = positive("period", period), positive("dt", dt)
@@ -148,7 +165,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     system = System(model, tau, shape, dtype, method, "tau")
     steps = _steps(period, dt)
     h = period / steps
-    check_stability(model, method, q, h)
+    warn_coulomb(model, method)
+    check_stability(system, method, q, qd, h)
     x, _, _ = _fixed(system, method, q, qd, steps, h, 0)
     return system.array(x[:model.n]), system.array(x[model.n:2 * model.n])
 
@@ -164,11 +182,19 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     duration : float
         Simulated time [s], > 0.
     torque : None, array_like of shape (..., n), or callable
-        Zero, a constant torque, or ``torque(t, q, qd) -> tau`` evaluated at
-        every stage of every step.
+        Zero, a constant torque [N m or N], or ``torque(t, q, qd) -> tau``
+        evaluated at every stage of every step (with arrays of the batch's
+        shape ``(..., n)``).  The constant and the callback's result follow
+        one rule for every method: shape ``(n,)`` (the same for every arm of
+        a batch) or the batch's ``(..., n)`` (or one that broadcasts to it);
+        a scalar is not broadcast to the joints.  Before a fixed-step run the
+        callback is also called ``2 n + 1`` times at ``t = 0`` near the start
+        state, for the stability estimate (see Warns).
     dt : float
-        Integration step [s] of the fixed-step methods; the output step of the
-        adaptive ones when ``every`` is None.
+        Largest integration step [s] of the fixed-step methods: the run takes
+        ``ceil(duration / dt)`` equal steps of ``duration / steps`` (``dt``
+        itself when it divides ``duration``; `Trajectory.dt` is the step
+        taken).  The output step of the adaptive ones when ``every`` is None.
     method : str
         A fixed-step method (``'euler'``, ``'semi_implicit_euler'``,
         ``'midpoint'``, ``'rk4'``, ``'implicit_damping'``) or an adaptive one of
@@ -178,7 +204,10 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         friction or Coulomb friction use ``'implicit_damping'`` (fast, first
         order) or ``'stick_slip'`` (accurate).
     every : float, optional
-        Recording interval [s], a multiple of ``dt``; default every step.
+        Recording interval [s], a multiple of the step taken; default every
+        step.  Recording has a cost: every sample of an adaptive or
+        event-driven run is one more dynamics evaluation (for ``qdd`` and
+        ``tau``), so record sparsely where speed matters.
     rtol, atol : float
         Tolerances of the adaptive and event-driven methods.
 
@@ -189,15 +218,24 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     Warns
     -----
     StabilityWarning
-        An explicit method's step exceeds the stability limit of the damping
-        (``dt * damping_rate(model, q0) > STABILITY[method]``).
-    RuntimeWarning
-        An adaptive method on a model with Coulomb friction (it may crawl).
+        A fixed-step method's step exceeds the largest stable step estimated
+        at the start state: ``h * rate > STABILITY[method]``, ``rate`` the
+        largest ``|lambda|`` of the closed loop linearized there (the torque
+        callback's damping and stiffness, the arm's friction and gravity,
+        against ``M``; `closed_loop_rates`); ``implicit_damping`` (limit 2)
+        leaves out the viscous friction it takes implicitly.  The message gives
+        the largest stable ``dt``.
+    CoulombWarning
+        A method other than ``stick_slip`` and ``implicit_damping`` on a model
+        with Coulomb friction: fixed-step explicit methods let joints that
+        should stick creep, adaptive ones may crawl.
 
     Raises
     ------
     FloatingPointError
-        The integration blew up; the message names a stable method.
+        The integration blew up; the message says what would work (a smaller
+        ``dt`` with its value, or a method that treats the stiffness
+        implicitly), never the method that failed.
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
@@ -211,18 +249,19 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         every = positive("every", every)
         stride = int(round(every / h))
         if stride < 1 or abs(stride * h - every) > 1e-9 * every:
-            raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
+            taken = "" if h == dt else f" (duration / ceil(duration / dt), for dt = {dt:g} s)"
+            raise ValueError(f"every must be a multiple of the step taken, {h:g} s{taken}; got {every!r}")
+    warn_coulomb(model, method)
     if method in ADAPTIVE or method in EVENT_DRIVEN:
         rtol, atol = positive("rtol", rtol), positive("atol", atol)
         if method == "stick_slip":
             return simulate_events(system, q, qd, shape, steps, h, stride, rtol, atol)
-        warn_adaptive_coulomb(model, method)
         return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
-    check_stability(model, method, q, h)
+    check_stability(system, method, q, qd, h)
     _, rec, nfev = _fixed(system, method, q, qd, steps, h, stride)
     n, arr = model.n, system.array
     x = np.array([arr(r[1]) for r in rec])
     return Trajectory(
         t=np.array([r[0] for r in rec]), q=x[..., :n], qd=x[..., n:2 * n],
         qdd=np.array([arr(r[2][0]) for r in rec]), tau=np.array([arr(r[2][1]) for r in rec]),
-        model=model, method=method, work_tau=x[..., 2 * n], work_friction=x[..., 2 * n + 1], nfev=nfev)
+        model=model, method=method, work_tau=x[..., 2 * n], work_friction=x[..., 2 * n + 1], nfev=nfev, dt=h)

@@ -46,5 +46,5 @@ def simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol):
         t=sol.t, q=qs, qd=qds,
         qdd=np.array([a for a, _ in starts]),
         tau=np.array([np.broadcast_to(tau, shape + (n,)) for _, tau in starts]),
-        model=dyn.model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev,
+        model=dyn.model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev, dt=h,
     )

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import bias_torques, friction_torques, mass_matrix
-from .implicit import solve_stick_slip
+from ..dynamics import mass_matrix
+from .implicit import rigid_torques, solve_stick_slip
 from .trajectory import Trajectory
 
 __all__ = ["simulate_events"]
@@ -28,7 +28,7 @@ class _Modes:
     def _terms(self, t, q, qd):
         tau = self.dyn.torque_array(t, q, qd)
         self.dyn.nfev += 1
-        rigid = bias_torques(self.model, q, qd) - friction_torques(self.model, qd)       # C qd + g
+        rigid = rigid_torques(self.dyn, q, qd)                                          # C qd + g
         rhs = tau - rigid - self.model.viscous * qd
         return mass_matrix(self.model, q), rhs, tau
 
@@ -121,5 +121,5 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
     return Trajectory(
         t=t_all, q=y_all[:, :n], qd=y_all[:, n:2 * n], qdd=np.array([r[0] for r in rec]),
         tau=np.array([np.broadcast_to(r[2], (n,)) for r in rec]), model=dyn.model, method="stick_slip",
-        work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev,
+        work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev, dt=h,
     )

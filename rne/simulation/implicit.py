@@ -17,9 +17,25 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..algorithms.rnea import friction
 from ..dynamics import bias_torques, friction_torques, mass_matrix
+from ..numbers import FLOATS
 
-__all__ = ["implicit_step", "solve_stick_slip"]
+__all__ = ["implicit_step", "solve_stick_slip", "rigid_torques"]
+
+
+def rigid_torques(system, q, qd):
+    """``C qd + g`` of a `rne.simulation.system.System` at arrays ``q, qd``: the bias without friction.
+
+    One float64 arm takes its friction on Python floats (the rows of
+    `rne.friction_torques` cost more than the whole bias for one state).
+    """
+    h = bias_torques(system.model, q, qd)
+    if not system.friction:
+        return h
+    if system.floats:
+        return h - np.array(friction(system.constants, qd.tolist(), FLOATS))
+    return h - friction_torques(system.model, qd)
 
 
 def implicit_step(system, t, x, h):
@@ -35,7 +51,7 @@ def implicit_step(system, t, x, h):
     tau = system.torque(t, q, qd)
     Q, V, U = system.array(q), system.array(qd), system.array(tau)
     M = mass_matrix(model, Q)
-    rigid = bias_torques(model, Q, V) - friction_torques(model, V)     # C qd + g
+    rigid = rigid_torques(system, Q, V)                                 # C qd + g
     system.nfev += 1
     A = M + h * np.diag(model.viscous).astype(M.dtype)
     r = np.einsum("...ij,...j->...i", M, V) + h * (U - rigid)

@@ -13,12 +13,15 @@ import math
 
 import numpy as np
 
-from .._checks import Batch
 from ..algorithms.rnea import friction
 from ..dynamics import on_floats, on_rows, singular_error
 from ..numbers import FLOATS, ROWS, Singular
 
-__all__ = ["System"]
+__all__ = ["System", "BLOWN_UP"]
+
+#: Joint positions beyond this [rad or m] are a blow-up, not a motion: a mass
+#: matrix that turns singular there is the integration's failure.
+BLOWN_UP = 1e6
 
 
 class System:
@@ -28,7 +31,8 @@ class System:
     ----------
     model : Model
     torque : None, array_like of shape (..., n), or callable
-        ``torque(t, q, qd) -> tau`` gets arrays of shape ``shape + (n,)``.
+        ``torque(t, q, qd) -> tau`` gets arrays of shape ``shape + (n,)``;
+        a constant and a callback's result follow one rule (`checked_torque`).
     shape : tuple
         Batch shape of the state (``()`` for one arm).
     dtype : numpy dtype
@@ -43,6 +47,9 @@ class System:
         One float64 arm: scalars are Python floats; else NumPy rows.
     nfev : int
         Dynamics evaluations so far.
+    advice : str or None
+        What to do should the integration blow up (set by
+        `rne.simulation.guards.check_stability`); the blow-up error says it.
     """
 
     def __init__(self, model, torque, shape, dtype, method, name="torque"):
@@ -54,21 +61,12 @@ class System:
         self.constants = model.constants
         self.friction = self.constants.has_friction
         self.nfev = 0
+        self.advice = None
         self.callback = callable(torque)
         if self.callback:
             self._user = torque
         else:
-            if torque is None:
-                tau = np.zeros(shape + (n,), self.dtype)
-            else:
-                given = Batch(model, **{name: torque})
-                try:
-                    ok = np.broadcast_shapes(given.shape, shape) == shape
-                except ValueError:
-                    ok = False
-                if not ok:
-                    raise ValueError(f"{name} must have shape ({n},) or {shape + (n,)}, got {np.shape(torque)}")
-                tau = np.broadcast_to(np.asarray(torque, self.dtype), shape + (n,))
+            tau = np.zeros(shape + (n,), self.dtype) if torque is None else self.checked_torque(torque, name)
             self._constant = self._scalars(tau)
         self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
 
@@ -92,15 +90,37 @@ class System:
         """The applied torque, n scalars (a callback gets and returns arrays, checked)."""
         if not self.callback:
             return self._constant
+        return self._scalars(self.checked_torque(self._user(t, self.array(q), self.array(qd)), "torque callback", t))
+
+    def checked_torque(self, value, name, t=None):
+        """The one rule for an applied torque, a constant or a callback's result (at time ``t``).
+
+        It has shape ``(n,)`` (the same for every arm of a batch) or one that
+        broadcasts to the batch's ``shape + (n,)`` without changing it; a
+        scalar is not broadcast to the joints.  Returns it broadcast to
+        ``shape + (n,)``; else a TypeError (not real numbers) or a ValueError
+        (shape, NaN or inf) naming ``name``.
+        """
         n, full = self.n, self.shape + (self.n,)
-        tau = np.asarray(self._user(t, self.array(q), self.array(qd)))
+        verb, at = ("return", f" at t = {float(t):g} s") if t is not None else ("have", "")
+        try:
+            tau = np.asarray(value)
+        except (ValueError, TypeError):
+            tau = np.asarray(value, dtype=object)
         if tau.dtype == object or tau.dtype.kind not in "iuf":
-            raise TypeError(f"torque callback must return a real array, got dtype {tau.dtype}")
-        if tau.shape != full and tau.shape not in ((), (1,), (n,)):
-            raise ValueError(f"torque callback must return shape {full}, got {tau.shape}")
+            raise TypeError(f"{name} must {verb} a real array of shape ({n},), got {value!r}{at}")
+        if tau.shape != full:
+            try:
+                ok = tau.ndim > 0 and tau.shape[-1] == n and np.broadcast_shapes(tau.shape, full) == full
+            except ValueError:
+                ok = False
+            if not ok:
+                allowed = f"({n},)" if full == (n,) else f"({n},) or {full} (one row per arm)"
+                raise ValueError(f"{name} must {verb} shape {allowed}: one value per joint, a scalar is not "
+                                 f"broadcast; got shape {tau.shape}{at}")
         if not np.all(np.isfinite(tau)):
-            raise ValueError(f"torque callback returned NaN or inf at t = {t:g}")
-        return self._scalars(np.broadcast_to(tau, full))
+            raise ValueError(f"{name} {'returned' if t is not None else 'contains'} NaN or inf{at}")
+        return np.broadcast_to(tau, full)
 
     def __call__(self, t, x):
         """The rate of the flat state ``x = (q, qd, w)``: ``(dx, (qdd, tau))``.
@@ -114,7 +134,11 @@ class System:
         try:
             acc = self._fd(q, qd, tau)
         except Singular as err:
-            raise singular_error(self.model, self.array(q).reshape(-1, n)[err.index or 0]) from None
+            state = self.array(q).reshape(-1, n)[err.index or 0]
+            big = float(np.max(np.abs(state)))
+            if t > 0 and big > BLOWN_UP:                            # M lost its definiteness in a blow-up
+                raise self.blow_up(t, f"joint positions up to {big:.3g} and a singular mass matrix") from None
+            raise singular_error(self.model, state) from None
         self.nfev += 1
         return [*qd, *acc, *self.power(qd, tau)], (acc, tau)
 
@@ -146,7 +170,11 @@ class System:
                 return
         elif all(np.all(np.isfinite(xi)) for xi in x):
             return
-        raise FloatingPointError(
-            f"the {self.method!r} integration blew up (non-finite state at t = {float(t):.4g} s): "
-            "its step is beyond the stability limit of this arm's damping or stiffness; "
-            "use method='implicit_damping' (stable for any viscous friction) or a smaller dt")
+        raise self.blow_up(t, "non-finite state")
+
+    def blow_up(self, t, what):
+        """The FloatingPointError of a blow-up at time ``t``, with `advice`."""
+        return FloatingPointError(
+            f"the {self.method!r} integration blew up ({what} at t = {float(t):.4g} s): "
+            "its step is beyond the stability limit of the closed loop's damping or stiffness; "
+            + (self.advice or "use a smaller dt, or method='Radau' or 'BDF' (implicit and adaptive)"))

@@ -34,6 +34,10 @@ class Trajectory:
     nfev : int
         Number of dynamics evaluations of the run (one ``forward_dynamics``,
         or one mass matrix plus bias torques for ``implicit_damping``).
+    dt : float
+        The step the fixed-step methods took [s], ``duration / ceil(duration
+        / dt)`` (the ``dt`` given when it divides the duration); for the
+        adaptive and event-driven methods the output step.
     """
 
     t: np.ndarray
@@ -46,6 +50,7 @@ class Trajectory:
     work_tau: np.ndarray = None
     work_friction: np.ndarray = None
     nfev: int = None
+    dt: float = None
 
     def energy(self):
         """Kinetic and potential energy at every sample, each ``(T, ...)`` [J]."""
