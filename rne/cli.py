@@ -123,8 +123,9 @@ def _units(model, quantity):
     return [prismatic if p else revolute for p in model.prismatic]
 
 
-def simulate_scene(args, out=sys.stdout):
+def simulate_scene(args, out=None):
     """``rne simulate``: run a scene, write a CSV trajectory and a plot, print the final state."""
+    out = sys.stdout if out is None else out
     if args.scene in SCENES:
         model = SCENES[args.scene]()
     else:

@@ -31,6 +31,13 @@ def test_bench_latency(tmp_path):
     assert (tmp_path / "latency.png").stat().st_size > 1000
 
 
+def test_bench_kinematics(tmp_path):
+    pytest.importorskip("pinocchio")
+    run("bench_kinematics.py", tmp_path)
+    text = (tmp_path / "kinematics.md").read_text()
+    assert "`jacobian(panda_hand_tcp, its own axes)`" in text and "pinocchio loop" in text
+
+
 def test_bench_batch(tmp_path):
     pytest.importorskip("pinocchio")
     run("bench_batch.py", tmp_path)

@@ -1,11 +1,18 @@
 import io
+import os
+import re
+import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import rne
 from rne import cli
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_demo_prints_states_verdicts_and_plot(tmp_path):
@@ -18,6 +25,7 @@ def test_demo_prints_states_verdicts_and_plot(tmp_path):
     assert np.allclose(runs["b"].t[1] - runs["b"].t[0], 0.1)
     pytest.importorskip("matplotlib")
     assert png.stat().st_size > 10_000
+    assert f"plot written to {png.resolve()}" in text                   # where it went, as an absolute path
 
 
 def test_full_demo_verdicts():
@@ -123,11 +131,78 @@ def test_simulate_writes_csv_and_plot(tmp_path, capsys):
     csv, png = tmp_path / "t.csv", tmp_path / "t.png"
     cli.main(["simulate", "planar3", "--duration", "0.05", "--dt", "0.01", "--q0=-60,90,30",
               "--tau", "20,5,1", "--csv", str(csv), "--plot", str(png)])
-    data = np.genfromtxt(csv, delimiter=",", names=True)
-    assert len(data) == 6 and "q_q1" in data.dtype.names
-    np.testing.assert_allclose(np.degrees(data["q_q1"][0]), -60)
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[:2] == ["t [s]", "q_q1 [rad]"] and "qd_q1 [rad/s]" in header and header[-1] == "tau_q3 [N m]"
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert data.shape == (6, 13)
+    np.testing.assert_allclose(np.degrees(data[0, 1]), -60)
+    out = capsys.readouterr().out
+    assert "final state at t = 0.05 s: q = (" in out and ") deg, qd = (" in out
     pytest.importorskip("matplotlib")
-    assert png.stat().st_size > 5000
+    assert png.stat().st_size > 5000 and f"plot written to {png}" in out
+
+
+def _readme_6c_line():
+    text = (ROOT / "README.md").read_text()
+    line = next(x.strip() for x in text.splitlines() if x.strip().startswith("rne simulate planar3"))
+    stated = re.search(r"after 4 s theta = \(([-0-9., ]+)\) deg", text).group(1)
+    return shlex.split(line.split("#")[0]), [float(v) for v in stated.split(",")]
+
+
+def test_readme_6c_command_reproduces_6c(tmp_path):
+    """The README's line, run as written in a fresh directory, prints MATLAB 6C's final angles."""
+    argv, stated = _readme_6c_line()
+    assert argv[0] == "rne"
+    res = subprocess.run([sys.executable, "-m", "rne.cli", *argv[1:]], cwd=tmp_path, capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"})
+    assert res.returncode == 0, res.stderr
+    printed = re.search(r"final state at t = 4 s: q = \(([-0-9., ]+)\) deg", res.stdout).group(1)
+    printed = [float(v) for v in printed.split(",")]
+    assert printed == stated
+    # an independent run: DOP853 at tight tolerances on the 6C scene (no gravity)
+    model = rne.models.planar3().replace(gravity=(0, 0, 0))
+    ref = rne.simulate(model, np.radians([-60, 90, 30]), np.zeros(3), 4.0, torque=[20.0, 5.0, 1.0],
+                       method="DOP853", dt=4.0, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(printed, np.degrees(ref.q[-1]), atol=0.005)
+    assert (tmp_path / "6c.csv").exists()
+
+
+def test_simulate_gravity_and_lock(tmp_path, capsys):
+    csv = str(tmp_path / "x.csv")
+    traj = cli.main(["simulate", "planar3", "--gravity", "0", "--duration", "0.01", "--csv", csv, "--plot", ""])
+    assert "gravity (0, 0, 0) m/s^2" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--gravity must be gx,gy,gz"):
+        cli.main(["simulate", "planar3", "--gravity", "0,9.8", "--csv", csv, "--plot", ""])
+    cli.main(["simulate", "planar3", "--lock", "q3=30", "--q0=10,20", "--duration", "0.01", "--csv", csv, "--plot", ""])
+    out = capsys.readouterr().out
+    assert "2 joints (q1, q2)" in out and "q_q3" not in (tmp_path / "x.csv").read_text()
+    cli.main(["simulate", "planar3", "--lock", "2", "--duration", "0.01", "--csv", csv, "--plot", ""])
+    assert "2 joints (q1, q2)" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--lock: joint 'q9' is not in this model"):
+        cli.main(["simulate", "planar3", "--lock", "q9", "--csv", csv, "--plot", ""])
+    assert traj == 0
+
+
+def test_simulate_reports_the_step_taken(tmp_path, capsys):
+    cli.main(["simulate", "planar3", "--duration", "1", "--dt", "0.3", "--csv", str(tmp_path / "x.csv"), "--plot", ""])
+    assert "dt = 0.25 s (1 s in 4 equal steps; --dt 0.3 is the largest step)" in capsys.readouterr().out
+
+
+def test_simulate_unwritable_outputs_are_clear_errors(tmp_path):
+    for option in ("--csv", "--plot"):
+        args = ["simulate", "planar3", "--csv", str(tmp_path / "x.csv"), "--plot", str(tmp_path / "x.png")]
+        args[args.index(option) + 1] = "/nonexistent/x.out"
+        res = subprocess.run([sys.executable, "-m", "rne.cli", *args], capture_output=True, text=True,
+                             env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert res.returncode != 0 and "Traceback" not in res.stderr
+        assert f"cannot write {option} /nonexistent/x.out" in res.stderr
+
+
+def test_simulate_help_names_the_units():
+    res = subprocess.run([sys.executable, "-m", "rne.cli", "simulate", "--help"], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    text = " ".join(res.stdout.split())
+    assert "in DEGREES" in text and "in rad/s" in text and "angles in rad" in text and "--gravity" in text
 
 
 def test_simulate_bad_arguments(tmp_path):

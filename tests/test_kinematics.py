@@ -120,3 +120,131 @@ def test_tool_point():
                                        [0.7 * np.cos(0.3) + 0.4 * np.cos(0.7), 0.4 * np.cos(0.7)]], atol=1e-15)
     with pytest.raises(ValueError, match="tool"):
         rne.fkine(m, q, tool=(1, 2))
+
+
+# ---------------------------------------------------------------- kernels of fkine and jacobian
+
+from rne.codegen import cache, policy  # noqa: E402
+from rne.codegen.kernels import LOOP  # noqa: E402
+
+
+def random_pose(rng):
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = Q * np.sign(np.linalg.det(Q)), rng.normal(size=3)
+    return T
+
+
+def kinematic_models(rng):
+    tree = rne.Model.from_mdh(random_links(rng, 6)).replace(
+        parent=np.array([-1, 0, 1, 1, 0, 4]), frames={"tip": (3, random_pose(rng)), "mark": (-1, random_pose(rng))})
+    return [rne.Model.from_dh(random_links(rng, 5)), rne.Model.from_mdh(random_links(rng, 4)), tree,
+            rne.models.puma560(), rne.models.craig3()]
+
+
+def close(a, b, tol=1e-13):
+    return np.max(np.abs(a - b)) <= tol * max(1.0, np.max(np.abs(b)))
+
+
+def test_kinematic_kernels_equal_the_reference_path(rng):
+    """The kinds fkine and jacobian traced and emitted (frame, tool and axes folded in), against the
+    same algorithm on NumPy rows: every link frame, named frames, tools, the axes of the rows, batches."""
+    for m in kinematic_models(rng):
+        links = [None, *range(m.n + 1), *m.frames]
+        cases = [(link, None, "base") for link in links]
+        frames = ["base", "tool", 0, m.n, *m.frames]
+        for _ in range(6):
+            cases.append((links[rng.integers(len(links))], [None, rng.normal(size=3), random_pose(rng)][rng.integers(3)],
+                          frames[rng.integers(len(frames))]))
+        for link, tool, frame in cases:
+            for shape in ((), (2, 3), (LOOP + 5,)):
+                q = rng.normal(size=shape + (m.n,))
+                ref, fast = (rne.fkine(m, q, link, tool, kernel=k) for k in (False, True))
+                assert fast.shape == ref.shape == shape + (4, 4) and close(fast, ref), (m.name, link, tool)
+                ref, fast = (rne.jacobian(m, q, link, frame, tool, kernel=k) for k in (False, True))
+                assert fast.shape == ref.shape == shape + (6, m.n) and close(fast, ref), (m.name, link, tool, frame)
+
+
+def test_one_state_fast_path_and_float32(rng):
+    m = rne.models.puma560()
+    q = rng.normal(size=6)
+    for link, frame in ((None, "base"), (3, "tool"), (6, 2)):
+        ref_T, ref_J = rne.fkine(m, q, link, kernel=False), rne.jacobian(m, q, link, frame, kernel=False)
+        for _ in range(policy.WARMUP + 1):                       # the kernel comes at the WARMUP-th call
+            T, J = rne.fkine(m, q, link), rne.jacobian(m, q, link, frame)
+            assert close(T, ref_T) and close(J, ref_J)
+        assert ("jacobian", type(link), link, type(frame), frame) in cache.of(m).calls
+        T32 = rne.fkine(m, q.astype(np.float32), link)
+        assert T32.dtype == np.float32 and np.max(np.abs(T32 - ref_T)) < 1e-5
+    # a cached link does not let its look-alikes through
+    rne.fkine(m, q, 1), rne.fkine(m, q, 1)
+    for bad in (True, 1.0):
+        with pytest.raises(TypeError, match="link"):
+            rne.fkine(m, q, bad)
+    with pytest.raises(TypeError, match="link"):
+        rne.jacobian(m, q, [1])
+
+
+def test_kernels_of_new_frames_and_tools_are_generated_only_where_they_pay(rng, monkeypatch):
+    m = rne.Model.from_dh(random_links(rng, 4))
+    store, q = cache.of(m), rng.normal(size=4)
+    for _ in range(policy.WARMUP - 1):                           # one-off calls: the reference path
+        rne.jacobian(m, q, link=2)
+    assert not store.variants("jacobian")
+    rne.jacobian(m, q, link=2)
+    assert len(store.variants("jacobian")) == 1
+    monkeypatch.setattr(policy, "MAX_VARIANTS", 2)
+    tools = [rng.normal(size=3) for _ in range(4)]
+    for tool in tools:                                           # a tool that changes: at most MAX_VARIANTS kernels
+        for _ in range(policy.WARMUP + 1):
+            J = rne.jacobian(m, q, tool=tool)
+        assert close(J, rne.jacobian(m, q, tool=tool, kernel=False))
+    assert len(store.variants("jacobian")) == 2
+
+
+def test_kinematic_kernels_agree_with_pinocchio():
+    pin = pytest.importorskip("pinocchio")
+    from pinocchio_ref import frame_id, pin_q
+    from rne.models import robots
+    from rne.urdf import to_pinocchio
+
+    if "panda" not in robots.available():
+        pytest.skip("example-robot-data is not installed")
+    model = rne.models.load("panda")
+    pm = pin.buildModelFromUrdf(str(robots.urdf_path("panda")))
+    d = pm.createData()
+    q = np.random.default_rng(3).uniform(-2, 2, model.n)
+    pin.framesForwardKinematics(pm, d, pin_q(pm, q))
+    pin.computeJointJacobians(pm, d, pin_q(pm, q))
+    for name in ("panda_hand_tcp", "panda_link7", "panda_leftfinger"):
+        fid = frame_id(pm, name)
+        for kernel in (True, False):
+            assert close(rne.fkine(model, q, name, kernel=kernel), d.oMf[fid].homogeneous, 1e-14)
+            assert close(rne.jacobian(model, q, name, kernel=kernel),
+                         pin.getFrameJacobian(pm, d, fid, pin.LOCAL_WORLD_ALIGNED), 1e-14)
+            assert close(rne.jacobian(model, q, name, frame="tool", kernel=kernel),
+                         pin.getFrameJacobian(pm, d, fid, pin.LOCAL), 1e-14)
+    # rne's own Pinocchio model of a DH arm: every link frame through the kernels
+    puma = rne.models.puma560()
+    pp = to_pinocchio(puma)
+    dp = pp.createData()
+    q = np.random.default_rng(4).normal(size=6)
+    pin.forwardKinematics(pp, dp, q)
+    pin.computeJointJacobians(pp, dp, q)
+    for i in range(1, 7):
+        joint = rne.fkine(puma, q, i, kernel=True) @ np.linalg.inv(puma.frame[i - 1])
+        assert close(joint, dp.oMi[i].homogeneous, 1e-14)
+        J = rne.jacobian(puma, q, i, kernel=True, tool=np.linalg.inv(puma.frame[i - 1])[:3, 3])
+        assert close(J, pin.getJointJacobian(pp, dp, i, pin.LOCAL_WORLD_ALIGNED), 1e-14)
+
+
+def test_default_link_is_the_last_joints_link_and_tool_frames_are_named():
+    """A URDF robot's default link is its last joint's link (the API's "last link"); its hand and
+    tool frames are reached by name."""
+    pytest.importorskip("pinocchio")
+    panda = rne.models.load("panda").reduced(lock=["panda_finger_joint1", "panda_finger_joint2"])
+    q = np.linspace(-1, 1, 7)
+    np.testing.assert_array_equal(rne.fkine(panda, q), rne.fkine(panda, q, "panda_link7"))
+    assert "panda_hand_tcp" in panda.frames
+    assert not np.allclose(rne.fkine(panda, q, "panda_hand_tcp"), rne.fkine(panda, q))
+    assert "panda_hand_tcp" in rne.fkine.__doc__

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -90,3 +92,78 @@ def test_unphysical_data_can_be_accepted_explicitly():
     with pytest.raises(ValueError):
         rne.Model.from_dh([link])
     rne.Model.from_dh([link], check_inertia=False)
+
+
+def test_link_fields_are_keywords():
+    """Modified and standard DH order the four parameters differently: no positional Link."""
+    with pytest.raises(TypeError):
+        rne.Link(np.pi / 2, 1.0)
+    link = rne.Link(alpha=np.pi / 2, a=1.0)
+    assert (link.alpha, link.a) == (np.pi / 2, 1.0)
+
+
+def test_link_frame_data_read_back_as_given(rng):
+    """from_dh stores the data in the joint frames; link_com / link_inertia give the user's frame back."""
+    I = np.array([[0.3, 0.01, 0.02], [0.01, 0.2, 0.0], [0.02, 0.0, 0.25]])
+    m = rne.Model.from_dh([rne.Link(a=1.0, alpha=0.7, mass=1.0, com=(-0.5, 0.1, 0.2), inertia=I)])
+    np.testing.assert_allclose(m.com[0, 0], 0.5)                          # the joint frame: the x-screw away
+    np.testing.assert_allclose(m.link_com, [[-0.5, 0.1, 0.2]], atol=1e-15)
+    np.testing.assert_allclose(m.link_inertia, [I], atol=1e-15)
+    links = random_links(rng, 4)
+    for build in (rne.Model.from_dh, rne.Model.from_mdh):
+        arm = build(links)
+        np.testing.assert_allclose(arm.link_com, [link.com for link in links], atol=1e-14)
+        np.testing.assert_allclose(arm.link_inertia, [link.inertia for link in links], atol=1e-14)
+        moved = arm.replace(link_com=arm.link_com + 0.1, link_inertia=2 * arm.link_inertia)
+        np.testing.assert_allclose(moved.link_com, arm.link_com + 0.1, atol=1e-14)
+        other = build([dataclasses.replace(k, com=np.add(k.com, 0.1), inertia=2 * k.inertia) for k in links])
+        q = rng.normal(size=4)
+        np.testing.assert_allclose(rne.mass_matrix(moved, q), rne.mass_matrix(other, q), rtol=1e-12)
+    with pytest.raises(TypeError, match="both com"):
+        arm.replace(com=arm.com, link_com=arm.link_com)
+    with pytest.raises(ValueError, match="link_com must have shape"):
+        arm.replace(link_com=[0, 0, 0])
+
+
+def test_one_numbering_for_joints_and_link_frames():
+    """Joints: 0-based indices or names.  Link frames: 0..n (0 the base) or names; frame i is body i - 1."""
+    m = rne.models.puma560()
+    assert m.joint_index(2) == m.joint_index("q3") == 2
+    assert m.link_index(3) == 2 and m.link_index(0) == -1 and m.link_index(None) == 5
+    three = m.reduced(tip=3)                                 # the joints that carry link frame 3: q[0..2]
+    assert three.joint_names == ("q1", "q2", "q3")
+    assert m.reduced(lock=[2]).joint_names == ("q1", "q2", "q4", "q5", "q6")   # lock=[2] locks q[2]
+    q = np.radians([10, 20, 30, 40, 50, 60])
+    np.testing.assert_allclose(rne.fkine(three, q[:3]), rne.fkine(m, q, 3), atol=1e-15)
+    for call, error, match in [
+        (lambda: m.joint_index(6), ValueError, r"joint index must be in 0..5 \(0-based\)"),
+        (lambda: m.joint_index(1.0), TypeError, "0-based indices 0..5 or names"),
+        (lambda: m.reduced(lock=["q7"]), ValueError, "lock: joint 'q7' is not in this model"),
+        (lambda: m.reduced(tip=0), ValueError, "tip: 0 is the base frame"),
+        (lambda: m.reduced(tip=7), ValueError, r"link must be in 0..6 \(0 is the base frame\)"),
+        (lambda: rne.fkine(m, q, 7), ValueError, r"link must be in 0..6 \(0 is the base frame\)"),
+        (lambda: rne.jacobian(m, q, frame=7), ValueError, "frame must be 'base', 'tool', a frame number 0..6"),
+        (lambda: rne.cartesian_dynamics(m, q, q, link=0), ValueError, r"a moving link \(1..n\)"),
+        (lambda: rne.link_kinematics(m, q, q, q, link=0), ValueError, r"a moving link \(1..n\)"),
+    ]:
+        with pytest.raises(error, match=match):
+            call()
+
+
+def test_craig_style_izz_only_data_say_how_to_proceed():
+    with pytest.raises(ValueError, match=r"check_inertia=False.*|diag\(0, Izz, Izz\)") as err:
+        rne.Model.from_mdh([rne.Link(mass=20.0, com=(2, 0, 0), inertia=np.diag([0, 0, 0.5]))])
+    assert "diag(0, Izz, Izz)" in str(err.value) and "check_inertia=False" in str(err.value)
+    # both ways out give the planar arm the same dynamics
+    given = rne.Model.from_mdh([rne.Link(mass=20.0, com=(2, 0, 0), inertia=np.diag([0, 0, 0.5]))], check_inertia=False)
+    thin = rne.Model.from_mdh([rne.Link(mass=20.0, com=(2, 0, 0), inertia=np.diag([0, 0.5, 0.5]))])
+    np.testing.assert_array_equal(rne.rnea(given, [0.3], [1.0], [2.0]), rne.rnea(thin, [0.3], [1.0], [2.0]))
+
+
+def test_help_on_model_explains_itself():
+    import pydoc
+
+    text = pydoc.render_doc(rne.Model, renderer=pydoc.plaintext)
+    for phrase in ("joint frame", "link frame", "link_com", "0-based", "from_mdh", "from_urdf", "replace"):
+        assert phrase in text, phrase
+    assert "module docstring" not in text
