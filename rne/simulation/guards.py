@@ -126,9 +126,10 @@ def closed_loop_rates(system, q, qd, t=0.0):
         return (system.torque_array(t, q, qd) - rigid).reshape(-1, n)
 
     f0, K, D = f(q, qd), [], []
+    step = math.sqrt(float(np.finfo(system.dtype).eps))          # one-sided differences in the working precision
     for x, cols in ((q, K), (qd, D)):
         for j in range(n):
-            e = 1e-6 * max(1.0, float(np.max(np.abs(x[..., j]))))
+            e = step * max(1.0, float(np.max(np.abs(x[..., j]))))
             y = x.copy()
             y[..., j] += e
             cols.append((f(y, qd) if x is q else f(q, y)) - f0)
