@@ -26,8 +26,7 @@ Numbering, the same in every function of `rne`:
   ``link_kinematics(link=...)``, ``jacobian(frame=...)``, ``reduced(tip=...)``,
   `Model.link_index`;
 * link ``i`` is *body* ``i - 1``, moved by joint ``i - 1``: frame 3 is carried
-  by joint 2 (``q[2]``), and per-body arrays (``model.mass[2]``, an external
-  wrench ``f_ext[2]``) belong to it.
+  by joint 2 (``q[2]``), and per-body arrays (``model.mass[2]``) belong to it.
 """
 
 from __future__ import annotations

@@ -248,3 +248,16 @@ def test_default_link_is_the_last_joints_link_and_tool_frames_are_named():
     assert "panda_hand_tcp" in panda.frames
     assert not np.allclose(rne.fkine(panda, q, "panda_hand_tcp"), rne.fkine(panda, q))
     assert "panda_hand_tcp" in rne.fkine.__doc__
+
+
+def test_tool_frame_rows_are_in_the_tool_poses_axes(rng):
+    """jacobian(frame='tool', tool=pose): the rows of the base-frame Jacobian of the tool point,
+    written in the axes of the tool pose (not those of the link frame)."""
+    m = rne.Model.from_dh(random_links(rng, 5))
+    q, pose = rng.normal(size=5), random_pose(rng)
+    R = rne.fkine(m, q, 4, tool=pose)[:3, :3]
+    J = rne.jacobian(m, q, 4, tool=pose)
+    for kernel in (False, True):
+        Jt = rne.jacobian(m, q, 4, frame="tool", tool=pose, kernel=kernel)
+        np.testing.assert_allclose(Jt, np.r_[R.T @ J[:3], R.T @ J[3:]], atol=1e-13)
+    assert "axes of the ``tool`` pose" in rne.jacobian.__doc__

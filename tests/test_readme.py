@@ -61,3 +61,37 @@ def test_command_lines_run_as_written(line, tmp_path):
                          env=_env(), timeout=300)
     assert res.returncode == 0, res.stderr[-3000:]
     assert "Traceback" not in res.stderr
+
+
+def test_quoted_integrator_figures_state_how_they_recorded():
+    """Recording density changes the wall time: the README says how each quoted figure recorded."""
+    section = README.split("### Speed against error: integrators", 1)[1].split("###", 1)[0]
+    assert "recording" in section and "every = duration" in section
+    assert "recording every step" in README.split("### Speed: one call", 1)[1].split("###", 1)[0]
+    checks = README.split("## Simulation: what `simulate` checks for you", 1)[1].split("\n## ", 1)[0]
+    assert "recording every 1 ms step" in checks and "every=0.1" in checks
+
+
+def test_the_docs_speak_of_the_repository_only():
+    texts = [README] + [p.read_text() for p in (ROOT / "rne").rglob("*.py")]
+    for text in texts:
+        for outside in ("API.md", "DESIGN.md", "SCENES.md", "shared API", "API contract"):
+            assert outside not in text, outside
+
+
+def test_the_test_install_is_lean():
+    """pip install ".[dev]" pulls what the tests need to execute the notebooks, not the notebook server."""
+    tomllib = pytest.importorskip("tomllib")
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+
+    def flat(name, seen=()):
+        out = []
+        for req in extras[name]:
+            inner = re.fullmatch(r"rne\[(.*)\]", req)
+            out += [x for e in inner.group(1).split(",") for x in flat(e.strip())] if inner else [req]
+        return out
+
+    dev = [re.split(r"[<>=\[ ]", r)[0].lower() for r in flat("dev")]
+    assert {"nbclient", "nbformat", "ipykernel", "pytest", "pin", "sympy", "matplotlib"} <= set(dev)
+    assert not {"jupyter", "jupyterlab", "notebook"} & set(dev)
+    assert "jupyter" in [re.split(r"[<>=\[ ]", r)[0] for r in extras["notebooks"]]   # the full Jupyter, apart

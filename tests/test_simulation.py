@@ -96,8 +96,9 @@ def test_stick_slip_does_not_chatter():
     g = rne.gravity_torques(model, tr.q[-1])
     assert np.all(np.abs(g) <= model.coulomb.min(axis=1))  # ... and the friction can hold it there
     assert np.all(np.diff(tr.total_energy) <= 1e-12)
-    # explicit Euler on the same arm chatters around qd = 0
-    ex = rne.simulate(model, B0, np.zeros(3), duration, dt=2e-3, method="semi_implicit_euler")
+    # explicit Euler on the same arm chatters around qd = 0 (and says so)
+    with pytest.warns(CoulombWarning, match="chatters"):
+        ex = rne.simulate(model, B0, np.zeros(3), duration, dt=2e-3, method="semi_implicit_euler")
     assert np.max(switches(ex.qd)) > 10 * np.max(switches(tr.qd))
 
 
@@ -327,6 +328,7 @@ def test_bad_simulation_inputs(call, error, match):
         call(rne.models.craig3())
 
 
+@pytest.mark.filterwarnings("ignore::rne.CoulombWarning")   # the Puma's friction on explicit methods, on purpose
 @pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4", "implicit_damping"])
 def test_one_arm_on_floats_equals_a_batch_of_one(method):
     """One float64 arm runs on Python floats, a batch on NumPy rows: the same step, the same numbers."""

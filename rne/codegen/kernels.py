@@ -1,8 +1,10 @@
 """Kernels: one computation of one model as generated straight-line code.
 
 A kernel is a kind of `rne.algorithms.KINDS` (``rnea``, ``bias``,
-``gravity``, ``mass``, ``fd``) traced on one model's constants: the model's
-numbers folded in, the joint variables (and, if asked, gravity) as inputs.
+``gravity``, ``mass``, ``fd``, ``fkine``, ``jacobian``) traced on one model's
+constants and the kind's options (a link, a tool pose, the axes of a
+Jacobian): the model's numbers and the options folded in, the joint variables
+(and, if asked, gravity) as inputs.
 The graph is emitted twice -- for Python floats (one state, no NumPy call)
 and for NumPy rows (a batch) -- and both are compiled with ``exec``.
 

@@ -202,7 +202,9 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         ``'LSODA'``), or ``'stick_slip'`` (event-driven Coulomb friction with
         DOP853, accurate to ``rtol``; one arm, no batch).  For stiff viscous
         friction or Coulomb friction use ``'implicit_damping'`` (fast, first
-        order) or ``'stick_slip'`` (accurate).
+        order) or ``'stick_slip'`` (accurate); for a stiff torque callback
+        (high-gain control) a smaller ``dt`` (the `StabilityWarning` gives it)
+        or ``'Radau'`` / ``'BDF'``, which treat the callback implicitly too.
     every : float, optional
         Recording interval [s], a multiple of the step taken; default every
         step.  Recording has a cost: every sample of an adaptive or
