@@ -126,6 +126,7 @@ garbage = st.one_of(
 )
 
 
+@pytest.mark.filterwarnings("ignore::rne.StabilityWarning")   # a huge but finite qd is a stiff state: it says so
 @settings(max_examples=150, **SETTINGS)
 @given(garbage, st.sampled_from(["q", "qd", "qdd", "tau", "gravity"]))
 def test_bad_inputs_raise_value_or_type_errors(bad, slot):
