@@ -15,7 +15,7 @@ from .dynamics import (
 )
 from .derivatives import forward_dynamics_derivatives, rnea_derivatives
 from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
-from .simulation import StabilityWarning, Trajectory, simulate, update
+from .simulation import CoulombWarning, StabilityWarning, Trajectory, simulate, update
 from .simulation.linearize import linearize
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
@@ -67,4 +67,5 @@ __all__ = [
     "BaseParameters",
     "identify",
     "Identified",
+    "CoulombWarning",
 ]

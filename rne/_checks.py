@@ -140,6 +140,23 @@ def choice(name, value, options):
 CHUNK = 2048
 
 
+def tool_pose(tool, dtype=float):
+    """A tool given as None, a point ``(3,)`` or a pose ``(4, 4)`` -> ``(4, 4)``."""
+    if tool is None:
+        return np.eye(4, dtype=dtype)
+    T = np.asarray(tool)
+    if T.dtype == object or T.dtype.kind not in "iuf" or not np.all(np.isfinite(T)):
+        raise ValueError("tool must be a finite point (3,) or pose (4, 4) in the link frame")
+    T = T.astype(dtype)
+    if T.shape == (3,):
+        out = np.eye(4, dtype=dtype)
+        out[:3, 3] = T
+        return out
+    if T.shape != (4, 4) or not np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6):
+        raise ValueError(f"tool must be a point (3,) or a pose (4, 4) in the link frame, got shape {T.shape}")
+    return T
+
+
 def chunked(fn, *rows):
     """``fn(*rows)`` evaluated on column chunks of at most `CHUNK` states.
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import Batch, chunked, gravity as _gravity, stack
+from ._checks import Batch, chunked, gravity as _gravity, stack, tool_pose
 from ._vec import Vec
 from .algorithms import KINDS, SHAPES
 from .algorithms.coriolis import coriolis
@@ -28,7 +28,6 @@ from .algorithms.energy import energy as _energy
 from .algorithms.kinematics import joint_transforms, world_frames
 from .algorithms.rnea import friction
 from .codegen import cache, compiled, policy
-from .kinematics import tool_pose
 from .model import Model
 from .numbers import FLOATS, ROWS, Singular
 
@@ -87,13 +86,14 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
     shape = spec.shape(model.n)
     try:
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
-        if store is not None and policy.use_kernel(store, kernel, kind, b.size):
+        if store is not None and policy.use_kernel(store, kernel, kind, b.size, options):
             mode = "arg" if g is not None and g != store.gravity else "model"
             kern = store.get(kind, b.dtype, mode, options)
             comp = store.compiled(kind, b.dtype, mode, options, work=b.size * kern.ops * policy.PURE_PER_OP["rows"])
             if comp is not None:
                 out = run_compiled(comp, [b.states(name) for name in arrays] + ([np.array(g, b.dtype)] if mode == "arg"
-                                                                                  else []), b.size, kern.size, b.dtype)
+                                                                                  else []), b.size, kern.size, b.dtype,
+                                   kern.ops)
                 return out.reshape(b.shape + shape)
             rows = [b[name] for name in arrays]
             out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
@@ -109,13 +109,13 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
 PARALLEL_OPS = 200_000
 
 
-def run_compiled(comp, states, N, size, dtype):
-    """A compiled kernel on a batch: inputs ``(N, k)`` (gravity ``(3,)``) -> ``(N, size)``.
+def run_compiled(comp, states, N, size, dtype, ops):
+    """A compiled kernel of ``ops`` operations on a batch: inputs ``(N, k)`` (gravity ``(3,)``) -> ``(N, size)``.
 
     Raises `rne.numbers.Singular` with the first state whose pivot vanished.
     """
     out = np.empty((N, size), dtype)
-    if N * size >= PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
+    if N * ops >= PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
         try:
             bad = comp.rows_parallel(*states, out)
         finally:
@@ -146,7 +146,7 @@ def reference(kind, c, g, rows, dtype, options=()):
     -------
     ndarray, shape (size, N)
     """
-    spec = KINDS[kind]
+    spec, kw = KINDS[kind], dict(options)
     g = Vec(*(g if g is not None else c.gravity))
     eps, kw = float(np.finfo(dtype).eps), dict(options)
     return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps, **kw), r[0].shape[-1], dtype), *rows)
@@ -407,6 +407,10 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
 
 
+#: The kinds `compile_kernels` builds by default.
+CORE = ("rnea", "bias", "gravity", "mass", "fd")
+
+
 def compile_kernels(model, kinds=None, dtype=np.float64):
     """Build, or load from the disk cache, the model's compiled kernels now (``rne.compile``).
 
@@ -419,9 +423,10 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
     ----------
     model : Model
     kinds : sequence of str, optional
-        Among ``'rnea', 'bias', 'gravity', 'mass', 'fd'`` (the kernels of
-        `rnea`, `bias_torques`, `gravity_torques`, `mass_matrix`,
-        `forward_dynamics`); None: all of them.
+        Kernel kinds (`rne.algorithms.KINDS`: also ``'rnea_derivatives'``,
+        ``'regressor'``, ``'fkine'``, ``'jacobian'``, the wrench kinds ...);
+        None: `CORE`, the kernels of `rnea`, `bias_torques`,
+        `gravity_torques`, `mass_matrix` and `forward_dynamics`.
     dtype : {float64, float32}
 
     Returns
@@ -445,7 +450,7 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
     dtype = np.dtype(dtype)
     if dtype not in (np.float64, np.float32):
         raise ValueError(f"dtype must be float64 or float32, got {dtype}")
-    names = [k for k in KINDS if not KINDS[k].options] if kinds is None else list(kinds)
+    names = list(CORE) if kinds is None else [kinds] if isinstance(kinds, str) else list(kinds)
     store, out = cache.of(model), {}
     for kind in names:
         if kind not in KINDS:

@@ -133,10 +133,11 @@ def test_threads_are_safe(arms, rng):
         np.testing.assert_array_equal(o[1], out[0][1])
 
 
-def test_compile_reports_and_refuses():
+def test_compile_reports_and_refuses(arms):
     m = rne.models.two_link()
-    report = rne.compile(m, ["gravity"])
+    report = rne.compile(m, "gravity")
     assert set(report) == {"gravity"} and report["gravity"]["seconds"] > 0
+    assert set(rne.compile(arms[0])) == {"rnea", "bias", "gravity", "mass", "fd"}     # the default: the core five
     with pytest.raises(ValueError, match="unknown kind"):
         rne.compile(m, ["nope"])
     with pytest.raises(TypeError, match="rne.Model"):
@@ -166,6 +167,7 @@ def test_the_one_state_path_is_promoted_when_it_pays(monkeypatch):
 
 
 # ------------------------------------------------------------------ simulation
+@pytest.mark.filterwarnings("ignore::rne.CoulombWarning")   # the Puma's friction, on both paths alike
 @pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
 def test_compiled_simulation_equals_the_pure_loop(method, monkeypatch):
     from rne.codegen import policy

@@ -297,6 +297,7 @@ def test_craig3_upright_is_unstable_and_hanging_is_stable():
     assert np.linalg.matrix_rank(np.hstack([np.linalg.matrix_power(A, k) @ B for k in range(6)])) == 6
 
 
+@pytest.mark.filterwarnings("ignore::rne.CoulombWarning")    # the map with coulomb * sign(qd) is the one linearized
 @pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
 def test_linearize_one_step_equals_differences_of_update(rng, method):
     m = arms()["chain"]

@@ -2,7 +2,8 @@
 
 One file per algorithm, named as in the books:
 
-* `kinematics` -- joint transforms, forward kinematics, frame velocities, Jacobians;
+* `kinematics` -- joint transforms, forward kinematics, frame velocities, Jacobians
+  (the kinds ``fkine`` and ``jacobian``, whose options are the frame);
 * `rnea` -- Craig's recursive Newton-Euler (eqs. 6.45-6.53) with external
   wrenches, friction, armature;
 * `crba` -- the composite rigid body algorithm for ``M(q)``;
@@ -28,7 +29,7 @@ from .._vec import ZERO, Vec, add, mat_vec, sub
 from ..transform import parameter_count
 from .crba import mass_matrix
 from .derivatives import jacobian, solve_columns
-from .kinematics import joint_transforms
+from .kinematics import frame_jacobian, frame_pose, joint_transforms
 from .ltdl import ltdl, solve
 from .regressor import coefficients, linear_parameters
 from .rnea import newton_euler, passive
@@ -242,6 +243,14 @@ def _wrenched(fn, names):
 #: inputs, e.g. ``"rnea_f_tool"``, ``"fd_f_tool_f_ext"``; option ``tool``.
 WRENCHES = (("f_tool",), ("f_ext",), ("f_tool", "f_ext"))
 
+def _pose(n):
+    return (4, 4)
+
+
+def _jacobian(n):
+    return (6, n)
+
+
 KINDS = {k.name: k for k in (
     Kind("rnea", ("q", "qd", "qdd"), _joints, True, inverse_dynamics),
     Kind("bias", ("q", "qd"), _joints, True, bias),
@@ -257,4 +266,6 @@ KINDS = {k.name: k for k in (
                                      ("wrench", ("q",), False, wrench_torques))
       for names in WRENCHES),
     Kind("regressor", ("q", "qd", "qdd"), _regressor, True, torque_regressor),
+    Kind("fkine", ("q",), _pose, False, frame_pose),
+    Kind("jacobian", ("q",), _jacobian, False, frame_jacobian),
 )}

@@ -21,7 +21,7 @@ from . import compiled, policy
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
-__all__ = ["ModelKernels", "of", "fast"]
+__all__ = ["ModelKernels", "of", "fast", "declined"]
 
 _STORE = {}
 _LOCK = threading.Lock()
@@ -41,6 +41,10 @@ class ModelKernels:
         Number of (joint, ancestor) pairs: what ``mass`` and ``fd`` grow with.
     gravity : tuple of float
         The model's gravity.
+    calls : dict
+        The public functions' own memo, per model: e.g. `rne.kinematics`
+        keeps there the one-state runner of each ``(link, frame)`` it has
+        resolved to kind options.
     """
 
     def __init__(self, model):
@@ -50,7 +54,8 @@ class ModelKernels:
         self.pairs = sum(len(model.ancestors(i)) for i in range(model.n))
         self.gravity = tuple(float(x) for x in model.gravity)
         self.label = f"{model.name or 'model'}, n = {model.n}"
-        self._kernels, self._fast, self._compiled, self._plans, self._memo = {}, {}, {}, {}, {}
+        self.calls = {}
+        self._kernels, self._fast, self._compiled, self._plans, self._memo, self._uses = {}, {}, {}, {}, {}, {}
         self._lock = threading.RLock()
 
     def get(self, kind, dtype=_F64, gravity="model", options=()):
@@ -107,9 +112,10 @@ class ModelKernels:
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
                 comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, f"{kind} of {self.label}")
                 self._compiled[key] = comp
-                if key == (kind, "d", "model", ()):          # the one-state path takes it from the next call
-                    self._fast.pop(kind, None)
-                    fast(kind).pop(self.id, None)
+                if key[1:3] == ("d", "model"):                 # the one-state path takes it from the next call
+                    self._fast.pop((kind, options) if options else kind, None)
+                    if not options:
+                        fast(kind).pop(self.id, None)
         return comp
 
     def memo(self, key, build):
@@ -126,8 +132,24 @@ class ModelKernels:
                     value = self._memo[key] = build()
         return value
 
-    def one_state(self, kind):
+    def variants(self, kind):
+        """The options of the kernels of ``kind`` generated so far (a set)."""
+        return {key[3] for key in list(self._kernels) if key[0] == kind}
+
+    def has(self, kind, options):
+        """A kernel of ``kind`` with these options exists (any dtype or gravity)."""
+        return any(key[0] == kind and key[3] == options for key in list(self._kernels))
+
+    def count(self, kind, options):
+        """Count one more call of ``kind`` with ``options``; returns the calls so far, this one included."""
+        key = (kind, options)
+        self._uses[key] = uses = self._uses.get(key, 0) + 1
+        return uses
+
+    def one_state(self, kind, options=()):
         """``run(*arrays)``: one float64 state, or a few, through the fastest kernel.
+
+        ``options`` as in `get`; each ``(kind, options)`` has its own runner.
 
         Takes arrays of exactly type ``ndarray``, dtype float64 and one shape:
         ``(n,)``, or ``(..., n)`` with at most `rne.codegen.kernels.LOOP`
@@ -138,25 +160,30 @@ class ModelKernels:
         The compiled kernel when the tier has it; else the Python-float
         kernel, whose calls count towards compiling it.
         """
-        run = self._fast.get(kind)
+        key = (kind, options) if options else kind
+        run = self._fast.get(key)
         if run is None:
             shape_out = KINDS[kind].shape(self.n)
-            if not use_kernel(self, None, kind):
-                run = _declined
+            comp = None
+            if not use_kernel(self, None, kind, 1, options):
+                if options:
+                    return declined              # not kept: the policy may take the kernel at a later call
+                run = declined                   # the model is too large for kernels: for good
+            elif (comp := self.compiled(kind, options=options)) is not None:
+                run = _one_compiled(comp, self.n, shape_out)
             else:
-                comp = self.compiled(kind)
-                if comp is not None:
-                    run = _one_compiled(comp, self.n, shape_out)
-                else:
-                    kern = self.get(kind)
-                    per_call = kern.ops * policy.PURE_PER_OP["floats"]
-                    run = _one_state(kern.single, self.n, shape_out,
-                                     lambda calls: self.compiled(kind, work=calls * per_call) is not None)
-            self._fast[kind] = fast(kind)[self.id] = run
+                kern = self.get(kind, options=options)
+                per_call = kern.ops * policy.PURE_PER_OP["floats"]
+                run = _one_state(kern.single, self.n, shape_out,
+                                 lambda calls: self.compiled(kind, options=options, work=calls * per_call) is not None)
+            self._fast[key] = run
+            if not options:
+                fast(kind)[self.id] = run
         return run
 
 
-def _declined(*arrays):
+def declined(*arrays):
+    """The runner `ModelKernels.one_state` returns when the policy declines: always None."""
     return None
 
 

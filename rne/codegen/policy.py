@@ -23,6 +23,16 @@ dual numbers, one derivative per (joint, ancestor) pair and direction) have
 kernels that grow with the pairs times the joints; models beyond
 `MAX_PAIRS_DIRECTIONS` take their reference path (talos, 156 pairs x 32
 joints, is generated in about 3 s; tiago, 461 x 48, would take 20 s).
+
+Kinds with options (``fkine`` and ``jacobian``: the frame and the tool are
+options, folded into the kernel) generate a kernel for a new set of options
+only at its `WARMUP`-th call -- a one-off call of one of a humanoid's
+hundred frames takes the reference path (about 0.3 ms) rather than pay the
+kernel's generation (tens of ms); a controller's repeated call gets the
+kernel (5-10 us on the Panda) from its third call on -- and at most
+`MAX_VARIANTS` kernels per model and kind, so that a tool that changes at
+every call does not generate a kernel at every call.  The default options
+(the last link, the base axes) generate theirs at once, like the other kinds.
 """
 
 from __future__ import annotations
@@ -32,18 +42,25 @@ import warnings
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "BACKEND", "pays", "compile_cost"]
+__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP", "BACKEND", "pays",
+           "compile_cost"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
 ROW_LIMIT = {"rnea": 160, "bias": 160, "rigid_bias": 160, "gravity": 160, "mass": 250, "fd": 450,
-             "rnea_derivatives": 2500, "fd_derivatives": 2500}
+             "rnea_derivatives": 2500, "fd_derivatives": 2500, "fkine": 160, "jacobian": 250}
 #: The same rule for the kinds with external wrenches (fully general chains tie
 #: at about 250 / 490 operations per joint for rnea / fd with f_ext) and for
 #: the regressor, whose kernel beats the reference path (linear forms on rows)
 #: 1.7-3x at any size measured (up to 740 operations per joint).
 ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 220), ("fd", 480), ("wrench", 160))
                   for w in ("f_tool", "f_ext", "f_tool_f_ext")}, regressor=2000)
+
+#: Kernels of one kind with different options per model (see above).
+MAX_VARIANTS = 32
+
+#: The call of a new set of options that generates its kernel (see above).
+WARMUP = 3
 
 #: Models with more (joint, ancestor) pairs than this take the reference path
 #: when the caller lets `rne` choose (600: a chain of 34 joints).
@@ -55,7 +72,7 @@ MAX_PAIRS_DIRECTIONS = 5000
 DERIVATIVES = ("rnea_derivatives", "fd_derivatives")
 
 
-def use_kernel(store, kernel, kind=None, size=1):
+def use_kernel(store, kernel, kind=None, size=1, options=()):
     """Whether a call of ``size`` states runs through the model's kernel.
 
     Parameters
@@ -64,16 +81,21 @@ def use_kernel(store, kernel, kind=None, size=1):
     kernel : bool or None
         The caller's choice.
     kind : str, optional
-        Needed for batches of more than `LOOP` states.
+        Needed for batches of more than `LOOP` states and for options.
     size : int
+    options : tuple
+        The kind's options (see `rne.algorithms.Kind`).
     """
     if kernel is not None:
         return bool(kernel)
     if store.pairs > MAX_PAIRS or (kind in DERIVATIVES and store.pairs * store.n > MAX_PAIRS_DIRECTIONS):
         return False
+    if options and not store.has(kind, options):
+        if store.count(kind, options) < WARMUP or len(store.variants(kind)) >= MAX_VARIANTS:
+            return False
     if size <= LOOP or kind is None:
         return True
-    return store.get(kind).ops <= ROW_LIMIT[kind] * store.n
+    return store.get(kind, options=options).ops <= ROW_LIMIT[kind] * store.n
 
 
 # ------------------------------------------------------------------ the compiled tier

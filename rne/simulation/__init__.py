@@ -40,10 +40,24 @@ acceleration-level stick-slip problem.  Accurate to the tolerance, for one arm
 
 Every run also integrates, with the same method and steps, the work done on the
 arm by the applied torques and by friction, so that ``E(t) - E(0) = W_tau -
-W_friction`` closes to the integrator's error (`Trajectory.work`).  Explicit
-methods check their step against the damping of the arm (`STABILITY`) and warn
-with a `StabilityWarning`; a run that blows up raises `FloatingPointError`
-naming a stable method instead of returning inf or NaN.
+W_friction`` closes to the integrator's error (`Trajectory.work`).
+
+Guards (`guards`): before stepping, a fixed-step method estimates the stiffest
+rate of the closed loop -- the arm's friction and gravity and the applied
+torque, a callback's damping and stiffness included -- and warns
+(`StabilityWarning`) when its step exceeds the largest stable one, giving
+that ``dt``; a run that blows up raises `FloatingPointError` with what would
+work (a smaller ``dt`` with its value, or a method that treats the stiffness
+implicitly), never the method that failed, instead of returning inf or NaN.
+A method that mistreats Coulomb friction (the explicit fixed-step ones, which
+take it as ``coulomb * sign(qd)`` and let stuck joints creep, and the adaptive
+ones, which crawl at its jumps) warns with a `CoulombWarning` naming
+``stick_slip`` and ``implicit_damping``.
+
+Steps: a fixed-step run covers ``duration`` with ``ceil(duration / dt)``
+equal steps ``h = duration / steps`` -- ``dt`` is the largest step, and is
+taken exactly when it divides the duration (``duration = 1``, ``dt = 0.3``:
+four steps of 0.25 s).  `Trajectory.dt` is the step taken; the messages name it.
 """
 
 from __future__ import annotations
@@ -55,12 +69,11 @@ import numpy as np
 from .._checks import Batch, check_model, choice, positive
 from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
-from .guards import StabilityWarning, check_stability, damping_rate, warn_adaptive_coulomb
+from .guards import CoulombWarning, StabilityWarning, check_stability, closed_loop_rates, damping_rate, warn_coulomb
 from .implicit import implicit_step, solve_stick_slip
 from ..codegen.cache import TIER
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
-from ..dynamics import singular_error
 from ..numbers import Singular
 from .compiled import LOOP_COMPILE, loop_module, loop_ready, run as run_compiled, step_function, torque_function
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
@@ -70,7 +83,7 @@ from .trajectory import Trajectory
 
 __all__ = [
     "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
-    "update", "simulate", "Trajectory", "damping_rate", "solve_stick_slip",
+    "CoulombWarning", "update", "simulate", "Trajectory", "damping_rate", "closed_loop_rates", "solve_stick_slip",
 ]
 
 #: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
@@ -117,7 +130,7 @@ def _fixed(system, method, q, qd, steps, h, stride):
     nfev : int
         Dynamics evaluations of the steps.
     """
-    model, n = system.model, system.n
+    n = system.n
     m = 2 * n + 2
     stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
     run = _compiled_run(system, method, steps, stages)
@@ -130,16 +143,23 @@ def _fixed(system, method, q, qd, steps, h, stride):
         T, X, S = np.empty(R), np.empty((R,) + x.shape, x.dtype), np.empty((R, 2 * n) + x.shape[1:], x.dtype)
         u = np.zeros((n,) + x.shape[1:], x.dtype)
         torque = system.torque if system.callback else None
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):
-                records, status, at = fixed_steps(step, x, u, torque, h, steps, stride, T, X, S,
-                                                  np.empty((m + 2 * n,) + x.shape[1:], x.dtype))
-        except Singular as err:
-            raise singular_error(model, x[:n].reshape(n, -1)[:, err.index or 0]) from None
+        pivot = [0]
+
+        def guarded(t, h, x, u, torque, out):         # a singular M ends the run like the compiled loop's
+            try:
+                return step(t, h, x, u, torque, out)
+            except Singular as err:
+                pivot[0] = err.index or 0
+                return False
+
+        with np.errstate(over="ignore", invalid="ignore"):
+            records, status, at = fixed_steps(guarded, x, u, torque, h, steps, stride, T, X, S,
+                                              np.empty((m + 2 * n,) + x.shape[1:], x.dtype))
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
         x = system.records(x[None])[0]
     if status == SINGULAR:
-        raise singular_error(model, np.asarray(x)[..., :n].reshape(-1, n)[0])
+        q = np.asarray(x)[..., :n].reshape(-1, n)[0 if run is not None else pivot[0]]
+        raise system.singular(at * h, q, last=q)
     if status == BLOWUP:
         raise system.blowup(at * h)
     return T, X, S, x, at * stages
@@ -205,8 +225,9 @@ def _parallel(fn, N):
 def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     """Craig's ``UPDATE(tau, period, theta, thetadot)``: advance the arm by ``period``.
 
-    ``tau`` is held constant over the period, which is covered by equal steps
-    of at most ``dt`` (exactly ``dt`` when it divides ``period``).
+    ``tau`` is held constant over the period, which is covered by
+    ``ceil(period / dt)`` equal steps of ``period / steps`` (exactly ``dt``
+    when it divides ``period``).
 
     Parameters
     ----------
@@ -229,12 +250,14 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     Warns
     -----
     StabilityWarning
-        An explicit method's step exceeds the stability limit of the damping.
+        The step exceeds the estimated stability limit of the arm (see `simulate`).
+    CoulombWarning
+        An explicit method on a model with Coulomb friction.
 
     Raises
     ------
     FloatingPointError
-        The integration blew up; the message names a stable method.
+        The integration blew up; the message says what would work.
     """
     check_model(model)
     period, dt = positive("period", period), positive("dt", dt)
@@ -243,7 +266,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     system = System(model, tau, shape, dtype, method, "tau")
     steps = _steps(period, dt)
     h = period / steps
-    check_stability(model, method, q, h)
+    warn_coulomb(model, method)
+    check_stability(system, method, q, qd, h)
     _, _, _, x, _ = _fixed(system, method, q, qd, steps, h, 0)
     return x[..., :model.n].copy(), x[..., model.n:2 * model.n].copy()
 
@@ -260,11 +284,19 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     duration : float
         Simulated time [s], > 0.
     torque : None, array_like of shape (..., n), or callable
-        Zero, a constant torque, or ``torque(t, q, qd) -> tau`` evaluated at
-        every stage of every step.
+        Zero, a constant torque [N m or N], or ``torque(t, q, qd) -> tau``
+        evaluated at every stage of every step (with arrays of the batch's
+        shape ``(..., n)``).  The constant and the callback's result follow
+        one rule for every method: shape ``(n,)`` (the same for every arm of
+        a batch) or the batch's ``(..., n)`` (or one that broadcasts to it);
+        a scalar is not broadcast to the joints.  Before a fixed-step run the
+        callback is also called ``2 n + 1`` times at ``t = 0`` near the start
+        state, for the stability estimate (see Warns).
     dt : float
-        Integration step [s] of the fixed-step methods; the output step of the
-        adaptive ones when ``every`` is None.
+        Largest integration step [s] of the fixed-step methods: the run takes
+        ``ceil(duration / dt)`` equal steps of ``duration / steps`` (``dt``
+        itself when it divides ``duration``; `Trajectory.dt` is the step
+        taken).  The output step of the adaptive ones when ``every`` is None.
     method : str
         A fixed-step method (``'euler'``, ``'semi_implicit_euler'``,
         ``'midpoint'``, ``'rk4'``, ``'implicit_damping'``) or an adaptive one of
@@ -272,11 +304,16 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         ``'LSODA'``), or ``'stick_slip'`` (event-driven Coulomb friction with
         DOP853, accurate to ``rtol``; one arm, no batch).  For stiff viscous
         friction or Coulomb friction use ``'implicit_damping'`` (fast, first
-        order) or ``'stick_slip'`` (accurate).  ``'Radau'``, ``'BDF'`` and
-        ``'LSODA'`` are given the exact Jacobian of the state equation
-        (`rne.simulation.adaptive.state_jacobian`).
+        order) or ``'stick_slip'`` (accurate); for a stiff torque callback
+        (high-gain control) a smaller ``dt`` (the `StabilityWarning` gives it)
+        or ``'Radau'`` / ``'BDF'``, which treat the callback implicitly too.
+        ``'Radau'``, ``'BDF'`` and ``'LSODA'`` are given the exact Jacobian of
+        the state equation (`rne.simulation.adaptive.state_jacobian`).
     every : float, optional
-        Recording interval [s], a multiple of ``dt``; default every step.
+        Recording interval [s], a multiple of the step taken; default every
+        step.  Recording has a cost: every sample of an adaptive or
+        event-driven run is one more dynamics evaluation (for ``qdd`` and
+        ``tau``), so record sparsely where speed matters.
     rtol, atol : float
         Tolerances of the adaptive and event-driven methods.
     f_tool : None, array_like of shape (..., 6), or callable
@@ -301,15 +338,24 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     Warns
     -----
     StabilityWarning
-        An explicit method's step exceeds the stability limit of the damping
-        (``dt * damping_rate(model, q0) > STABILITY[method]``).
-    RuntimeWarning
-        An adaptive method on a model with Coulomb friction (it may crawl).
+        A fixed-step method's step exceeds the largest stable step estimated
+        at the start state: ``h * rate > STABILITY[method]``, ``rate`` the
+        largest ``|lambda|`` of the closed loop linearized there (the torque
+        callback's damping and stiffness, the arm's friction and gravity,
+        against ``M``; `closed_loop_rates`); ``implicit_damping`` (limit 2)
+        leaves out the viscous friction it takes implicitly.  The message gives
+        the largest stable ``dt``.
+    CoulombWarning
+        A method other than ``stick_slip`` and ``implicit_damping`` on a model
+        with Coulomb friction: fixed-step explicit methods let joints that
+        should stick creep, adaptive ones may crawl.
 
     Raises
     ------
     FloatingPointError
-        The integration blew up; the message names a stable method.
+        The integration blew up; the message says what would work (a smaller
+        ``dt`` with its value, or a method that treats the stiffness
+        implicitly), never the method that failed.
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
@@ -323,15 +369,16 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         every = positive("every", every)
         stride = int(round(every / h))
         if stride < 1 or abs(stride * h - every) > 1e-9 * every:
-            raise ValueError(f"every must be a multiple of the step dt = {h:g} s, got {every!r}")
+            taken = "" if h == dt else f" (duration / ceil(duration / dt), for dt = {dt:g} s)"
+            raise ValueError(f"every must be a multiple of the step taken, {h:g} s{taken}; got {every!r}")
+    warn_coulomb(model, method)
     if method in ADAPTIVE or method in EVENT_DRIVEN:
         rtol, atol = positive("rtol", rtol), positive("atol", atol)
         if method == "stick_slip":
             return simulate_events(system, q, qd, shape, steps, h, stride, rtol, atol)
-        warn_adaptive_coulomb(model, method)
         return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
-    check_stability(model, method, q, h)
+    check_stability(system, method, q, qd, h)
     T, X, S, _, nfev = _fixed(system, method, q, qd, steps, h, stride)
     n = model.n
     return Trajectory(t=T, q=X[..., :n], qd=X[..., n:2 * n], qdd=S[..., :n], tau=S[..., n:], model=model,
-                      method=method, work_tau=X[..., 2 * n], work_friction=X[..., 2 * n + 1], nfev=nfev)
+                      method=method, work_tau=X[..., 2 * n], work_friction=X[..., 2 * n + 1], nfev=nfev, dt=h)

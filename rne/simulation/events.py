@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import bias_torques, friction_torques, mass_matrix
+from ..dynamics import mass_matrix
 from .implicit import solve_stick_slip
 from .trajectory import Trajectory
 
@@ -29,9 +29,9 @@ class _Modes:
         tau = self.dyn.torque_array(t, q, qd)
         u = self.dyn.load_array(t, q, qd, tau)                                          # with the wrenches
         self.dyn.nfev += 1
-        rigid = bias_torques(self.model, q, qd) - friction_torques(self.model, qd)       # C qd + g
-        rhs = u - rigid - self.model.viscous * qd
-        return mass_matrix(self.model, q), rhs, tau, u
+        M, rigid = self.dyn.rigid_terms(self.dyn._scalars(q), self.dyn._scalars(qd))       # M, C qd + g
+        rhs = u - rigid[0] - self.model.viscous * qd
+        return M[0], rhs, tau, u
 
     def accel(self, t, q, qd, mode):
         """Accelerations, Coulomb torques, applied torques and generalized forces in ``mode``."""
@@ -122,5 +122,5 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
     return Trajectory(
         t=t_all, q=y_all[:, :n], qd=y_all[:, n:2 * n], qdd=np.array([r[0] for r in rec]),
         tau=np.array([np.broadcast_to(r[2], (n,)) for r in rec]), model=dyn.model, method="stick_slip",
-        work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev,
+        work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev, dt=h,
     )

@@ -38,6 +38,10 @@ class Trajectory:
     njev : int or None
         Number of Jacobian evaluations of the implicit adaptive methods
         (``Radau``, ``BDF``, ``LSODA``); None for the others.
+    dt : float
+        The step the fixed-step methods took [s], ``duration / ceil(duration
+        / dt)`` (the ``dt`` given when it divides the duration); for the
+        adaptive and event-driven methods the output step.
     """
 
     t: np.ndarray
@@ -51,6 +55,7 @@ class Trajectory:
     work_friction: np.ndarray = None
     nfev: int = None
     njev: int = None
+    dt: float = None
 
     def energy(self):
         """Kinetic and potential energy at every sample, each ``(T, ...)`` [J]."""
