@@ -407,10 +407,6 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
 
 
-#: The kinds `compile_kernels` builds by default.
-CORE = ("rnea", "bias", "gravity", "mass", "fd")
-
-
 def compile_kernels(model, kinds=None, dtype=np.float64):
     """Build, or load from the disk cache, the model's compiled kernels now (``rne.compile``).
 
@@ -423,10 +419,13 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
     ----------
     model : Model
     kinds : sequence of str, optional
-        Kernel kinds (`rne.algorithms.KINDS`: also ``'rnea_derivatives'``,
-        ``'regressor'``, ``'fkine'``, ``'jacobian'``, the wrench kinds ...);
-        None: `CORE`, the kernels of `rnea`, `bias_torques`,
-        `gravity_torques`, `mass_matrix` and `forward_dynamics`.
+        Kernel kinds among `rne.algorithms.KINDS`: ``'rnea'``, ``'bias'``,
+        ``'gravity'``, ``'mass'``, ``'fd'`` (the kernels of `rnea`,
+        `bias_torques`, `gravity_torques`, `mass_matrix`,
+        `forward_dynamics`), ``'rnea_derivatives'``, ``'regressor'``,
+        ``'fkine'``, ``'jacobian'``, the wrench kinds ...; one name or a
+        sequence; None: all of them (``["rnea", "fd"]`` is quicker when only
+        those are needed).
     dtype : {float64, float32}
 
     Returns
@@ -450,7 +449,7 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
     dtype = np.dtype(dtype)
     if dtype not in (np.float64, np.float32):
         raise ValueError(f"dtype must be float64 or float32, got {dtype}")
-    names = list(CORE) if kinds is None else [kinds] if isinstance(kinds, str) else list(kinds)
+    names = list(KINDS) if kinds is None else [kinds] if isinstance(kinds, str) else list(kinds)
     store, out = cache.of(model), {}
     for kind in names:
         if kind not in KINDS:

@@ -55,6 +55,23 @@ def joint_value(link, qi):
     return (link.d + qi, link.theta) if link.joint == "P" else (link.d, link.theta + qi)
 
 
+@pytest.fixture(params=["numpy", "numba"])
+def backend(request, monkeypatch):
+    """Run a test on the pure path and on the compiled tier, as ``RNE_BACKEND`` would.
+
+    ``numpy``: nothing compiles; ``numba``: every kernel compiles (or loads
+    from the cache) on first use.  The models must be built inside the test,
+    so that none carries kernels from another test.
+    """
+    from rne.codegen import cache, compiled, policy
+
+    if request.param == "numba" and not compiled.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(policy, "BACKEND", request.param)
+    monkeypatch.setattr(cache, "TIER", request.param == "numba")
+    return request.param
+
+
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)

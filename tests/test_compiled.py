@@ -137,7 +137,7 @@ def test_compile_reports_and_refuses(arms):
     m = rne.models.two_link()
     report = rne.compile(m, "gravity")
     assert set(report) == {"gravity"} and report["gravity"]["seconds"] > 0
-    assert set(rne.compile(arms[0])) == {"rnea", "bias", "gravity", "mass", "fd"}     # the default: the core five
+    assert set(rne.compile(arms[0])) == set(rne.algorithms.KINDS)                     # the default: every kind
     with pytest.raises(ValueError, match="unknown kind"):
         rne.compile(m, ["nope"])
     with pytest.raises(TypeError, match="rne.Model"):

@@ -6,6 +6,7 @@ import pytest
 import rne
 from conftest import random_links, rel_err
 from rne import inertia
+from rne.codegen import cache
 
 
 def craig_6_60(l1, l2, m1, m2, g, q, qd, qdd):
@@ -19,14 +20,22 @@ def craig_6_60(l1, l2, m1, m2, g, q, qd, qdd):
     return np.array([tau1, tau2])
 
 
-def test_craig_6_60_closed_form(rng):
+def on_path(model, kinds, backend):
+    """The calls of a test took the path of ``backend``: compiled kernels exactly under 'numba'."""
+    store = cache.of(model)
+    assert all(store.is_compiled(kind) == (backend == "numba") for kind in kinds), (model.name, backend)
+
+
+def test_craig_6_60_closed_form(rng, backend):
     worst = 0.0
-    for _ in range(50):
+    for _ in range(50 if backend == "numpy" else 8):      # each arm its own kernel: eight compiles
         l1, l2, m1, m2 = rng.uniform(0.1, 2.0, 4)
         g = rng.uniform(0, 20)
         q, qd, qdd = rng.uniform(-3, 3, (3, 2))
-        tau = rne.rnea(rne.models.two_link(l1, l2, m1, m2, g), q, qd, qdd)
+        arm = rne.models.two_link(l1, l2, m1, m2, g)
+        tau = rne.rnea(arm, q, qd, qdd)
         worst = max(worst, rel_err(tau, craig_6_60(l1, l2, m1, m2, g, q, qd, qdd)))
+        on_path(arm, ["rnea"], backend)
     assert worst < 1e-12
 
 
@@ -53,7 +62,7 @@ def planar_torques(L, m, Izz, g, q, qd, qdd):
     return tau
 
 
-def test_matlab_6b_against_dalembert():
+def test_matlab_6b_against_dalembert(backend):
     """MATLAB exercise 6B: RNE torques and gravity load of planar3."""
     m = rne.models.planar3()
     q, qd, qdd = np.radians([10, 20, 30]), np.array([1.0, 2, 3]), np.array([0.5, 1, 1.5])
@@ -61,6 +70,7 @@ def test_matlab_6b_against_dalembert():
     tau = rne.rnea(m, q, qd, qdd)
     np.testing.assert_allclose(tau, planar_torques(*args, q, qd, qdd), rtol=1e-12)
     np.testing.assert_allclose(rne.gravity_torques(m, q), planar_torques(*args, q, 0 * qd, 0 * qdd), rtol=1e-12)
+    on_path(m, ["rnea", "gravity"], backend)
 
 
 def arms(rng):
@@ -76,7 +86,7 @@ def random_state(rng, n):
     return rng.normal(size=n), rng.normal(size=n) * 2, rng.normal(size=n) * 3
 
 
-def test_identities(rng):
+def test_identities(rng, backend):
     for model in arms(rng):
         n = model.n
         assert model.prismatic.any() or model.name in ("puma560", "craig3")
@@ -101,9 +111,10 @@ def test_identities(rng):
         Mdot = (rne.mass_matrix(model, q + eps * qd) - rne.mass_matrix(model, q - eps * qd)) / (2 * eps)
         S = Mdot - 2 * C
         assert np.max(np.abs(S + S.T)) < 1e-7 * np.max(np.abs(M))
+        on_path(model, ["rnea", "mass", "bias", "gravity", "fd"], backend)
 
 
-def test_energy_rate_is_power(rng):
+def test_energy_rate_is_power(rng, backend):
     """dE/dt = qd . (tau - F(qd)) for the total energy kinetic + potential."""
     for model in arms(rng):
         q, qd, qdd = random_state(rng, model.n)
@@ -141,11 +152,12 @@ def test_dh_and_mdh_descriptions_agree(rng):
         np.testing.assert_allclose(TB[:3, 3] - TA[:3, 3], d * TA[:3, 2], atol=1e-12)
 
 
-def test_puma560_gravity_load_at_qn():
+def test_puma560_gravity_load_at_qn(backend):
     """Corke's gravload(qn) for this table: (0, 31.6399, 6.0351, 0, 0.0283, 0) N m."""
     m = rne.models.puma560()
     g = rne.gravity_torques(m, rne.models.puma560.qn)
     np.testing.assert_allclose(g, [0, 31.6399, 6.0351, 0, 0.0283, 0], atol=1e-4)
+    on_path(m, ["gravity"], backend)
 
 
 def test_friction_opposes_motion(rng):
@@ -168,7 +180,7 @@ def test_forward_dynamics_singular_mass_matrix_is_a_clear_error():
 
 # ------------------------------------------------------------------ batching
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_batch_equals_loop(rng, dtype):
+def test_batch_equals_loop(rng, dtype, backend):
     model = rne.Model.from_dh(random_links(rng, 5, friction=True))
     q, qd, qdd = (rng.normal(size=(4, 5, 5)).astype(dtype) for _ in range(3))
     tol = 1e-12 if dtype == np.float64 else 2e-4
@@ -184,6 +196,7 @@ def test_batch_equals_loop(rng, dtype):
         assert rel_err(out, loop) < tol, f.__name__
     K, P = rne.energy(model, q, qd)
     assert K.shape == P.shape == (4, 5) and K.dtype == dtype
+    assert cache.of(model).is_compiled("fd", dtype) == (backend == "numba")
 
 
 def test_broadcasting_and_one_state():

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import rne
+from rne.codegen import cache
 from rne import exercises
 
 from conftest import random_links
@@ -85,9 +86,10 @@ def test_matlab_6b_against_dalembert_and_pinocchio():
     assert rel(tau, tau_pin) < 1e-12
 
 
-def test_matlab_6c_accuracy():
+def test_matlab_6c_accuracy(backend):
     traj, err = exercises.matlab_6c(dt=1e-2, every=0.5)
     assert traj.q.shape == (9, 3) and err < 1e-6
+    assert cache.of(traj.model).is_compiled("fd") == (backend == "numba")
     # work-energy theorem (no gravity, no friction): kinetic energy = tau . (q - q0), RK4 error O(h^4)
     kinetic, _ = traj.energy()
     work = (traj.q - traj.q[0]) @ np.array([20.0, 5.0, 1.0])
@@ -121,7 +123,7 @@ def test_one_link_6_12_from_rest():
 
 
 @pytest.mark.parametrize("method, dt", [("euler", 1e-3), ("semi_implicit_euler", 1e-3), ("rk4", 1e-2)])
-def test_conserved_quantity_of_test_c(method, dt):
+def test_conserved_quantity_of_test_c(method, dt, backend):
     """I3 phi3' + v theta3 is constant along the exact motion; each method changes it by its own known amount."""
     model = rne.models.craig3(viscous=5.0)
     run = rne.simulate(model, np.radians([30, 30, 10]), np.zeros(3), 2.0, dt=dt, method=method, every=0.1)
@@ -129,6 +131,7 @@ def test_conserved_quantity_of_test_c(method, dt):
     # by hand: Q = 0.1 (thd1 + thd2 + thd3) + 5 theta3; Q0 = 5 * 10 deg
     np.testing.assert_allclose(Q, 0.1 * run.qd.sum(axis=1) + 5.0 * run.q[:, 2], rtol=1e-15)
     assert abs(Q[0] - 5.0 * np.radians(10.0)) < 1e-15
+    assert cache.of(model).is_compiled("fd") == (backend == "numba")
     # Craig's Euler changes Q by v h (thd3 - thd3(0)) / 2, semi-implicit Euler by v h (thd3 - thd3(0)), RK4 not at all
     k = {"euler": 0.5, "semi_implicit_euler": 1.0, "rk4": 0.0}[method]
     np.testing.assert_allclose(predicted, k * 5.0 * dt * (run.qd[:, 2] - run.qd[0, 2]), rtol=1e-12, atol=1e-18)

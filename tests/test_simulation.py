@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import rne
+from rne.codegen import cache
 from rne.simulation import (ADAPTIVE, EVENT_DRIVEN, METHODS, STABILITY, TABLEAUS, CoulombWarning, StabilityWarning,
                             closed_loop_rates, damping_rate, solve_stick_slip)
 from rne.simulation.implicit import coordinate_descent
@@ -233,13 +234,14 @@ def test_tableaus_are_consistent():
             assert np.isclose(b @ A @ c**2, 1 / 12) and np.isclose(b @ A @ A @ c, 1 / 24), name
 
 
-def test_craig3_a_hangs_at_rest():
+def test_craig3_a_hangs_at_rest(backend):
     m = rne.models.craig3()
     th, thd = np.radians([-90.0, 0.0, 0.0]), np.zeros(3)
     for _ in range(5):
         th, thd = rne.update(m, np.zeros(3), 0.1, th, thd)
     np.testing.assert_allclose(th, np.radians([-90.0, 0.0, 0.0]), atol=1e-12)
     np.testing.assert_allclose(thd, 0, atol=1e-12)
+    assert cache.of(m).is_compiled("fd") == (backend == "numba")
 
 
 def energy_drift(method, dt, duration=0.5):
@@ -261,15 +263,16 @@ def test_craig3_b_rk4_keeps_energy():
     assert energy_drift("rk4", 1e-3, duration=1.0) < 1e-9 * 33.0
 
 
-def test_craig3_c_decays_to_the_hanging_rest():
+def test_craig3_c_decays_to_the_hanging_rest(backend):
     m = rne.models.craig3(viscous=5.0)
     tr = rne.simulate(m, B0, np.zeros(3), 20.0, dt=1e-2, method="rk4", every=1.0)
     np.testing.assert_allclose(tr.q[-1, :2], np.radians([-90.0, 0.0]), atol=np.radians(0.05))
     assert np.max(np.abs(tr.qd[-1])) < 1e-3
     assert np.all(np.diff(tr.total_energy) < 0)  # friction only takes energy out
+    assert cache.of(m).is_compiled("fd") == (backend == "numba")
 
 
-def test_update_matches_simulate_and_steps_exactly():
+def test_update_matches_simulate_and_steps_exactly(backend):
     m = rne.models.craig3()
     th, thd = rne.update(m, np.zeros(3), 0.05, B0, np.zeros(3), dt=1e-2, method="rk4")
     tr = rne.simulate(m, B0, np.zeros(3), 0.05, dt=1e-2, method="rk4")
@@ -280,6 +283,7 @@ def test_update_matches_simulate_and_steps_exactly():
     th, thd = rne.update(m, np.zeros(3), 1e-3, B0, np.zeros(3), dt=1e-3)
     np.testing.assert_allclose(thd, qdd * 1e-3, rtol=1e-15)
     np.testing.assert_allclose(th, B0 + 0.5 * qdd * 1e-6, rtol=1e-15)
+    assert cache.of(m).is_compiled("fd") == (backend == "numba")
 
 
 def test_trajectory_records_torque_and_acceleration():

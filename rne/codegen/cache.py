@@ -118,6 +118,11 @@ class ModelKernels:
                         fast(kind).pop(self.id, None)
         return comp
 
+    def is_compiled(self, kind, dtype=_F64):
+        """Whether a compiled kernel of ``kind`` for ``dtype`` is in use (compiled or loaded, any options)."""
+        char = np.dtype(dtype).char
+        return any(key[0] == kind and key[1] == char for key in list(self._compiled))
+
     def memo(self, key, build):
         """A per-model memo for code that higher layers generate for this model (the simulation steps).
 

@@ -71,7 +71,7 @@ from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
 from .guards import CoulombWarning, StabilityWarning, check_stability, closed_loop_rates, damping_rate, warn_coulomb
 from .implicit import implicit_step, solve_stick_slip
-from ..codegen.cache import TIER
+from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
@@ -174,7 +174,7 @@ def _compiled_run(system, method, steps, stages):
     model and method reaches its compile time (or at once with
     ``RNE_BACKEND=numba``, see `rne.codegen.policy.pays`).
     """
-    if not (TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
+    if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
         return None
     torque = torque_function(system._user) if system.callback else None
     if system.callback and (torque is None or system.shape != ()):
