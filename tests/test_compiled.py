@@ -57,7 +57,7 @@ def models(rng):
 def arms():
     ms = models(np.random.default_rng(11))
     for m in ms:
-        rne.compile(m)
+        rne.compile(m, list(CALLS))
     return ms
 
 
@@ -80,6 +80,29 @@ def test_compiled_is_the_python_float_kernel_to_the_bit(arms, rng):
     q, qd, x = rng.normal(size=(3, 6))
     kern = cache.of(m).get("rnea")
     np.testing.assert_array_equal(rne.rnea(m, q, qd, x), kern.single(q.tolist(), qd.tolist(), x.tolist()))
+
+
+def test_every_kind_compiled_equals_the_reference(arms, rng):
+    """rne.compile() builds every kind; derivatives, regressor, wrenches and kinematics equal the reference path."""
+    for m in (arms[2], arms[5]):                          # the Puma 560 with friction, the random tree
+        assert set(rne.compile(m)) == set(rne.algorithms.KINDS)
+        n = m.n
+        for shape in ((), (40,)):
+            q, qd, x = rng.normal(size=(3,) + shape + (n,))
+            f_tool, f_ext = rng.normal(size=shape + (6,)), rng.normal(size=shape + (n, 6))
+            tool = (0.05, -0.02, 0.1)
+            calls = {
+                "rnea_derivatives": lambda **kw: rne.rnea_derivatives(m, q, qd, x, **kw),
+                "fd_derivatives": lambda **kw: rne.forward_dynamics_derivatives(m, q, qd, x, **kw),
+                "regressor": lambda **kw: rne.regressor(m, q, qd, x, **kw),
+                "rnea_f_tool_f_ext": lambda **kw: rne.rnea(m, q, qd, x, f_tool=f_tool, tool=tool, f_ext=f_ext, **kw),
+                "fd_f_ext": lambda **kw: rne.forward_dynamics(m, q, qd, x, f_ext=f_ext, **kw),
+                "fkine": lambda **kw: rne.fkine(m, q, **kw),
+                "jacobian": lambda **kw: rne.jacobian(m, q, tool=tool, **kw),
+            }
+            for kind, call in calls.items():
+                assert rel(call(), call(kernel=False)) < 1e-12, (m.name, kind, shape)
+                assert cache.of(m).is_compiled(kind), kind
 
 
 def test_float32_compiled(arms, rng):
@@ -137,7 +160,6 @@ def test_compile_reports_and_refuses(arms):
     m = rne.models.two_link()
     report = rne.compile(m, "gravity")
     assert set(report) == {"gravity"} and report["gravity"]["seconds"] > 0
-    assert set(rne.compile(arms[0])) == set(rne.algorithms.KINDS)                     # the default: every kind
     with pytest.raises(ValueError, match="unknown kind"):
         rne.compile(m, ["nope"])
     with pytest.raises(TypeError, match="rne.Model"):
