@@ -1,10 +1,22 @@
-"""Shared pieces of the benchmark scripts: machine description, timing, tables."""
+"""Shared pieces of the benchmark scripts: machine description, timing, tables, the two paths.
+
+rne has two paths for every call: the pure one (generated kernels on Python
+floats and NumPy rows, what ``RNE_BACKEND=numpy`` gives) and the compiled tier
+(the same kernels compiled by numba, ``pip install 'rne[fast]'``).  The
+benchmarks time both in one process, interleaved with the peers' calls so that
+load from other processes hits all alike: `pure` runs a call with the compiled
+tier switched off, on its own copy of the model (`pure_model`), and
+`compiled_model` compiles a copy ahead (`rne.compile`), so that no timing
+includes a compile.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +35,7 @@ def machine():
     lines = [f"CPU: {cpu}, {os.cpu_count()} cores; {platform.system()} {platform.release()}",
              f"Python {platform.python_version()}, numpy {np.__version__}"]
     versions = []
-    for mod in ("scipy", "pinocchio", "roboticstoolbox"):
+    for mod in ("scipy", "numba", "pinocchio", "mujoco", "roboticstoolbox"):
         try:
             versions.append(f"{mod} {__import__(mod).__version__}")
         except ImportError:
@@ -36,6 +48,124 @@ def machine():
     if env:
         lines.append("environment: " + ", ".join(f"{k}={v}" for k, v in env.items()))
     return lines
+
+
+# ------------------------------------------------------------------ the two paths
+def tier():
+    """Whether the compiled tier is available (numba installed, ``RNE_BACKEND`` not ``numpy``)."""
+    from rne.codegen import cache
+
+    return cache.TIER
+
+
+@contextlib.contextmanager
+def backend(name):
+    """Run the block as ``RNE_BACKEND=name`` would (``'numpy'``: nothing compiled is used or built).
+
+    Only for models that have no compiled kernels yet (`pure_model`):
+    kernels a model already has stay in use.
+    """
+    from rne.codegen import cache, policy
+
+    saved = policy.BACKEND, cache.TIER
+    policy.BACKEND, cache.TIER = name, saved[1] and name != "numpy"
+    try:
+        yield
+    finally:
+        policy.BACKEND, cache.TIER = saved
+
+
+class Pure:
+    """A call timed on the pure path: ``fn`` run inside ``backend('numpy')`` (see `best`)."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self):
+        with backend("numpy"):
+            return self.fn()
+
+
+def pure_model(model):
+    """A copy of ``model`` for the pure path: its own kernels, never compiled."""
+    return model.replace()
+
+
+def compiled_model(model, kinds):
+    """A copy of ``model`` with the compiled kernels of ``kinds`` built (or loaded) now.
+
+    Returns ``(copy, seconds per kind)``; without the tier, the copy and ``{}``.
+    """
+    import rne
+
+    copy = model.replace()
+    if not tier():
+        return copy, {}
+    return copy, {k: v["seconds"] for k, v in rne.compile(copy, kinds).items()}
+
+
+@contextlib.contextmanager
+def threads(k):
+    """numba's worker threads for the compiled batch kernels: ``k`` inside the block."""
+    if not tier():
+        yield
+        return
+    import numba
+
+    saved = numba.get_num_threads()
+    numba.set_num_threads(min(k, numba.config.NUMBA_NUM_THREADS))
+    try:
+        yield
+    finally:
+        numba.set_num_threads(saved)
+
+
+def best(fns, number=1000, repeat=7, budget=2e-3):
+    """Minimum seconds per call of each function, the functions interleaved round by round.
+
+    Each function runs ``number`` calls per round, fewer for slow ones so that
+    a round takes about ``budget`` seconds.  A `Pure` entry is switched to
+    the pure path for its whole round (not per call, which would add the
+    switch to its time).
+    """
+    plain = [f.fn if isinstance(f, Pure) else f for f in fns]
+    numbers = []
+    for f, g in zip(fns, plain):
+        with backend("numpy") if isinstance(f, Pure) else contextlib.nullcontext():
+            t0 = time.perf_counter()
+            g()                                           # warm up: kernels generated, caches filled
+            numbers.append(max(1, min(number, int(budget / max(time.perf_counter() - t0, 1e-9)))))
+    times = [float("inf")] * len(fns)
+    for _ in range(repeat):
+        for i, (f, g) in enumerate(zip(fns, plain)):
+            with backend("numpy") if isinstance(f, Pure) else contextlib.nullcontext():
+                times[i] = min(times[i], timeit.timeit(g, number=numbers[i]) / numbers[i])
+    return times
+
+
+def pin_parallel(pm, k):
+    """Pinocchio's batch calls with ``k`` threads: ``{'rnea': f(q, v, a), 'aba': f(q, v, tau)}``.
+
+    ``pin.rneaInParallel`` / ``pin.abaInParallel`` on a `pin.ModelPool`;
+    arguments ``(N, nq)`` / ``(N, nv)`` rows, laid out beforehand as the
+    column-major ``(nq, N)`` the calls take (not timed); returns
+    ``(N, nv)``.
+    """
+    import pinocchio as pin
+
+    pool = pin.ModelPool(pm, max(k, 1))
+
+    def layout(*arrays):
+        return [np.asfortranarray(a.T) for a in arrays]
+
+    def call(fn):
+        def prepared(*arrays):
+            cols = layout(*arrays)
+            out = np.asfortranarray(np.empty((pm.nv, arrays[0].shape[0])))
+            return lambda: fn(k, pool, *cols, out)
+        return prepared
+
+    return {"rnea": call(pin.rneaInParallel), "aba": call(pin.abaInParallel)}
 
 
 def best_time(fn, repeat=5, number=1, budget=None):

@@ -104,18 +104,13 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
     return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
 
 
-#: Batches of at least this many operations (states times kernel operations)
-#: run over all cores in the compiled tier; smaller ones on one.
-PARALLEL_OPS = 200_000
-
-
 def run_compiled(comp, states, N, size, dtype, ops):
     """A compiled kernel of ``ops`` operations on a batch: inputs ``(N, k)`` (gravity ``(3,)``) -> ``(N, size)``.
 
     Raises `rne.numbers.Singular` with the first state whose pivot vanished.
     """
     out = np.empty((N, size), dtype)
-    if N * ops >= PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
+    if N * ops >= policy.PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
         try:
             bad = comp.rows_parallel(*states, out)
         finally:

@@ -175,7 +175,7 @@ class ModelKernels:
                     return declined              # not kept: the policy may take the kernel at a later call
                 run = declined                   # the model is too large for kernels: for good
             elif (comp := self.compiled(kind, options=options)) is not None:
-                run = _one_compiled(comp, self.n, shape_out)
+                run = _one_compiled(comp, self.n, shape_out, self.get(kind, options=options).ops)
             else:
                 kern = self.get(kind, options=options)
                 per_call = kern.ops * policy.PURE_PER_OP["floats"]
@@ -240,18 +240,28 @@ def _one_state(fn, n, shape_out, promote):
     return run
 
 
-def _one_compiled(comp, n, shape_out):
-    one, empty, size = comp.one, np.empty, int(np.prod(shape_out))
-
-    def run(*arrays):                                    # the compiled code checks types, sizes, finiteness
-        out = empty(size)
-        try:
-            ok = one(*arrays, out)
-        except TypeError:
-            return None
-        return (out if matrix is None else out.reshape(matrix)) if ok else None
-
+def _one_compiled(comp, n, shape_out, ops):
+    one, few, empty, size, ndarray, f64 = comp.one, comp.few, np.empty, int(np.prod(shape_out)), np.ndarray, _F64
+    most = policy.PARALLEL_OPS // max(ops, 1)           # beyond: the batch path, over all cores
     matrix = shape_out if len(shape_out) > 1 else None
+
+    def run(*arrays):                                    # the compiled code checks sizes and finiteness
+        ndim = arrays[0].ndim if type(arrays[0]) is ndarray else 0
+        for x in arrays:                                 # what numba would refuse, refused cheaply
+            if type(x) is not ndarray or x.ndim != ndim or x.dtype is not f64:
+                return None
+        if ndim == 1:
+            out = empty(size)
+            if not one(*arrays, out):
+                return None
+            return out if matrix is None else out.reshape(matrix)
+        if ndim != 2 or arrays[0].shape[0] > most:
+            return None
+        out = empty((arrays[0].shape[0], size))
+        if not few(*arrays, out):
+            return None
+        return out.reshape(arrays[0].shape[:1] + shape_out)
+
     return run
 
 

@@ -333,7 +333,7 @@ from numba import njit, prange, boolean, int64, {ty}
 from rne.codegen.compiled import intrinsic
 
 _k = intrinsic("{key}", {ninputs})
-A, M = {ty}[:], {ty}[:, ::1]
+A, A2, M = {ty}[:], {ty}[:, :], {ty}[:, ::1]
 
 
 @njit(boolean({state_types}, A), cache={cache}, nogil=True)
@@ -344,6 +344,14 @@ def state({state_args}, out):
 @njit(boolean({state_types}, A), cache={cache}, nogil=True)
 def one({state_args}, out):
 {checks}    return state({state_args}, out)
+
+
+@njit(boolean({few_types}, M), cache={cache}, nogil=True)
+def few({rows_args}, OUT):
+{few_checks}    for j in range(OUT.shape[0]):
+        if not one({rows_each}, OUT[j]):
+            return False
+    return True
 
 
 @njit(int64({rows_types}, M), cache={cache}, nogil=True)
@@ -377,6 +385,10 @@ class Compiled:
         False for arrays of the wrong size, a non-finite input or a vanishing
         pivot.  (Allocating ``out`` in Python is cheaper than returning a new
         array from compiled code.)
+    few : callable
+        ``few(*arrays, out) -> bool``: `one` over the rows of 2-D arrays
+        ``(N, size)`` (any layout), results into ``out`` ``(N, nout)``;
+        False for any row `one` refuses or a mismatch in ``N``.
     rows : callable
         ``rows(*states, out) -> int``: a batch, each input ``(N, size)``
         (gravity, when an input, ``(3,)``), results into ``out`` ``(N,
@@ -390,7 +402,8 @@ class Compiled:
     def __init__(self, module, cached):
         self.module, self.cached = module, cached
         module.one.disable_compile()                      # other argument types raise TypeError
-        self.one = module.one
+        module.few.disable_compile()
+        self.one, self.few = module.one, module.few
         self.rows = module.rows.overloads[module.rows.signatures[0]].entry_point
         self.rows_parallel = module.rows_parallel                # compiled on first use
 
@@ -426,6 +439,9 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         key=key, label=label, ty=ty, ninputs=ninputs, size=kernel.size,
         state_types=", ".join(["A"] * ninputs), state_args=", ".join(names),
         rows_types=", ".join("M" if s else "A" for s in per_state), rows_args=", ".join(rows_names),
+        few_types=", ".join("A2" if s else "A" for s in per_state),
+        few_checks="".join(f"    if {n}.shape[0] != OUT.shape[0]:\n        return False\n"
+                           for n, s in zip(rows_names, per_state) if s),
         rows_each=", ".join(f"{n}[j]" if s else n for n, s in zip(rows_names, per_state)),
         checks="".join(f"    if {n}.shape[0] != {m}:\n        return False\n    for x in {n}:\n"
                        f"        if not np.isfinite(x):\n            return False\n" for n, m in zip(names, sizes))

@@ -42,7 +42,7 @@ import warnings
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP", "BACKEND", "pays",
+__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP", "BACKEND", "pays",
            "compile_cost"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
@@ -55,6 +55,10 @@ ROW_LIMIT = {"rnea": 160, "bias": 160, "rigid_bias": 160, "gravity": 160, "mass"
 #: 1.7-3x at any size measured (up to 740 operations per joint).
 ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 220), ("fd", 480), ("wrench", 160))
                   for w in ("f_tool", "f_ext", "f_tool_f_ext")}, regressor=2000)
+
+#: Batches of at least this many operations (states times kernel operations)
+#: run over all cores in the compiled tier; smaller ones on one.
+PARALLEL_OPS = 200_000
 
 #: Kernels of one kind with different options per model (see above).
 MAX_VARIANTS = 32
