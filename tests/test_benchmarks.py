@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from rne.codegen import cache
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -42,7 +44,19 @@ def test_bench_batch(tmp_path):
     pytest.importorskip("pinocchio")
     run("bench_batch.py", tmp_path)
     text = (tmp_path / "batch.md").read_text()
-    assert "pinocchio loop" in text and "float32" in text and "CPU:" in text
+    assert "pin loop" in text and "pin parallel 1" in text and "float32" in text and "CPU:" in text
+    assert "## Targets" in text and "## Scaling with the number of joints" in text
+    assert ("| ur5 | 6 | rnea |" in text) and ("compiled 1" in text) == cache.TIER
+
+
+def test_bench_ensemble(tmp_path):
+    run("bench_ensemble.py", tmp_path)
+    text = (tmp_path / "ensemble.md").read_text()
+    assert "| pure |" in text and "CPU:" in text
+    if cache.TIER:
+        assert "equals the runs one by one to the bit" in text
+    if importlib.util.find_spec("mujoco"):
+        assert "MuJoCo rollout, 1 thread" in text
 
 
 def test_bench_integrators(tmp_path):
