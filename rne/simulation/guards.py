@@ -8,7 +8,8 @@ a torque callback included -- from its linearization at the start state::
 
 ``tau`` the applied torque (the callback's derivatives by one-sided
 differences: ``2 n + 1`` more calls of it at ``t = 0``), ``h = C qd + g +
-viscous qd`` (Coulomb friction, whose derivative is a jump, left out).  The
+viscous qd`` (its derivatives exact, `rne.rnea_derivatives`; Coulomb
+friction, whose derivative is a jump, left out).  The
 rates are the eigenvalues ``lambda`` of the generalized eigenproblem
 ``[[I, 0], [0, M]] x' = [[0, I], [K, D]] x``; an explicit method of stability
 interval ``s`` (`STABILITY`) is stable while ``h * max |lambda| <= s`` (the
@@ -34,7 +35,8 @@ import warnings
 
 import numpy as np
 
-from ..dynamics import bias_torques, friction_torques, mass_matrix
+from ..derivatives import rnea_derivatives
+from ..dynamics import mass_matrix
 from .methods import STABILITY
 
 __all__ = ["StabilityWarning", "CoulombWarning", "damping_rate", "closed_loop_rates", "check_stability",
@@ -120,25 +122,23 @@ def closed_loop_rates(system, q, qd, t=0.0):
     """
     model, n = system.model, system.n
     q, qd = np.asarray(q, float), np.asarray(qd, float)
-
-    def f(q, qd):                                    # tau - (C qd + g) per state, (N, n)
-        rigid = bias_torques(model, q, qd) - friction_torques(model, qd)
-        return (system.torque_array(t, q, qd) - rigid).reshape(-1, n)
-
-    f0, K, D = f(q, qd), [], []
-    step = math.sqrt(float(np.finfo(system.dtype).eps))          # one-sided differences in the working precision
-    for x, cols in ((q, K), (qd, D)):
-        for j in range(n):
-            e = step * max(1.0, float(np.max(np.abs(x[..., j]))))
-            y = x.copy()
-            y[..., j] += e
-            cols.append((f(y, qd) if x is q else f(q, y)) - f0)
-            cols[-1] /= e
-    N = f0.shape[0]
+    N = q.reshape(-1, n).shape[0]
     pick = np.unique(np.linspace(0, N - 1, min(N, ESTIMATE_STATES)).round().astype(int))
-    K, D = np.stack(K, axis=-1)[pick], np.stack(D, axis=-1)[pick]          # (N', n, n): column j = d/dx_j
-    M = mass_matrix(model, q.reshape(-1, n)[pick]).astype(float)
+    qp, qdp = q.reshape(-1, n)[pick], qd.reshape(-1, n)[pick]
     B = np.diag(np.asarray(model.viscous, float))
+    dq, dqd = rnea_derivatives(model, qp, qdp, np.zeros_like(qp))   # of C qd + g + F(qd): F's derivative is B
+    K, D = -dq, B - dqd                                              # of tau - (C qd + g)
+    if system.callback:
+        tau0 = system.torque_array(t, q, qd).reshape(-1, n)
+        step = math.sqrt(float(np.finfo(system.dtype).eps))      # one-sided differences in the working precision
+        for x, cols in ((q, K), (qd, D)):
+            for j in range(n):
+                e = step * max(1.0, float(np.max(np.abs(x[..., j]))))
+                y = x.copy()
+                y[..., j] += e
+                tau = system.torque_array(t, y, qd) if x is q else system.torque_array(t, q, y)
+                cols[..., j] += ((tau.reshape(-1, n) - tau0) / e)[pick]
+    M = mass_matrix(model, qp).astype(float)
     return _rate(M, K, D - B), _rate(M, K, D)
 
 
