@@ -49,6 +49,7 @@ __all__ = [
 
 
 _FAST = {kind: cache.fast(kind) for kind in KINDS}
+_FAST_RNEA, _FAST_FD = _FAST["rnea"], _FAST["fd"]
 
 
 def _one_state(model, kind):
@@ -278,13 +279,12 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
     and ``f_tool`` is ``f_ext[n - 1] = -f_tool`` with the moment moved from the
     tool point to the last link frame's origin.
     """
-    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
-        return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
-    if gravity is None and kernel is None:                                          # the one-state fast path
-        run = _FAST["rnea"].get(id(model)) or _one_state(model, "rnea")
-        out = run(q, qd, qdd)
+    if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
+        out = (_FAST_RNEA.get(id(model)) or _one_state(model, "rnea"))(q, qd, qdd)
         if out is not None:
             return out
+    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
+        return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
     return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
 
@@ -392,13 +392,12 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
         If ``M`` is singular at some state (massless bodies behind a joint, zero
         inertia about a joint axis); the message gives the joint positions.
     """
-    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
-        return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
-    if gravity is None and kernel is None:                                          # the one-state fast path
-        run = _FAST["fd"].get(id(model)) or _one_state(model, "fd")
-        out = run(q, qd, tau)
+    if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
+        out = (_FAST_FD.get(id(model)) or _one_state(model, "fd"))(q, qd, tau)
         if out is not None:
             return out
+    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
+        return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
 
 

@@ -175,7 +175,8 @@ class ModelKernels:
                     return declined              # not kept: the policy may take the kernel at a later call
                 run = declined                   # the model is too large for kernels: for good
             elif (comp := self.compiled(kind, options=options)) is not None:
-                run = _one_compiled(comp, self.n, shape_out, self.get(kind, options=options).ops)
+                run = _one_compiled(comp, self.n, shape_out, self.get(kind, options=options).ops,
+                                    len(KINDS[kind].inputs))
             else:
                 kern = self.get(kind, options=options)
                 per_call = kern.ops * policy.PURE_PER_OP["floats"]
@@ -240,14 +241,15 @@ def _one_state(fn, n, shape_out, promote):
     return run
 
 
-def _one_compiled(comp, n, shape_out, ops):
-    one, few, empty, size, ndarray, f64 = comp.one, comp.few, np.empty, int(np.prod(shape_out)), np.ndarray, _F64
+def _one_compiled(comp, n, shape_out, ops, arity):
+    one, few, empty, size, ndarray, f64 = (comp.one_checked, comp.few_checked, np.empty, int(np.prod(shape_out)),
+                                           np.ndarray, _F64)
     most = policy.PARALLEL_OPS // max(ops, 1)           # beyond: the batch path, over all cores
     matrix = shape_out if len(shape_out) > 1 else None
 
     def run(*arrays):                                    # the compiled code checks sizes and finiteness
         ndim = arrays[0].ndim if type(arrays[0]) is ndarray else 0
-        for x in arrays:                                 # what numba would refuse, refused cheaply
+        for x in arrays:                                 # the types the machine code takes, and only those
             if type(x) is not ndarray or x.ndim != ndim or x.dtype is not f64:
                 return None
         if ndim == 1:
@@ -262,6 +264,24 @@ def _one_compiled(comp, n, shape_out, ops):
             return None
         return out.reshape(arrays[0].shape[:1] + shape_out)
 
+    # one state of the common arities with the checks written out: a tenth of a microsecond less
+    if arity == 3 and matrix is None:
+        def run3(a, b, c):
+            if (type(a) is ndarray and type(b) is ndarray and type(c) is ndarray and a.ndim == 1 and b.ndim == 1
+                    and c.ndim == 1 and a.dtype is f64 and b.dtype is f64 and c.dtype is f64):
+                out = empty(size)
+                return out if one(a, b, c, out) else None
+            return run(a, b, c)
+        return run3
+    if arity == 1:
+        def run1(a):
+            if type(a) is ndarray and a.ndim == 1 and a.dtype is f64:
+                out = empty(size)
+                if not one(a, out):
+                    return None
+                return out if matrix is None else out.reshape(matrix)
+            return run(a)
+        return run1
     return run
 
 

@@ -389,6 +389,10 @@ class Compiled:
         ``few(*arrays, out) -> bool``: `one` over the rows of 2-D arrays
         ``(N, size)`` (any layout), results into ``out`` ``(N, nout)``;
         False for any row `one` refuses or a mismatch in ``N``.
+    one_checked, few_checked : callable
+        The same machine code called without numba's type dispatch (0.15 us
+        less per call): the caller must pass arrays of the kernel's dtype and
+        dimension, nothing else.
     rows : callable
         ``rows(*states, out) -> int``: a batch, each input ``(N, size)``
         (gravity, when an input, ``(3,)``), results into ``out`` ``(N,
@@ -404,6 +408,10 @@ class Compiled:
         module.one.disable_compile()                      # other argument types raise TypeError
         module.few.disable_compile()
         self.one, self.few = module.one, module.few
+        # the machine code behind the dispatchers, without their type resolution: only for callers that
+        # have checked the arguments themselves (float64 arrays of the right dimension)
+        self.one_checked = module.one.overloads[module.one.signatures[0]].entry_point
+        self.few_checked = module.few.overloads[module.few.signatures[0]].entry_point
         self.rows = module.rows.overloads[module.rows.signatures[0]].entry_point
         self.rows_parallel = module.rows_parallel                # compiled on first use
 
