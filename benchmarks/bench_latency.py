@@ -139,7 +139,8 @@ def simulate_table(models, pms, quick):
     Q, _ = pin_rk4(pm, q0, v0, duration, h)
     traj = rne.simulate(comp, q0, v0, duration, dt=h, method="rk4")
     with backend("numpy"):
-        same = np.array_equal(rne.simulate(pure, q0, v0, duration, dt=h, method="rk4").q, traj.q)
+        ref = rne.simulate(pure, q0, v0, duration, dt=h, method="rk4").q
+    same = float(np.max(np.abs(ref - traj.q)))
     return {"duration": duration, "dt": h, "pure": t[0], "compiled": t[1] if tier() else None, "pin": t[2],
             "err": float(np.max(np.abs(traj.q[-1] - Q[-1]))), "same": same}
 
@@ -293,8 +294,8 @@ def markdown(info, lat, sim, start, goal_rows, corke=None):
         L += ["", "## Simulation", "",
               f"UR5, {sim['duration']:g} s, RK4, dt = {sim['dt'] * 1e3:g} ms, recording every step: "
               f"`rne.simulate` pure {sim['pure'] * 1e3:.1f} ms, compiled {c}; a Python RK4 loop around `pin.aba` "
-              f"{sim['pin'] * 1e3:.1f} ms. Final |q - q_pin| = {sim['err']:.1e} rad; compiled and pure runs "
-              + ("identical to the bit." if sim["same"] else "differ in the last bits.")]
+              f"{sim['pin'] * 1e3:.1f} ms. Final |q - q_pin| = {sim['err']:.1e} rad; compiled and pure runs differ "
+              f"by at most {sim['same']:.1e} rad."]
     if start:
         L += ["", "## A new process", "",
               "Wall time of `python -c` that imports rne, loads the UR5, makes one call, one call on 10^4 states "

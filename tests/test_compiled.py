@@ -74,12 +74,36 @@ def test_compiled_equals_the_numpy_path(arms, rng):
         assert cache.of(m).compiled("rnea") is not None
 
 
-def test_compiled_is_the_python_float_kernel_to_the_bit(arms, rng):
-    """The LLVM emission performs the Python-float kernel's operations in the same order."""
-    m = arms[2]
-    q, qd, x = rng.normal(size=(3, 6))
-    kern = cache.of(m).get("rnea")
-    np.testing.assert_array_equal(rne.rnea(m, q, qd, x), kern.single(q.tolist(), qd.tolist(), x.tolist()))
+def test_compiled_is_the_python_float_kernel_but_for_its_sines(arms, rng):
+    """The LLVM emission performs the Python-float kernel's operations in the same order: to the bit
+    without joint-angle trigonometry (prismatic joints), to rounding with its own sines and cosines."""
+    slider = rne.Model.from_mdh([rne.Link(joint="P", alpha=a, a=0.3, mass=2.0, com=(0.1, 0.2, 0.0),
+                                          inertia=np.diag([0.1, 0.2, 0.25]), viscous=0.5)
+                                 for a in (0.0, np.pi / 2, -np.pi / 2, 0.3)], gravity=(0.5, -3.0, -9.81))
+    rne.compile(slider, ["rnea", "fd"])
+    for m in (arms[2], slider):
+        q, qd, x = rng.normal(size=(3, m.n))
+        for kind, call in (("rnea", rne.rnea), ("fd", rne.forward_dynamics)):
+            single = np.array(cache.of(m).get(kind).single(q.tolist(), qd.tolist(), x.tolist()))
+            if m is slider:
+                np.testing.assert_array_equal(call(m, q, qd, x), single)
+            else:
+                assert rel(call(m, q, qd, x), single) < 1e-14
+
+
+def test_the_tiers_sines_and_cosines_are_within_two_ulp():
+    """sincos: one reduction to |r| <= pi/4, Taylor polynomials, the quadrant; the library beyond 5e5 rad."""
+    arm = rne.Model.from_mdh([rne.Link(mass=1.0, com=(1.0, 0, 0))], gravity=(0, -1.0, 0))   # g(q) = cos q
+    rne.compile(arm, ["gravity"])
+    x = np.concatenate([np.linspace(-7, 7, 4001), rng_angles(), [0.0, -0.0, np.pi / 4, 1e5, 4.9e5, 6e5, 1e12]])
+    g = np.array([rne.gravity_torques(arm, [v])[0] for v in x])
+    assert cache.of(arm).is_compiled("gravity")
+    assert np.all(np.abs(g - np.cos(x)) <= 2 * np.spacing(np.maximum(np.abs(np.cos(x)), 2.0**-53)))
+
+
+def rng_angles():
+    rng = np.random.default_rng(3)
+    return np.concatenate([rng.uniform(-100, 100, 2000), rng.uniform(-1e5, 1e5, 500)])
 
 
 def test_every_kind_compiled_equals_the_reference(arms, rng):

@@ -1,13 +1,15 @@
 """The compiled tier: a kernel's graph as machine code, through numba (``pip install 'rne[fast]'``).
 
 The traced graph (`rne.codegen.trace`) is emitted as LLVM IR -- one
-instruction per node, ``llvm.cos`` / ``llvm.sin`` for the joints -- inside a
-numba *intrinsic*, so numba's compiler only types a few-line wrapper and LLVM
-compiles the straight-line body directly: the 44-joint Talos's forward
-dynamics (14,000 operations) compiles in under two seconds, where writing it
-as Python source for numba's front end takes minutes.  The arithmetic is the
-Python-float kernel's, operation for operation, so the results are the same
-to the last bit.
+instruction per node -- inside a numba *intrinsic*, so numba's compiler only
+types a few-line wrapper and LLVM compiles the straight-line body directly:
+the 44-joint Talos's forward dynamics (14,000 operations) compiles in under
+two seconds, where writing it as Python source for numba's front end takes
+minutes.  The arithmetic is the Python-float kernel's, operation for
+operation; only the sines and cosines of the joint angles are the tier's own
+(`sincos`: inline, a sine and cosine pair for the price of one library call,
+within 2 units in the last place of the library's), so results agree with
+the pure path to about 1e-15 relative, not to the last bit.
 
 Each kernel becomes a small generated module (`_MODULE`) with
 
@@ -154,6 +156,88 @@ def digest(constants, kind, dtype, gravity, options):
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
+# ------------------------------------------------------------------ sines and cosines
+def _sincos_constants():
+    """Cody-Waite pieces of pi/2 and Taylor coefficients for `sincos`.
+
+    ``pi/2 = P1 + P2 + P3``: P1 and P2 carry 33 significant bits each, so
+    ``n * P1`` and ``n * P2`` are exact for ``|n| < 2**20``; the reduced
+    angle ``r = x - n pi/2`` is then accurate to a unit in the last place
+    for ``|x| <= SINCOS_LIMIT``.  On ``|r| <= pi/4`` the Taylor series of
+    sine through ``r**15`` and of cosine through ``r**16`` leave truncation
+    errors below 7e-17, under half a unit in the last place.
+    """
+    from decimal import Decimal, getcontext
+    from math import factorial, ldexp
+
+    getcontext().prec = 60
+    half_pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494") / 2
+    p1 = ldexp(int(half_pi * 2**32), -32)
+    p2 = ldexp(int((half_pi - Decimal(p1)) * 2**65), -65)
+    p3 = float(half_pi - Decimal(p1) - Decimal(p2))
+    sine = [(-1) ** k / factorial(2 * k + 1) for k in range(1, 8)]          # r^3 ... r^15
+    cosine = [(-1) ** k / factorial(2 * k) for k in range(2, 9)]           # r^4 ... r^16
+    return float(1 / half_pi), (p1, p2, p3), sine, cosine
+
+
+#: Beyond this angle [rad] `sincos` calls the C library (n would pass 2**19).
+SINCOS_LIMIT = 5.0e5
+
+
+def sincos(builder, x, fp):
+    """Emit ``(sin x, cos x)`` for a double ``x``: reduction to ``|r| <= pi/4``, two polynomials, the quadrant.
+
+    Both from one reduction, inline, so the straight-line kernel around it
+    keeps its registers (a library call clobbers them all); ``|x| >
+    SINCOS_LIMIT`` (never a joint angle) takes ``llvm.sin`` / ``llvm.cos``.
+    """
+    from llvmlite import ir
+
+    inv, (p1, p2, p3), sine, cosine = _SINCOS
+    const = lambda v: ir.Constant(fp, v)                                   # noqa: E731
+    i64 = ir.IntType(64)
+    rint = builder.module.declare_intrinsic("llvm.rint", [fp])
+    fabs = builder.module.declare_intrinsic("llvm.fabs", [fp])
+    big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(SINCOS_LIMIT))
+    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(inv))]))
+    r = builder.fsub(builder.fsub(builder.fsub(x, builder.fmul(n, const(p1))), builder.fmul(n, const(p2))),
+                     builder.fmul(n, const(p3)))
+    z = builder.fmul(r, r)
+
+    def horner(coefficients):
+        acc = const(coefficients[-1])
+        for c in reversed(coefficients[:-1]):
+            acc = builder.fadd(const(c), builder.fmul(z, acc))
+        return acc
+
+    s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(sine)))
+    c = builder.fadd(builder.fsub(const(1.0), builder.fmul(const(0.5), z)),
+                     builder.fmul(builder.fmul(z, z), horner(cosine)))
+    k = builder.fptosi(n, i64)
+    odd = builder.icmp_unsigned("!=", builder.and_(k, ir.Constant(i64, 1)), ir.Constant(i64, 0))
+    neg = builder.icmp_unsigned("!=", builder.and_(k, ir.Constant(i64, 2)), ir.Constant(i64, 0))
+    s, c = builder.select(odd, c, s), builder.select(odd, builder.fneg(s), c)
+    s, c = builder.select(neg, builder.fneg(s), s), builder.select(neg, builder.fneg(c), c)
+    here, far = builder.block, builder.append_basic_block("sincos_far")
+    join = builder.append_basic_block("sincos_join")
+    builder.cbranch(big, far, join)
+    builder.position_at_end(far)
+    s_far = builder.call(builder.module.declare_intrinsic("llvm.sin", [fp]), [x])
+    c_far = builder.call(builder.module.declare_intrinsic("llvm.cos", [fp]), [x])
+    builder.branch(join)
+    builder.position_at_end(join)
+    out = []
+    for near, away in ((s, s_far), (c, c_far)):
+        phi = builder.phi(fp)
+        phi.add_incoming(near, here)
+        phi.add_incoming(away, far)
+        out.append(phi)
+    return tuple(out)
+
+
+_SINCOS = _sincos_constants()
+
+
 # ------------------------------------------------------------------ LLVM emission
 def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None):
     """Write the live graph as LLVM instructions; return the all-pivots-positive flag (i1).
@@ -186,7 +270,7 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
         return module.declare_intrinsic(name, [fp])
 
     live = live_nodes(graph, outputs)
-    vals, ok = {}, ir.Constant(i1, 1)
+    vals, ok, pairs = {}, ir.Constant(i1, 1), {}
     group = {g: k for k, g in enumerate(signature)}
     zero, one = ir.Constant(fp, 0.0), ir.Constant(fp, 1.0)
 
@@ -208,6 +292,11 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
             vals[k] = builder.fmul(ref(args[0]), ref(args[1]))
         elif op in ("div", "rdiv"):
             vals[k] = builder.fdiv(ref(args[0]), ref(args[1]))
+        elif op in ("cos", "sin") and isinstance(fp, ir.DoubleType):
+            key = (args[0].index, args[0].sign) if isinstance(args[0], Sym) else float(args[0])
+            if key not in pairs:                                   # the sine and cosine of an angle: once
+                pairs[key] = sincos(builder, ref(args[0]), fp)
+            vals[k] = pairs[key][op == "cos"]
         elif op in ("cos", "sin"):
             vals[k] = builder.call(declare(f"llvm.{op}"), [ref(args[0])])
         elif op in ("gt0", "lt0"):
