@@ -75,7 +75,7 @@ from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
-from .compiled import LOOP_COMPILE, loop_module, loop_ready, run as run_compiled, step_function, torque_function
+from .compiled import LOOP_COMPILE, is_numba, loop_module, loop_ready, run as run_compiled, step_function, torque_function
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
@@ -176,8 +176,7 @@ def _compiled_run(system, method, steps, stages):
     """
     if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
         return None
-    torque = torque_function(system._user) if system.callback else None
-    if system.callback and (torque is None or system.shape != ()):
+    if system.callback and (system.shape != () or not is_numba(system._user)):
         return None
     store, mode = system.store, ("callback" if system.callback else "constant")
     plan = store.memo(("simulate", method, mode), lambda: {"spent": 0.0, "step": None})
@@ -189,6 +188,7 @@ def _compiled_run(system, method, steps, stages):
             return None
         plan["step"] = step_function(store, method, mode)
     step, loop, n = plan["step"], loop_module(), system.n
+    torque = torque_function(system._user) if system.callback else None
 
     def arm(x, u, h, steps, stride):
         return run_compiled(step, loop, x, u, torque, h, steps, stride, n)

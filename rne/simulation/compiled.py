@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import sys
+import weakref
 
 import numpy as np
 
@@ -32,7 +33,7 @@ from ..codegen import compiled as _compiled
 from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
-__all__ = ["loop_module", "step_function", "torque_function"]
+__all__ = ["loop_module", "step_function", "torque_function", "is_numba"]
 
 _LOOP_TAIL = '''
 
@@ -188,6 +189,11 @@ def _implicit_function(store, mode, loop):
     return module.step
 
 
+def is_numba(torque):
+    """Whether ``torque`` is a numba dispatcher (``@numba.njit``), which the compiled loop can call."""
+    return type(torque).__module__.split(".")[0] == "numba" and hasattr(torque, "py_func")
+
+
 def torque_function(torque):
     """A numba-compiled torque callback with the loop's signature, or None for another callable.
 
@@ -197,12 +203,17 @@ def torque_function(torque):
         ``torque(t, q, qd) -> tau``; a numba dispatcher (``@numba.njit``) is
         compiled for ``(float64, float64[:], float64[:]) -> float64[:]``.
     """
-    if type(torque).__module__.split(".")[0] != "numba" or not hasattr(torque, "py_func"):
+    if not is_numba(torque):
         return None
-    from numba import njit
+    compiled = _TORQUES.get(torque)
+    if compiled is None:                                  # once per callback, not once per run
+        from numba import njit
 
-    loop = loop_module()
-    return njit(loop.T_SIG)(torque.py_func)
+        compiled = _TORQUES[torque] = njit(loop_module().T_SIG)(torque.py_func)
+    return compiled
+
+
+_TORQUES = weakref.WeakKeyDictionary()
 
 
 def run(step, loop, x, u, torque, h, steps, stride, n):
