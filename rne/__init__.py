@@ -19,8 +19,8 @@ from .model import Link, Model
 __version__ = "0.1.0"
 
 #: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
-#: works without importing matplotlib (or the exercises) up front.
-_LAZY_SUBMODULES = ("exercises", "plot", "symbolic", "urdf")
+#: works without importing matplotlib (or the exercises, or dask) up front.
+_LAZY_SUBMODULES = ("distributed", "exercises", "plot", "symbolic", "urdf")
 
 
 def __getattr__(name):

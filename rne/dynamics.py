@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import Batch, chunked, gravity as _gravity, stack
+from ._dask import dask_blocks
 from ._vec import Vec
 from .algorithms import KINDS
 from .algorithms.coriolis import coriolis
@@ -140,6 +141,7 @@ def singular_error(model, q, index=None):
         f"(smallest eigenvalue {smallest:.3g}); check for massless links or zero inertia about a joint axis")
 
 
+@dask_blocks
 def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     """Inverse dynamics by recursive Newton-Euler (Craig sec. 6.5).
 
@@ -171,6 +173,7 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None):
     return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
 
+@dask_blocks
 def bias_torques(model, q, qd, gravity=None, kernel=None):
     """Velocity, gravity and friction torques ``h = C qd + g + F(qd) = rnea(q, qd, 0)``.
 
@@ -194,6 +197,7 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
     return _evaluate("bias", model, gravity, kernel, dict(q=q, qd=qd))
 
 
+@dask_blocks
 def gravity_torques(model, q, gravity=None, kernel=None):
     """Gravity load ``g(q)``: the torques that hold the arm still (Corke's gravload).
 
@@ -217,6 +221,7 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     return _evaluate("gravity", model, gravity, kernel, dict(q=q))
 
 
+@dask_blocks
 def mass_matrix(model, q, kernel=None):
     """Joint-space inertia matrix ``M(q)`` (composite rigid body algorithm).
 
@@ -241,6 +246,7 @@ def mass_matrix(model, q, kernel=None):
     return _evaluate("mass", model, None, kernel, dict(q=q))
 
 
+@dask_blocks
 def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
     """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA and a sparse ``L^T D L``).
 
@@ -272,6 +278,7 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None):
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
 
 
+@dask_blocks
 def friction_torques(model, qd):
     """Joint friction ``F(qd) = viscous qd + coulomb sign(qd)``.
 
@@ -297,6 +304,7 @@ def friction_torques(model, qd):
     return b.joints(chunked(lambda v: stack(friction(c, v, ROWS), v.shape[-1], b.dtype), b["qd"]))
 
 
+@dask_blocks
 def coriolis_matrix(model, q, qd):
     """Coriolis and centrifugal matrix ``C(q, qd)``.
 
@@ -328,6 +336,7 @@ def coriolis_matrix(model, q, qd):
     return b.matrix(chunked(run, b["q"], b["qd"]).reshape(n, n, b.size))
 
 
+@dask_blocks
 def energy(model, q, qd):
     """Kinetic and potential energy.
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import Batch
+from ._dask import dask_blocks
 from ._vec import IDENTITY, ZERO, Vec, mat_mat, mat_vec
 from .algorithms.kinematics import frame_velocities, joint_transforms, point_jacobian, world_frames
 from .numbers import ROWS
@@ -146,6 +147,7 @@ def tool_jacobians(model, q, qd, link, tool, frame):
     return J, Jd
 
 
+@dask_blocks
 def fkine(model, q, link=None, tool=None):
     """Pose of a link frame (or of a tool on it) in the base frame.
 
@@ -171,6 +173,7 @@ def fkine(model, q, link=None, tool=None):
     return b.matrix(T)
 
 
+@dask_blocks
 def jacobian(model, q, link=None, frame="base", tool=None):
     """Geometric Jacobian of a link frame's origin (or of a tool point).
 
@@ -199,6 +202,7 @@ def jacobian(model, q, link=None, frame="base", tool=None):
     return b.matrix(tool_jacobians(model, b["q"], None, link, tool, frame)[0])
 
 
+@dask_blocks
 def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
     """Time derivative of `jacobian` along the motion ``qd``.
 
@@ -221,6 +225,7 @@ def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
     return b.matrix(tool_jacobians(model, b["q"], b["qd"], link, tool, frame)[1])
 
 
+@dask_blocks
 def link_kinematics(model, q, qd, qdd, link=None, point=None):
     """Velocities and accelerations of a link, written in its own frame.
 

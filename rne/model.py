@@ -18,7 +18,11 @@ No algorithm ever branches on the convention the model came from.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import hashlib
+import threading
+import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Sequence
@@ -222,6 +226,7 @@ class Model:
     name: str | None = None
     check_inertia: bool = field(default=True, repr=False)
     _constants: Any = field(default=None, init=False, repr=False, compare=False)
+    _digest: Any = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -547,14 +552,80 @@ class Model:
             object.__setattr__(self, "_constants", c)
         return c
 
-    def __getstate__(self):                      # derived data does not travel
-        state = dict(self.__dict__)
-        state["_constants"] = None
-        return state
+    @property
+    def digest(self) -> str:
+        """SHA-256 of the model's content (its constructor fields), hex: equal content, equal digest."""
+        d = self._digest
+        if d is None:
+            h = hashlib.sha256()
+            _feed(h, self._fields())
+            d = h.hexdigest()
+            object.__setattr__(self, "_digest", d)
+        return d
+
+    def _fields(self):
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+
+    def __reduce__(self):
+        """Pickle the constructor fields only (derived data does not travel) and the digest.
+
+        Unpickling returns the process's model of that content when there is
+        one (see `_restore`), so the copies that arrive with every task on a
+        worker are one object, with one set of kernels.
+        """
+        _register(self)
+        return _restore, (type(self), self.digest, self._fields())
+
+    def __dask_tokenize__(self):                 # dask names tasks by content: the digest is enough
+        return "rne.Model", self.digest
 
     def __repr__(self):
         kinds = "".join("P" if p else "R" for p in self.prismatic)
         return f"Model(name={self.name!r}, n={self.n}, joints={kinds!r}, gravity={self.gravity.tolist()})"
+
+
+#: One model object per content in this process (digest -> model, weak), and the last
+#: models unpickled, kept alive: a worker that receives the model with every task of a
+#: computation, and computation after computation, builds its kernels once.
+_MODELS = weakref.WeakValueDictionary()
+_RECENT = collections.deque(maxlen=8)
+_REGISTRY = threading.Lock()
+
+
+def _register(model):
+    """The process's model of ``model``'s content: ``model`` itself unless an equal one came first."""
+    with _REGISTRY:
+        return _MODELS.setdefault(model.digest, model)
+
+
+def _restore(cls, digest, fields):
+    """Unpickle a model: the process's model of this digest, else one built (and checked) from the fields."""
+    with _REGISTRY:
+        model = _MODELS.get(digest)
+    if model is None:
+        model = cls(**fields)
+        object.__setattr__(model, "_digest", digest)
+        model = _register(model)
+    _RECENT.append(model)
+    return model
+
+
+def _feed(h, x):
+    """Hash a tree of dicts, sequences, arrays and scalars by value (not by object identity)."""
+    if isinstance(x, np.ndarray):
+        h.update(f"array {x.dtype.str} {x.shape}:".encode())
+        h.update(np.ascontiguousarray(x).tobytes())
+    elif isinstance(x, dict):
+        h.update(f"dict {len(x)}:".encode())
+        for k, v in x.items():
+            _feed(h, k)
+            _feed(h, v)
+    elif isinstance(x, (tuple, list)):
+        h.update(f"seq {len(x)}:".encode())
+        for v in x:
+            _feed(h, v)
+    else:
+        h.update(f"{type(x).__name__} {x!r};".encode())
 
 
 #: Entries of a placement, centre of mass or inertia this small relative to

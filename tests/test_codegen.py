@@ -211,8 +211,10 @@ def test_models_pickle_without_derived_data():
     q = np.zeros(6)
     before = rne.forward_dynamics(m, q, q, q)
     m.constants
-    m2 = pickle.loads(pickle.dumps(m))
-    assert m2._constants is None and len(pickle.dumps(m)) < 8000
+    data = pickle.dumps(m)
+    assert pickle.loads(data) is m and len(data) < 8000        # one model per content in a process
+    m2 = rne.model._restore(rne.Model, "0" * 64, m._fields())  # what another process builds from the bytes
+    assert m2 is not m and m2._constants is None
     np.testing.assert_array_equal(rne.forward_dynamics(m2, q, q, q), before)
 
 

@@ -15,13 +15,13 @@ ROOT = Path(__file__).resolve().parents[1] / "rne"
 #: its own layer or below.
 LAYERS = [
     ("math", ["rne._vec", "rne.inertia", "rne.numbers"]),
-    ("model", ["rne.model", "rne._checks", "rne.reduce"]),
+    ("model", ["rne.model", "rne._checks", "rne._dask", "rne.reduce"]),
     ("algorithms", ["rne.algorithms"]),
     ("builders", ["rne.urdf", "rne.models"]),
     ("codegen", ["rne.codegen"]),
     ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian"]),
     ("simulation", ["rne.simulation"]),
-    ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne"]),
+    ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne.distributed", "rne"]),
 ]
 
 #: The one upward reference: the builders' shortcuts on the model class.

@@ -1,0 +1,191 @@
+"""Dask arrays in, dask arrays out.
+
+The batched public functions carry the decorator `dask_blocks`.  A call with a
+dask array in one of its per-state arguments (`PER_STATE`: ``q``, ``qd``,
+``qdd``, ``tau``, ``f_tool``, ``f_ext``) returns lazy dask arrays: the
+function itself runs on each block, on NumPy arrays, through the usual path
+(``dask.array.apply_gufunc``, a blockwise map over the batch axes).  The
+result has the batch chunks of the inputs and its own trailing axes in one
+chunk (``(..., n)``, ``(..., n, n)``, ``(..., 4, 4)``, ...); a function that
+returns a tuple returns a tuple of dask arrays.
+
+* The batch axes broadcast as in NumPy; NumPy arrays among the arguments are
+  cut into the same blocks.  Arguments chunked differently along the batch
+  axes are rechunked to the chunks of the first dask argument.
+* A state must be one block: an argument chunked along its joint axis (its
+  last axis; the last two for ``f_ext``) is refused with a ValueError.
+* Each block is checked by the function when it runs (NaN, a singular mass
+  matrix, ...: the error names the state's index in its block).  The shapes,
+  the dtype and the other arguments are checked at once, on one state of
+  zeros, which also gives the result's trailing shape and dtype.
+
+Without dask arrays a call costs one dictionary lookup more (whether
+``dask.array`` was ever imported: no dask array can exist before) and the
+forwarding call, about 0.05 us; rne never imports dask unless it is handed a
+dask array.
+
+To make a new batched function lazy on dask arrays, decorate it::
+
+    @dask_blocks
+    def regressor(model, q, qd, qdd): ...
+
+its per-state arguments are found by name in `PER_STATE`; give others, or
+other core dimensions, as keywords: ``@dask_blocks(wrench=1)``.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import sys
+
+import numpy as np
+
+__all__ = ["PER_STATE", "dask_blocks"]
+
+#: Per-state arguments of the public functions: the number of trailing axes of
+#: one state (a joint array ``(..., n)``, a wrench ``(..., 6)``, one wrench per
+#: body ``(..., n, 6)``).  The leading axes are the batch.
+PER_STATE = {"q": 1, "qd": 1, "qdd": 1, "tau": 1, "f_tool": 1, "f_ext": 2}
+
+_DASK = "dask.array"
+
+
+class _Spec:
+    """What the adapter needs of a decorated function."""
+
+    def __init__(self, fn, cores, var_keyword):
+        self.fn, self.cores, self.var_keyword = fn, cores, var_keyword
+        self.public = None                  # the decorated function (what blocks call, by reference)
+
+
+def dask_blocks(fn=None, **cores):
+    """Decorator: ``fn`` takes dask arrays in its per-state arguments and returns lazy dask arrays.
+
+    Parameters
+    ----------
+    fn : callable
+        A batched function; its per-state arguments are those named in
+        `PER_STATE` (with their numbers of trailing axes).
+    **cores : int
+        Further per-state arguments, or other numbers of trailing axes.
+
+    Returns
+    -------
+    callable
+        ``fn`` with the same signature, name and docstring.  The wrapper is
+        written with ``fn``'s own parameters, so that a call without dask
+        arrays costs only one lookup and one plain call.
+    """
+    if fn is None:
+        return lambda f: dask_blocks(f, **cores)
+    sig = inspect.signature(fn)
+    params, forward, defaults, var_keyword = [], [], {}, None
+    for p in sig.parameters.values():
+        if p.kind in (p.POSITIONAL_ONLY, p.VAR_POSITIONAL):
+            raise TypeError(f"dask_blocks: {fn.__qualname__} has a positional-only or *{p.name} parameter")
+        text = p.name
+        if p.kind is p.VAR_KEYWORD:
+            text, var_keyword = f"**{p.name}", p.name
+        elif p.kind is p.KEYWORD_ONLY and "*" not in params:
+            params.append("*")
+        if p.default is not p.empty:
+            defaults[p.name] = p.default
+            text += f"=_defaults[{p.name!r}]"
+        params.append(text)
+        forward.append(p.name if p.kind is p.POSITIONAL_OR_KEYWORD else
+                       f"**{p.name}" if p.kind is p.VAR_KEYWORD else f"{p.name}={p.name}")
+    found = {name: cores.get(name, PER_STATE.get(name)) for name in sig.parameters if name in {**PER_STATE, **cores}}
+    if not found:
+        raise TypeError(f"dask_blocks: {fn.__qualname__} has no per-state argument ({', '.join(PER_STATE)})")
+    spec = _Spec(fn, found, var_keyword)
+    source = (f"def {fn.__name__}({', '.join(params)}):\n"
+              f"    if _DASK in _modules:\n"
+              f"        lazy = _lazy(_spec, locals())\n"
+              f"        if lazy is not None:\n"
+              f"            return lazy\n"
+              f"    return _fn({', '.join(forward)})\n")
+    namespace = {"_DASK": _DASK, "_modules": sys.modules, "_lazy": _lazy, "_spec": spec, "_fn": fn,
+                 "_defaults": defaults}
+    exec(compile(source, f"<rne dask_blocks {fn.__qualname__}>", "exec"), namespace)
+    spec.public = functools.wraps(fn)(namespace[fn.__name__])
+    return spec.public
+
+
+# ---------------------------------------------------------------------- the adapter (dask is loaded here)
+def _lazy(spec, arguments):
+    """The lazy result of a call whose arguments hold a dask array, else None."""
+    Array = sys.modules[_DASK].Array
+    arguments = dict(arguments)
+    if spec.var_keyword:
+        arguments.update(arguments.pop(spec.var_keyword))
+    arrays = {k: v for k, v in arguments.items() if k in spec.cores and v is not None}
+    if not any(isinstance(v, Array) for v in arrays.values()):
+        for k, v in arguments.items():
+            if isinstance(v, Array):
+                raise TypeError(f"{k} must not be a dask array: only the per-state arguments "
+                                f"({', '.join(spec.cores)}) may be")
+        return None
+    fixed = {k: v for k, v in arguments.items() if k not in arrays}
+    for k, v in fixed.items():
+        if isinstance(v, Array):
+            raise TypeError(f"{k} must not be a dask array: only the per-state arguments "
+                            f"({', '.join(spec.cores)}) may be")
+    return _blocks(spec, arrays, fixed)
+
+
+def _blocks(spec, arrays, fixed):
+    import dask.array as da
+
+    lazy = {k: isinstance(v, da.Array) for k, v in arrays.items()}
+    arrays = {k: v if lazy[k] else np.asarray(v) for k, v in arrays.items()}
+    core = {}
+    for k, a in arrays.items():
+        c = spec.cores[k]
+        if a.ndim < c:
+            raise ValueError(f"{k} must have at least {c} axes (one state), got shape {a.shape}")
+        core[k] = a.ndim - c                        # number of batch axes
+        if lazy[k] and any(len(ch) > 1 for ch in a.chunks[core[k]:]):
+            axes = "its last axis" if c == 1 else f"its last {c} axes"
+            whole = ", ".join(f"{-i - 1}: -1" for i in range(c))
+            raise ValueError(f"{k} is chunked along {axes} (chunks {a.chunks[core[k]:]}); a state must be one "
+                             f"block: chunk the batch axes only, e.g. {k}.rechunk({{{whole}}})")
+    # one state of zeros: checks the shapes, dtypes and other arguments now, and gives the result's form
+    probe = dict(fixed)
+    if probe.get("kernel", False) is None:
+        probe["kernel"] = False                     # the reference path: no kernel generated for the probe
+    sample = spec.public(**probe, **{k: np.zeros(a.shape[core[k]:], a.dtype) for k, a in arrays.items()})
+    outs = sample if isinstance(sample, tuple) else (sample,)
+    shapes = {k: a.shape[:core[k]] for k, a in arrays.items()}
+    try:
+        batch = np.broadcast_shapes(*shapes.values())
+    except ValueError:
+        raise ValueError("batch shapes do not broadcast: " + ", ".join(f"{k}{a.shape}" for k, a in arrays.items())) from None
+    B = len(batch)
+    chunks = []                                      # per batch axis: the first dask argument's chunks
+    for d, size in enumerate(batch):
+        found = (size,)
+        for k, a in arrays.items():
+            i = d - (B - core[k])
+            if lazy[k] and i >= 0 and a.shape[i] == size:
+                found = a.chunks[i]
+                break
+        chunks.append(found)
+    operands = []
+    for k, a in arrays.items():
+        off = B - core[k]
+        want = tuple(chunks[off + i] if a.shape[i] == batch[off + i] else (a.shape[i],) for i in range(core[k]))
+        want += tuple((s,) for s in a.shape[core[k]:])
+        operands.append(a.rechunk(want) if lazy[k] else da.from_array(a, chunks=want))
+    ins = ",".join("(" + ",".join(f"{k}_{i}" for i in range(spec.cores[k])) + ")" for k in arrays)
+    outputs = ["(" + ",".join(f"out{j}_{i}" for i in range(o.ndim)) + ")" for j, o in enumerate(outs)]
+    sizes = {f"out{j}_{i}": s for j, o in enumerate(outs) for i, s in enumerate(o.shape)}
+    meta = tuple(np.empty((0,) * (B + o.ndim), o.dtype) for o in outs)
+    single = not isinstance(sample, tuple)
+    return da.apply_gufunc(_block, f"{ins}->{','.join(outputs)}", *operands, output_sizes=sizes,
+                           meta=meta[0] if single else meta, fn=spec.public, names=tuple(arrays), fixed=fixed)
+
+
+def _block(*blocks, fn, names, fixed):
+    """One block: the public function on NumPy arrays."""
+    return fn(**fixed, **dict(zip(names, blocks)))
