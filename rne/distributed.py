@@ -36,6 +36,7 @@ are).
 from __future__ import annotations
 
 import dataclasses
+import uuid
 
 import numpy as np
 
@@ -189,11 +190,12 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     one_by_one = method not in simulation.METHODS
     if shape == ():                                   # one arm: one task, as given
         per_state = {k: v[0] for k, v in per_state.items()}
-        out = client.submit(_run, model, duration, fixed, per_state, False).result()
+        out = client.submit(_run, model, duration, fixed, per_state, False, pure=False).result()
         return simulation.Trajectory(model=model, **out)
     parts = _parts(N, chunk, sum(client.nthreads().values()) or 1, one_by_one)
-    futures = [client.submit(_run, model, duration, fixed, {k: v[s] for k, v in per_state.items()}, one_by_one)
-               for s in parts]
+    run = f"rne.simulate-{uuid.uuid4().hex}"              # every call runs (no result of an earlier call reused)
+    futures = [client.submit(_run, model, duration, fixed, {k: v[s] for k, v in per_state.items()}, one_by_one,
+                             key=f"{run}-{i}") for i, s in enumerate(parts)]
     joined = _join(client.gather(futures), add=one_by_one)
     for name, value in joined.items():               # (T, N, ...) -> (T, ..., ...)
         if isinstance(value, np.ndarray) and value.ndim >= 2 and name != "t":

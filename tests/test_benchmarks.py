@@ -49,3 +49,12 @@ def test_bench_integrators(tmp_path):
     for method in ("euler", "rk4", "implicit_damping", "RK45", "DOP853", "Radau", "stick_slip"):
         assert f"| {method} |" in report
     assert len(list(tmp_path.glob("wp_*.png"))) == 3
+
+
+def test_bench_distributed(tmp_path):
+    pytest.importorskip("distributed")
+    run("bench_distributed.py", tmp_path)
+    text = (tmp_path / "distributed.md").read_text()
+    assert "CPU:" in text and "distributed 20" in text and "LocalCluster: 2 worker processes" in text
+    assert "`rnea`" in text and "MATLAB 6C ensemble" in text and "pickle size" in text
+    assert "| yes |" in text and "| NO |" not in text          # every cluster run equal to one process
