@@ -51,6 +51,21 @@ def best(fn, repeat):
     return min(times)
 
 
+def parallelism(workers, rounds=3):
+    """How many of ``workers`` CPU-bound processes the machine runs at once right now (it may be shared)."""
+    import subprocess
+
+    code = "import time\nt = time.perf_counter()\nfor i in range(3_000_000): pass\nprint(time.perf_counter() - t)"
+
+    def run(k):
+        procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        return max(float(p.communicate()[0]) for p in procs)
+
+    alone = min(run(1) for _ in range(rounds))
+    together = min(run(workers) for _ in range(rounds))
+    return workers * alone / together
+
+
 def cluster(workers):
     from distributed import Client, LocalCluster
 
@@ -170,7 +185,10 @@ def main(argv=None):
     except ImportError:
         model, label = rne.models.puma560(), "Puma 560 (example-robot-data not installed)"
     head = machine() + [f"dask {dask.__version__}, distributed {distributed.__version__}",
-                        f"LocalCluster: {W} worker processes x 1 thread, against one process"]
+                        f"LocalCluster: {W} worker processes x 1 thread, against one process",
+                        f"parallelism available at the start: {parallelism(W, 1 if args.quick else 3):.2f} of {W} processes "
+                        "(a pure-Python loop in one process against {W} at once; below {W}, the machine is shared)"
+                        .replace("{W}", str(W))]
     print("\n".join(head), flush=True)
     lc, client = cluster(W)
     try:

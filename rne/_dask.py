@@ -145,6 +145,8 @@ def _blocks(spec, arrays, fixed):
         if a.ndim < c:
             raise ValueError(f"{k} must have at least {c} axes (one state), got shape {a.shape}")
         core[k] = a.ndim - c                        # number of batch axes
+        if lazy[k] and any(s != s for s in a.shape):
+            raise ValueError(f"{k} has unknown chunk sizes (shape {a.shape}); call {k}.compute_chunk_sizes() first")
         if lazy[k] and any(len(ch) > 1 for ch in a.chunks[core[k]:]):
             axes = "its last axis" if c == 1 else f"its last {c} axes"
             whole = ", ".join(f"{-i - 1}: -1" for i in range(c))

@@ -570,8 +570,10 @@ class Model:
         """Pickle the constructor fields only (derived data does not travel) and the digest.
 
         Unpickling returns the process's model of that content when there is
-        one (see `_restore`), so the copies that arrive with every task on a
-        worker are one object, with one set of kernels.
+        one (the first model of that content pickled or unpickled in the
+        process, see `_restore`), so the copies that arrive with every task on
+        a worker are one object, with one set of kernels.  Models are
+        immutable: an equal model stands for another.
         """
         _register(self)
         return _restore, (type(self), self.digest, self._fields())

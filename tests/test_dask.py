@@ -98,6 +98,9 @@ def test_bad_dask_arguments_are_refused_clearly(arm, states):
         rne.rnea(arm, da.from_array(q, chunks=(50, 6)), qd[:7], qdd)
     with pytest.raises(ValueError, match="link must be in 0..6"):
         rne.fkine(arm, da.from_array(q, chunks=(50, 6)), link=9)
+    Q = da.from_array(q, chunks=(50, 6))
+    with pytest.raises(ValueError, match=r"unknown chunk sizes.*compute_chunk_sizes"):
+        rne.rnea(arm, Q[Q[:, 0] > 0], qd[0], qdd[0])
     bad = q.copy()
     bad[120, 2] = np.nan                                # values are checked block by block, when computed
     lazy = rne.rnea(arm, da.from_array(bad, chunks=(50, 6)), qd, qdd)
@@ -142,13 +145,14 @@ def test_rne_does_not_import_dask_unless_given_a_dask_array():
 
 # --------------------------------------------------------------------------- models travel
 def test_a_model_pickles_small_and_unpickles_to_one_object_per_content():
-    m = rne.models.puma560()
+    m = rne.models.puma560().replace(name="puma560, pickled")       # a content no other test registered
     m.constants
     data = pickle.dumps(m)
     assert len(data) < 8000 and b"Constants" not in data            # derived data does not travel
     assert pickle.loads(data) is m                                   # the process's model of that content
-    twin = rne.models.puma560()
+    twin = rne.models.puma560().replace(name="puma560, pickled")
     assert twin is not m and twin.digest == m.digest
+    assert pickle.loads(pickle.dumps(twin)) is m                     # the first of equal models stands for all
     assert m.replace(gravity=(0, 0, -1.6)).digest != m.digest
     assert m.replace(viscous=[0, 0, 0, 0, 0, 1e-12]).digest != m.digest
     code = ("import pickle, sys; data = sys.stdin.buffer.read(); a, b = pickle.loads(data), pickle.loads(data); "
