@@ -1,6 +1,6 @@
 """Sweeps beyond one process: dask arrays and dask.distributed against one process.
 
-    python benchmarks/bench_distributed.py            # full run (a few minutes), writes benchmarks/results/distributed.md
+    python benchmarks/bench_distributed.py            # full run (minutes): benchmarks/results/distributed.md
     python benchmarks/bench_distributed.py --quick    # seconds: the smoke test of the test suite
 
 Two jobs, each on a ``distributed.LocalCluster`` of worker processes (one
@@ -51,6 +51,34 @@ def best(fn, repeat):
     return min(times)
 
 
+def _cpu():
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+class Meter:
+    """Wall time and CPU time of a run: this process (with LocalCluster's scheduler) and the workers [s]."""
+
+    def __init__(self, client=None):
+        self.client = client
+
+    def __enter__(self):
+        self.t, self.c = time.perf_counter(), _cpu()
+        self.w = sum(self.client.run(_cpu).values()) if self.client else 0.0
+        return self
+
+    def __exit__(self, *exc):
+        self.wall, self.here = time.perf_counter() - self.t, _cpu() - self.c
+        self.workers = sum(self.client.run(_cpu).values()) - self.w if self.client else 0.0
+        self.cpu = self.here + self.workers
+
+
+def fastest(runs):
+    return min(runs, key=lambda m: m.wall)
+
+
 def parallelism(workers, rounds=3):
     """How many of ``workers`` CPU-bound processes the machine runs at once right now (it may be shared)."""
     import subprocess
@@ -66,19 +94,56 @@ def parallelism(workers, rounds=3):
     return workers * alone / together
 
 
-def cluster(workers):
+def cluster(workers, trim=True):
+    """A LocalCluster; ``trim=False``: without distributed's default ``MALLOC_TRIM_THRESHOLD_=65536``."""
+    import dask
     from distributed import Client, LocalCluster
 
-    with warnings.catch_warnings():
+    env = {} if trim else {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+    with warnings.catch_warnings(), dask.config.set(env):
         warnings.simplefilter("ignore")
         lc = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
     return lc, Client(lc)
 
 
+def trim_job(model, N, chunks, repeat, workers):
+    """Workers' CPU per state [s] with and without distributed's malloc trimming, per chunk size."""
+    import os
+
+    import dask.array as da
+    from distributed import wait
+
+    if "MALLOC_TRIM_THRESHOLD_" in os.environ:           # the first cluster's nannies leave it in this process
+        del os.environ["MALLOC_TRIM_THRESHOLD_"]
+    out = {}
+    for trim in (True, False):
+        lc, client = cluster(workers, trim)
+        try:
+            small = np.zeros((100, model.n))
+            client.run(rne.rnea, model, small, small, small)
+            for c in chunks:
+                runs = []
+                for r in range(repeat):
+                    arrays = client.persist([da.random.default_rng(100 * r + k).uniform(-2, 2, (N, model.n),
+                                                                                       chunks=(c, model.n))
+                                             for k in range(3)])
+                    wait(arrays)
+                    with Meter(client) as m:
+                        res = client.persist(rne.rnea(model, *arrays))
+                        wait(res)
+                    runs.append(m.workers / N)
+                    del arrays, res
+                out[trim, c] = min(runs)
+        finally:
+            client.close()
+            lc.close()
+    return out
+
+
 def model_travel(model, repeat):
     """Pickle size and the costs a chunk pays for its model [s]."""
     data = pickle.dumps(model)
-    dumps = best(lambda: pickle.dumps(model), repeat * 100) if repeat else 0
+    dumps = best(lambda: pickle.dumps(model), repeat * 100)
     loads = best(lambda: pickle.loads(data), repeat * 100)
     fields = model._fields()
     fresh = best(lambda: rne.model._restore(rne.Model, f"{time.perf_counter_ns():064d}", fields), repeat * 10)
@@ -86,15 +151,14 @@ def model_travel(model, repeat):
     return len(data), dumps, loads, fresh, kernel
 
 
-def fit(N, rows, workers):
-    """Least squares ``t = (N a + chunks b) / workers`` -> (a, b) [s]."""
-    A = np.array([[N / workers, (N / c) / workers] for c, _ in rows])
-    t = np.array([t for _, t in rows])
-    (a, b), *_ = np.linalg.lstsq(A, t, rcond=None)
+def fit(N, rows):
+    """Least squares of the CPU time ``cpu = N a + chunks b`` -> (a, b) [s]."""
+    A = np.array([[N, N / c] for c, _ in rows])
+    (a, b), *_ = np.linalg.lstsq(A, np.array([m.cpu for _, m in rows]), rcond=None)
     return a, b
 
 
-def rnea_job(client, model, N, chunks, repeat, workers):
+def rnea_job(client, model, N, chunks, repeat):
     import dask
     import dask.array as da
     from distributed import wait
@@ -102,38 +166,38 @@ def rnea_job(client, model, N, chunks, repeat, workers):
     rng = np.random.default_rng(0)
     q, qd, qdd = (rng.uniform(-2, 2, (N, model.n)) for _ in range(3))
     rne.rnea(model, q[:100], qd[:100], qdd[:100])                  # kernels built
-    one = best(lambda: rne.rnea(model, q, qd, qdd), repeat + 1)
-    print(f"rnea, one process: {one:.2f} s", flush=True)
     small = np.zeros((100, model.n))
     client.run(rne.rnea, model, small, small, small)               # the workers' kernels built
-    rows, builds, seed = [], {}, 0
+    rows, ones, seed = [], [], 0
     for c in chunks:
-        times = []
+        runs = []
+        with Meter() as m:                                         # one process, interleaved with the cluster runs
+            rne.rnea(model, q, qd, qdd)
+        ones.append(m)
         for _ in range(repeat):
             seed += 3                                              # fresh inputs: no result is reused
             arrays = client.persist([da.random.default_rng(seed + k).uniform(-2, 2, (N, model.n), chunks=(c, model.n))
                                      for k in range(3)])
             wait(arrays)
-            t = time.perf_counter()
-            lazy = rne.rnea(model, *arrays)
-            builds[c] = time.perf_counter() - t
-            res = client.persist(lazy)
-            wait(res)
-            times.append(time.perf_counter() - t)
+            with Meter(client) as m:
+                m.build = time.perf_counter()
+                lazy = rne.rnea(model, *arrays)
+                m.build = time.perf_counter() - m.build
+                res = client.persist(lazy)
+                wait(res)
+            runs.append(m)
             del arrays, lazy, res
-        rows.append((c, min(times)))
-        print(f"rnea, chunks of {c}: {min(times):.2f} s", flush=True)
-    a, b = fit(N, rows, workers)
-    c_best = max(chunks)
+        rows.append((c, fastest(runs)))
+        print(f"rnea, chunks of {c}: {rows[-1][1].wall:.2f} s, one process {fastest(ones).wall:.2f} s", flush=True)
     M = min(N, 1_000_000)                                          # inputs shipped, results gathered: M states
-    shipped = [da.from_array(x[:M], chunks=(-(-M // workers), model.n)) for x in (q, qd, qdd)]
+    shipped = [da.from_array(x[:M], chunks=(M // 4, model.n)) for x in (q, qd, qdd)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")                            # "Sending large graph": that is the point here
         ship = (best(lambda: rne.rnea(model, *shipped).compute(), 1), M)
-    arrays = [da.from_array(x, chunks=(c_best, model.n)) for x in (q, qd, qdd)]
-    with dask.config.set(scheduler="threads", num_workers=workers):
+    arrays = [da.from_array(x, chunks=(max(chunks), model.n)) for x in (q, qd, qdd)]
+    with dask.config.set(scheduler="threads", num_workers=2):
         threads = best(lambda: rne.rnea(model, *arrays).compute(), 1)
-    return one, rows, builds, (a, b), ship, threads
+    return fastest(ones), rows, fit(N, rows), ship, threads
 
 
 def ensemble_job(client, N, duration, chunks, repeat):
@@ -143,26 +207,27 @@ def ensemble_job(client, N, duration, chunks, repeat):
     q0[0] = np.radians([-60.0, 90.0, 30.0])
     kw = dict(torque=[20.0, 5.0, 1.0], dt=0.01, method="rk4", every=0.1)
     ref = rne.simulate(arm, q0, np.zeros(3), duration, **kw)
-    one = best(lambda: rne.simulate(arm, q0, np.zeros(3), duration, **kw), repeat)
-    rows = []
+    rows, ones = [], []
     for c in chunks:
-        got = {}
-
-        def run():
-            got["tr"] = rne.distributed.simulate(arm, q0, np.zeros(3), duration, client=client, chunk=c, **kw)
-
-        run()
-        t = best(run, repeat)
-        same = all(np.array_equal(getattr(ref, f.name), getattr(got["tr"], f.name)) if f.name != "model" else True
+        runs, got = [], None
+        for _ in range(repeat):
+            with Meter() as m:
+                rne.simulate(arm, q0, np.zeros(3), duration, **kw)
+            ones.append(m)
+            with Meter(client) as m:
+                got = rne.distributed.simulate(arm, q0, np.zeros(3), duration, client=client, chunk=c, **kw)
+            runs.append(m)
+        same = all(np.array_equal(getattr(ref, f.name), getattr(got, f.name)) if f.name != "model" else True
                    for f in dataclasses.fields(ref))
         parts = len(rne.distributed._parts(N, c, sum(client.nthreads().values()), False))
-        rows.append((c, parts, t, same))
-        print(f"ensemble, chunk {c}: {t:.2f} s (one process {one:.2f} s), identical: {same}", flush=True)
+        rows.append((c, parts, fastest(runs), same))
+        print(f"ensemble, chunk {c}: {rows[-1][2].wall:.2f} s (one process {fastest(ones).wall:.2f} s), "
+              f"identical: {same}", flush=True)
     kw_all = dict(kw, every=None)
     everystep_one = best(lambda: rne.simulate(arm, q0, np.zeros(3), duration, **kw_all), 1)
     everystep = best(lambda: rne.distributed.simulate(arm, q0, np.zeros(3), duration, client=client, **kw_all), 1)
     final = np.degrees(ref.q[-1, 0]) if duration == 4.0 else None
-    return one, rows, (everystep_one, everystep, len(np.arange(0, duration + 1e-9, 0.01))), final
+    return fastest(ones), rows, (everystep_one, everystep, len(np.arange(0, duration + 1e-9, 0.01))), final
 
 
 def main(argv=None):
@@ -177,67 +242,80 @@ def main(argv=None):
     W = args.workers
     if args.quick:
         N_rnea, chunks_rnea, N_sim, T_sim, chunks_sim, repeat = 200_000, [20_000, 100_000], 400, 0.5, [None, 100], 1
+        N_trim, chunks_trim = 100_000, [10_000]
     else:
+        N_trim, chunks_trim = 2_000_000, [10_000, 100_000, 1_000_000]
         N_rnea, chunks_rnea = 10_000_000, [10_000, 30_000, 100_000, 300_000, 1_000_000, 5_000_000]
         N_sim, T_sim, chunks_sim, repeat = 10_000, 4.0, [None, 2500, 1000, 500, 100], 2
     try:
         model, label = rne.models.load("ur5"), "UR5"
     except ImportError:
         model, label = rne.models.puma560(), "Puma 560 (example-robot-data not installed)"
+    share = parallelism(W, 1 if args.quick else 3)
     head = machine() + [f"dask {dask.__version__}, distributed {distributed.__version__}",
                         f"LocalCluster: {W} worker processes x 1 thread, against one process",
-                        f"parallelism available at the start: {parallelism(W, 1 if args.quick else 3):.2f} of {W} processes "
+                        f"parallelism available at the start: {share:.2f} of {W} processes "
                         "(a pure-Python loop in one process against {W} at once; below {W}, the machine is shared)"
                         .replace("{W}", str(W))]
     print("\n".join(head), flush=True)
     lc, client = cluster(W)
     try:
         size, dumps, loads, fresh, kernel = model_travel(model, repeat)
-        one, rows, builds, (a, b), ship, threads = rnea_job(client, model, N_rnea, chunks_rnea, repeat, W)
+        one, rows, (a, b), ship, threads = rnea_job(client, model, N_rnea, chunks_rnea, repeat)
         sim_one, sim_rows, everystep, final = ensemble_job(client, N_sim, T_sim, chunks_sim, repeat)
+        trims = trim_job(model, N_trim, chunks_trim, repeat, W)
+        share_end = parallelism(W, 1 if args.quick else 3)
     finally:
         client.close()
         lc.close()
 
     lines = ["# Beyond one process: dask arrays and dask.distributed", "",
              "`python benchmarks/bench_distributed.py" + (" --quick`" if args.quick else "`"), "",
-             *[f"- {x}" for x in head], "",
-             "Best wall time of the runs; the machine was shared with other work, so times move by tens of",
-             "percent between runs.", ""]
+             *[f"- {x}" for x in head], f"- parallelism available at the end: {share_end:.2f} of {W}", "",
+             "Wall times are the best of the runs, each cluster run interleaved with a one-process run (the",
+             "speed-ups are against the best of those). The machine was shared with other work, so wall times",
+             "move by tens of percent; CPU times (this process, which hosts LocalCluster's scheduler, plus the",
+             "workers) are steadier and carry the costs per state and per chunk.", ""]
+    ns = lambda t, k: f"{t / k * 1e9:.0f}"  # noqa: E731
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
-              f"One process, NumPy arrays in memory: {one:.2f} s, {one / N_rnea * 1e9:.0f} ns per state.",
+              f"One process, NumPy arrays in memory: {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state.",
               "On the cluster the inputs are dask arrays generated on the workers (`da.random`), persisted before",
-              "timing; the results stay on the workers (`client.persist`).", ""]
-    trows = []
-    for c, t in rows:
-        trows.append([f"{c:,}", f"{N_rnea // c:,}", f"{t:.2f}", f"{t / N_rnea * 1e9:.0f}", f"{one / t:.2f}x",
-                      f"{builds[c] * 1e3:.0f}"])
-    lines += [table(["chunk (states)", "chunks", "time [s]", "ns per state", "speed-up over one process",
-                     "graph built [ms]"], trows), "",
-              "(time: from building the graph to the last chunk in the workers' memory.)", ""]
+              "timing; the results stay on the workers (`client.persist`). Time: from building the graph to the",
+              "last chunk in the workers' memory.", ""]
+    trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
+              f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
+    lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",
+                     "scheduler and client CPU per chunk [ms]", "graph built [ms]"], trows), ""]
     if a > 0 and b > 0 and len(rows) > 2:
-        lines += [f"Fit `t = (N a + chunks b) / {W}`: a = {a * 1e9:.0f} ns per state and worker "
-                  f"(one process: {one / N_rnea * 1e9:.0f}), b = {b * 1e3:.2f} ms per chunk.",
-                  f"A chunk of {int(round(b / a)):,} states costs as much in overhead as in computing; "
-                  f"from ~{int(round(10 * b / a)):,} states the overhead stays below 10 %.", ""]
+        lines += [f"Fit of the CPU time, `cpu = N a + chunks b`: a = {a * 1e9:.0f} ns per state (one process: "
+                  f"{ns(one.cpu, N_rnea)}), b = {b * 1e3:.2f} ms per chunk (scheduling, transfer, the task's "
+                  f"own overhead). A chunk of {int(round(b / a)):,} states spends as much on overhead as on "
+                  f"computing; from ~{int(round(10 * b / a)):,} states the overhead stays below 10 %.", ""]
     else:
         lines += ["(Too few or too noisy points for the fit of the per-chunk overhead.)", ""]
-    lines += [
-              f"- inputs shipped from the client's memory and results gathered back (`da.from_array`, `.compute()`, "
+    lines += [f"- inputs shipped from the client's memory and results gathered back (`da.from_array`, `.compute()`, "
               f"{ship[1]:.0e} states, {ship[1] * model.n * 32 / 2**20:.0f} MiB moved): {ship[0]:.2f} s, "
-              f"{ship[0] / ship[1] * 1e9:.0f} ns per state ({one / N_rnea / ship[0] * ship[1]:.2f}x one process);",
-              f"- dask's threaded scheduler in one process ({W} threads): {threads:.2f} s ({one / threads:.2f}x): "
+              f"{ship[0] / ship[1] * 1e9:.0f} ns per state ({one.wall / N_rnea / ship[0] * ship[1]:.2f}x one process);",
+              f"- dask's threaded scheduler in one process (2 threads): {threads:.2f} s ({one.wall / threads:.2f}x): "
               "the kernels are sequences of small NumPy operations and hold the GIL most of the time.", ""]
+    lines += ["Workers' CPU per state [ns] with distributed's default `MALLOC_TRIM_THRESHOLD_=65536` (memory handed",
+              "back to the system at every free) and without it (`dask.config.set("
+              "{'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None})` before the cluster starts), "
+              f"{N_trim:.0e} states:", "",
+              table(["chunk (states)", "default", "without the trim threshold"],
+                    [[f"{c:,}", ns(trims[True, c], 1), ns(trims[False, c], 1)] for c in chunks_trim]), "",
+              "The kernels allocate and free many short-lived rows; with the threshold every free returns memory to",
+              "the system and the next allocation faults it back in (system time).", ""]
     lines += [f"## MATLAB 6C ensemble: {N_sim:,} trajectories of {T_sim:g} s", "",
               "planar3 without gravity, tau = (20, 5, 1) N m, from (-60, 90, 30) deg perturbed by up to 5 deg,",
               "RK4 at dt = 10 ms (a 1 ms step would cost 10x), recorded every 0.1 s." + (
                   "" if final is None else f" The unperturbed run ends at ({final[0]:.2f}, {final[1]:.2f}, "
                   f"{final[2]:.2f}) deg (MATLAB 6C: -38.44, 72.91, 127.02)."), "",
-              f"One process, the whole batch: {sim_one:.2f} s.", ""]
-    srows = [["default" if c is None else f"{c:,}", p, f"{t:.2f}", f"{sim_one / t:.2f}x", "yes" if same else "NO"]
-             for c, p, t, same in sim_rows]
-    lines += [table(["chunk (trajectories)", "parts", "time [s]", "speed-up", "equal to one process bit for bit"],
-                    srows), ""]
+              f"One process, the whole batch: {sim_one.wall:.2f} s wall, {sim_one.cpu:.2f} s CPU.", ""]
+    srows = [["default" if c is None else f"{c:,}", p, f"{m.wall:.2f}", f"{sim_one.wall / m.wall:.2f}x",
+              f"{m.cpu:.2f}", "yes" if same else "NO"] for c, p, m, same in sim_rows]
+    lines += [table(["chunk (trajectories)", "parts", "wall [s]", "speed-up", "CPU, all processes [s]",
+                     "equal to one process bit for bit"], srows), ""]
     e_one, e_cl, samples = everystep
     lines += [f"Recording every step ({samples} samples of q, qd, qdd, tau per trajectory, shipped back to the "
               f"client): one process {e_one:.2f} s, cluster {e_cl:.2f} s ({e_one / e_cl:.2f}x).", ""]

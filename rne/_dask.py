@@ -120,18 +120,13 @@ def _lazy(spec, arguments):
     if spec.var_keyword:
         arguments.update(arguments.pop(spec.var_keyword))
     arrays = {k: v for k, v in arguments.items() if k in spec.cores and v is not None}
-    if not any(isinstance(v, Array) for v in arrays.values()):
-        for k, v in arguments.items():
-            if isinstance(v, Array):
-                raise TypeError(f"{k} must not be a dask array: only the per-state arguments "
-                                f"({', '.join(spec.cores)}) may be")
-        return None
-    fixed = {k: v for k, v in arguments.items() if k not in arrays}
-    for k, v in fixed.items():
-        if isinstance(v, Array):
+    for k, v in arguments.items():
+        if k not in arrays and isinstance(v, Array):
             raise TypeError(f"{k} must not be a dask array: only the per-state arguments "
                             f"({', '.join(spec.cores)}) may be")
-    return _blocks(spec, arrays, fixed)
+    if not any(isinstance(v, Array) for v in arrays.values()):
+        return None
+    return _blocks(spec, arrays, {k: v for k, v in arguments.items() if k not in arrays})
 
 
 def _blocks(spec, arrays, fixed):
@@ -162,7 +157,8 @@ def _blocks(spec, arrays, fixed):
     try:
         batch = np.broadcast_shapes(*shapes.values())
     except ValueError:
-        raise ValueError("batch shapes do not broadcast: " + ", ".join(f"{k}{a.shape}" for k, a in arrays.items())) from None
+        listed = ", ".join(f"{k}{a.shape}" for k, a in arrays.items())
+        raise ValueError(f"batch shapes do not broadcast: {listed}") from None
     B = len(batch)
     chunks = []                                      # per batch axis: the first dask argument's chunks
     for d, size in enumerate(batch):
