@@ -110,7 +110,6 @@ def trim_job(model, N, chunks, repeat, workers):
     """Workers' CPU per state [s] with and without distributed's malloc trimming, per chunk size."""
     import os
 
-    import dask.array as da
     from distributed import wait
 
     if "MALLOC_TRIM_THRESHOLD_" in os.environ:           # the first cluster's nannies leave it in this process
@@ -124,10 +123,7 @@ def trim_job(model, N, chunks, repeat, workers):
             for c in chunks:
                 runs = []
                 for r in range(repeat):
-                    arrays = client.persist([da.random.default_rng(100 * r + k).uniform(-2, 2, (N, model.n),
-                                                                                       chunks=(c, model.n))
-                                             for k in range(3)])
-                    wait(arrays)
+                    arrays = states_on_workers(client, 100 + r, N, model.n, c)
                     with Meter(client) as m:
                         res = client.persist(rne.rnea(model, *arrays))
                         wait(res)
@@ -149,6 +145,16 @@ def model_travel(model, repeat):
     fresh = best(lambda: rne.model._restore(rne.Model, f"{time.perf_counter_ns():064d}", fields), repeat * 10)
     kernel = best(lambda: Kernel(model.constants, "rnea"), max(repeat, 1))
     return len(data), dumps, loads, fresh, kernel
+
+
+def states_on_workers(client, seed, N, n, chunk):
+    """Random ``q, qd, qdd`` (N, n) generated on the workers, the three blocks of a chunk on one worker."""
+    import dask.array as da
+    from distributed import wait
+
+    x = client.persist(da.random.default_rng(seed).uniform(-2, 2, (N, 3 * n), chunks=(chunk, 3 * n)))
+    wait(x)
+    return x[:, :n], x[:, n:2 * n], x[:, 2 * n:]
 
 
 def fit(N, rows):
@@ -175,10 +181,8 @@ def rnea_job(client, model, N, chunks, repeat):
             rne.rnea(model, q, qd, qdd)
         ones.append(m)
         for _ in range(repeat):
-            seed += 3                                              # fresh inputs: no result is reused
-            arrays = client.persist([da.random.default_rng(seed + k).uniform(-2, 2, (N, model.n), chunks=(c, model.n))
-                                     for k in range(3)])
-            wait(arrays)
+            seed += 1                                              # fresh inputs: no result is reused
+            arrays = states_on_workers(client, seed, N, model.n, c)
             with Meter(client) as m:
                 m.build = time.perf_counter()
                 lazy = rne.rnea(model, *arrays)
@@ -279,9 +283,9 @@ def main(argv=None):
     ns = lambda t, k: f"{t / k * 1e9:.0f}"  # noqa: E731
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
               f"One process, NumPy arrays in memory: {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state.",
-              "On the cluster the inputs are dask arrays generated on the workers (`da.random`), persisted before",
-              "timing; the results stay on the workers (`client.persist`). Time: from building the graph to the",
-              "last chunk in the workers' memory.", ""]
+              "On the cluster the inputs are dask arrays generated on the workers (`da.random`, the three blocks",
+              "of a chunk on one worker), persisted before timing; the results stay on the workers",
+              "(`client.persist`). Time: from building the graph to the last chunk in the workers' memory.", ""]
     trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
               f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
     lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",

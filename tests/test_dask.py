@@ -136,7 +136,7 @@ def test_the_decorator_keeps_the_signature_and_suits_new_functions(rng):
 
 def test_rne_does_not_import_dask_unless_given_a_dask_array():
     code = ("import sys, numpy as np, rne; m = rne.models.planar3(); q = np.zeros((30, 3)); "
-            "rne.rnea(m, q, q, q); rne.fkine(m, q); rne.simulate(m, q[0], q[0], 0.01); "
+            "rne.rnea(m, q, q, q); rne.fkine(m, q); rne.simulate(m, q[0], q[0], 0.01); rne.distributed.MIN_PART; "
             "print([k for k in sys.modules if k.split('.')[0] in ('dask', 'distributed')])")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
