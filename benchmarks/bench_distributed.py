@@ -120,15 +120,15 @@ def trim_job(model, N, chunks, repeat, workers):
         try:
             small = np.zeros((100, model.n))
             client.run(rne.rnea, model, small, small, small)
+            wait(client.persist(rne.rnea(model, *states(10_000, 40_000, model.n, 10_000))))
             for c in chunks:
                 runs = []
                 for r in range(repeat):
-                    arrays = states_on_workers(client, 100 + r, N, model.n, c)
                     with Meter(client) as m:
-                        res = client.persist(rne.rnea(model, *arrays))
+                        res = client.persist(rne.rnea(model, *states(100 * r, N, model.n, c)))
                         wait(res)
                     runs.append(m.workers / N)
-                    del arrays, res
+                    del res
                 out[trim, c] = min(runs)
         finally:
             client.close()
@@ -147,14 +147,11 @@ def model_travel(model, repeat):
     return len(data), dumps, loads, fresh, kernel
 
 
-def states_on_workers(client, seed, N, n, chunk):
-    """Random ``q, qd, qdd`` (N, n) generated on the workers, the three blocks of a chunk on one worker."""
+def states(seed, N, n, chunk):
+    """Random ``q, qd, qdd`` (N, n) as dask arrays, generated where each chunk is computed."""
     import dask.array as da
-    from distributed import wait
 
-    x = client.persist(da.random.default_rng(seed).uniform(-2, 2, (N, 3 * n), chunks=(chunk, 3 * n)))
-    wait(x)
-    return x[:, :n], x[:, n:2 * n], x[:, 2 * n:]
+    return [da.random.default_rng(seed + k).uniform(-2, 2, (N, n), chunks=(chunk, n)) for k in range(3)]
 
 
 def fit(N, rows):
@@ -174,23 +171,25 @@ def rnea_job(client, model, N, chunks, repeat):
     rne.rnea(model, q[:100], qd[:100], qdd[:100])                  # kernels built
     small = np.zeros((100, model.n))
     client.run(rne.rnea, model, small, small, small)               # the workers' kernels built
+    wait(client.persist(rne.rnea(model, *states(10_000, 40_000, model.n, 10_000))))     # and dask warmed up
     rows, ones, seed = [], [], 0
     for c in chunks:
         runs = []
         with Meter() as m:                                         # one process, interleaved with the cluster runs
-            rne.rnea(model, q, qd, qdd)
+            x = [rng.uniform(-2, 2, (N, model.n)) for _ in range(3)]
+            rne.rnea(model, *x)
+            del x
         ones.append(m)
         for _ in range(repeat):
-            seed += 1                                              # fresh inputs: no result is reused
-            arrays = states_on_workers(client, seed, N, model.n, c)
+            seed += 3                                              # fresh states: no result is reused
             with Meter(client) as m:
                 m.build = time.perf_counter()
-                lazy = rne.rnea(model, *arrays)
+                lazy = rne.rnea(model, *states(seed, N, model.n, c))
                 m.build = time.perf_counter() - m.build
                 res = client.persist(lazy)
                 wait(res)
             runs.append(m)
-            del arrays, lazy, res
+            del lazy, res
         rows.append((c, fastest(runs)))
         print(f"rnea, chunks of {c}: {rows[-1][1].wall:.2f} s, one process {fastest(ones).wall:.2f} s", flush=True)
     M = min(N, 1_000_000)                                          # inputs shipped, results gathered: M states
@@ -282,10 +281,11 @@ def main(argv=None):
              "workers) are steadier and carry the costs per state and per chunk.", ""]
     ns = lambda t, k: f"{t / k * 1e9:.0f}"  # noqa: E731
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
-              f"One process, NumPy arrays in memory: {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state.",
-              "On the cluster the inputs are dask arrays generated on the workers (`da.random`, the three blocks",
-              "of a chunk on one worker), persisted before timing; the results stay on the workers",
-              "(`client.persist`). Time: from building the graph to the last chunk in the workers' memory.", ""]
+              "A data set made where it is used: random states (q, qd, qdd uniform in [-2, 2]) and their torques.",
+              f"One process (NumPy): {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state. On the cluster",
+              "the states are dask arrays (`da.random`), generated in the task that computes their torques, and",
+              "the torques stay on the workers (`client.persist`); time: from building the graph to the last chunk",
+              "in the workers' memory.", ""]
     trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
               f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
     lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",

@@ -4,7 +4,7 @@ The batched public functions carry the decorator `dask_blocks`.  A call with a
 dask array in one of its per-state arguments (`PER_STATE`: ``q``, ``qd``,
 ``qdd``, ``tau``, ``f_tool``, ``f_ext``) returns lazy dask arrays: the
 function itself runs on each block, on NumPy arrays, through the usual path
-(``dask.array.apply_gufunc``, a blockwise map over the batch axes).  The
+(``dask.array.blockwise`` over the batch axes).  The
 result has the batch chunks of the inputs and its own trailing axes in one
 chunk (``(..., n)``, ``(..., n, n)``, ``(..., 4, 4)``, ...); a function that
 returns a tuple returns a tuple of dask arrays.
@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import operator
 import sys
 
 import numpy as np
@@ -175,15 +176,30 @@ def _blocks(spec, arrays, fixed):
         want = tuple(chunks[off + i] if a.shape[i] == batch[off + i] else (a.shape[i],) for i in range(core[k]))
         want += tuple((s,) for s in a.shape[core[k]:])
         operands.append(a.rechunk(want) if lazy[k] else da.from_array(a, chunks=want))
-    ins = ",".join("(" + ",".join(f"{k}_{i}" for i in range(spec.cores[k])) + ")" for k in arrays)
-    outputs = ["(" + ",".join(f"out{j}_{i}" for i in range(o.ndim)) + ")" for j, o in enumerate(outs)]
-    sizes = {f"out{j}_{i}": s for j, o in enumerate(outs) for i, s in enumerate(o.shape)}
-    meta = tuple(np.empty((0,) * (B + o.ndim), o.dtype) for o in outs)
-    single = not isinstance(sample, tuple)
-    return da.apply_gufunc(_block, f"{ins}->{','.join(outputs)}", *operands, output_sizes=sizes,
-                           meta=meta[0] if single else meta, fn=spec.public, names=tuple(arrays), fixed=fixed)
+    # blockwise over the batch axes; each argument's own axes are one block, handed over as is
+    batch_ind = tuple(f"b{d}" for d in range(B))
+    pairs = []
+    for (k, a), op in zip(arrays.items(), operands):
+        pairs += [op, batch_ind[B - core[k]:] + tuple(f"{k}{i}" for i in range(spec.cores[k]))]
+    kwargs = dict(fn=spec.public, names=tuple(arrays), fixed=fixed)
+    name = spec.fn.__name__
+    if not isinstance(sample, tuple):
+        out_ind = tuple(f"out{i}" for i in range(sample.ndim))
+        return da.blockwise(_block, batch_ind + out_ind, *pairs, new_axes=dict(zip(out_ind, sample.shape)),
+                            concatenate=False, meta=np.empty((0,) * (B + sample.ndim), sample.dtype), token=name,
+                            **kwargs)
+    both = da.blockwise(_block, batch_ind, *pairs, concatenate=False, meta=np.empty((0,) * B), token=name, **kwargs)
+    return tuple(both.map_blocks(operator.getitem, j, new_axis=list(range(B, B + o.ndim)),
+                                 chunks=both.chunks + tuple((s,) for s in o.shape),
+                                 meta=np.empty((0,) * (B + o.ndim), o.dtype), name=f"{name}-{j}-{both.name}")
+                 for j, o in enumerate(sample))
 
 
 def _block(*blocks, fn, names, fixed):
-    """One block: the public function on NumPy arrays."""
-    return fn(**fixed, **dict(zip(names, blocks)))
+    """One block: the public function on NumPy arrays (an argument's own axes come as nested one-block lists)."""
+    arrays = {}
+    for name, b in zip(names, blocks):
+        while isinstance(b, list):
+            (b,) = b
+        arrays[name] = b
+    return fn(**fixed, **arrays)
