@@ -148,7 +148,8 @@ def model_travel(model, repeat):
 
 
 def states(seed, N, n, chunk):
-    """Random ``q, qd, qdd`` (N, n) as dask arrays, generated where each chunk is computed."""
+    """Random ``q, qd, qdd`` (N, n) as dask arrays, generated on the workers (the scheduler keeps a
+    chunk's three blocks together, next to the task that uses them)."""
     import dask.array as da
 
     return [da.random.default_rng(seed + k).uniform(-2, 2, (N, n), chunks=(chunk, n)) for k in range(3)]
@@ -283,9 +284,8 @@ def main(argv=None):
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
               "A data set made where it is used: random states (q, qd, qdd uniform in [-2, 2]) and their torques.",
               f"One process (NumPy): {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state. On the cluster",
-              "the states are dask arrays (`da.random`), generated in the task that computes their torques, and",
-              "the torques stay on the workers (`client.persist`); time: from building the graph to the last chunk",
-              "in the workers' memory.", ""]
+              "the states are dask arrays (`da.random`) generated on the workers, and the torques stay there",
+              "(`client.persist`); time: from building the graph to the last chunk in the workers' memory.", ""]
     trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
               f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
     lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",

@@ -176,7 +176,8 @@ def _blocks(spec, arrays, fixed):
         want = tuple(chunks[off + i] if a.shape[i] == batch[off + i] else (a.shape[i],) for i in range(core[k]))
         want += tuple((s,) for s in a.shape[core[k]:])
         operands.append(a.rechunk(want) if lazy[k] else da.from_array(a, chunks=want))
-    # blockwise over the batch axes; each argument's own axes are one block, handed over as is
+    # blockwise over the batch axes; each argument's own axes are one block, handed over as is (as a list
+    # of one block, not concatenated: no copy), and elementwise dask operations before and after fuse with it
     batch_ind = tuple(f"b{d}" for d in range(B))
     pairs = []
     for (k, a), op in zip(arrays.items(), operands):
@@ -186,9 +187,9 @@ def _blocks(spec, arrays, fixed):
     if not isinstance(sample, tuple):
         out_ind = tuple(f"out{i}" for i in range(sample.ndim))
         return da.blockwise(_block, batch_ind + out_ind, *pairs, new_axes=dict(zip(out_ind, sample.shape)),
-                            concatenate=False, meta=np.empty((0,) * (B + sample.ndim), sample.dtype), token=name,
+                            concatenate=None, meta=np.empty((0,) * (B + sample.ndim), sample.dtype), token=name,
                             **kwargs)
-    both = da.blockwise(_block, batch_ind, *pairs, concatenate=False, meta=np.empty((0,) * B), token=name, **kwargs)
+    both = da.blockwise(_block, batch_ind, *pairs, concatenate=None, meta=np.empty((0,) * B), token=name, **kwargs)
     return tuple(both.map_blocks(operator.getitem, j, new_axis=list(range(B, B + o.ndim)),
                                  chunks=both.chunks + tuple((s,) for s in o.shape),
                                  meta=np.empty((0,) * (B + o.ndim), o.dtype), name=f"{name}-{j}-{both.name}")
