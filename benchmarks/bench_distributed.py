@@ -94,46 +94,13 @@ def parallelism(workers, rounds=3):
     return workers * alone / together
 
 
-def cluster(workers, trim=True):
-    """A LocalCluster; ``trim=False``: without distributed's default ``MALLOC_TRIM_THRESHOLD_=65536``."""
-    import dask
+def cluster(workers):
     from distributed import Client, LocalCluster
 
-    env = {} if trim else {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
-    with warnings.catch_warnings(), dask.config.set(env):
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         lc = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
     return lc, Client(lc)
-
-
-def trim_job(model, N, chunks, repeat, workers):
-    """Workers' CPU per state [s] with and without distributed's malloc trimming, per chunk size."""
-    import os
-
-    from distributed import wait
-
-    if "MALLOC_TRIM_THRESHOLD_" in os.environ:           # the first cluster's nannies leave it in this process
-        del os.environ["MALLOC_TRIM_THRESHOLD_"]
-    out = {}
-    for trim in (True, False):
-        lc, client = cluster(workers, trim)
-        try:
-            small = np.zeros((100, model.n))
-            client.run(rne.rnea, model, small, small, small)
-            wait(client.persist(rne.rnea(model, *states(10_000, 40_000, model.n, 10_000))))
-            for c in chunks:
-                runs = []
-                for r in range(repeat):
-                    with Meter(client) as m:
-                        res = client.persist(rne.rnea(model, *states(100 * r, N, model.n, c)))
-                        wait(res)
-                    runs.append(m.workers / N)
-                    del res
-                out[trim, c] = min(runs)
-        finally:
-            client.close()
-            lc.close()
-    return out
 
 
 def model_travel(model, repeat):
@@ -155,6 +122,15 @@ def states(seed, N, n, chunk):
     return [da.random.default_rng(seed + k).uniform(-2, 2, (N, n), chunks=(chunk, n)) for k in range(3)]
 
 
+def loop(rng, model, N, chunk):
+    """One process: random states and their torques, ``chunk`` states at a time; the torques kept."""
+    out = []
+    for s in range(0, N, chunk):
+        m = min(chunk, N - s)
+        out.append(rne.rnea(model, *(rng.uniform(-2, 2, (m, model.n)) for _ in range(3))))
+    return out
+
+
 def fit(N, rows):
     """Least squares of the CPU time ``cpu = N a + chunks b`` -> (a, b) [s]."""
     A = np.array([[N, N / c] for c, _ in rows])
@@ -174,12 +150,12 @@ def rnea_job(client, model, N, chunks, repeat):
     client.run(rne.rnea, model, small, small, small)               # the workers' kernels built
     wait(client.persist(rne.rnea(model, *states(10_000, 40_000, model.n, 10_000))))     # and dask warmed up
     rows, ones, seed = [], [], 0
+    with Meter() as single:                                        # the whole batch in one call
+        loop(rng, model, N, N)
     for c in chunks:
         runs = []
         with Meter() as m:                                         # one process, interleaved with the cluster runs
-            x = [rng.uniform(-2, 2, (N, model.n)) for _ in range(3)]
-            rne.rnea(model, *x)
-            del x
+            loop(rng, model, N, min(N, 1_000_000))
         ones.append(m)
         for _ in range(repeat):
             seed += 3                                              # fresh states: no result is reused
@@ -201,7 +177,7 @@ def rnea_job(client, model, N, chunks, repeat):
     arrays = [da.from_array(x, chunks=(max(chunks), model.n)) for x in (q, qd, qdd)]
     with dask.config.set(scheduler="threads", num_workers=2):
         threads = best(lambda: rne.rnea(model, *arrays).compute(), 1)
-    return fastest(ones), rows, fit(N, rows), ship, threads
+    return fastest(ones), single, rows, fit(N, rows), ship, threads
 
 
 def ensemble_job(client, N, duration, chunks, repeat):
@@ -246,9 +222,7 @@ def main(argv=None):
     W = args.workers
     if args.quick:
         N_rnea, chunks_rnea, N_sim, T_sim, chunks_sim, repeat = 200_000, [20_000, 100_000], 400, 0.5, [None, 100], 1
-        N_trim, chunks_trim = 100_000, [10_000]
     else:
-        N_trim, chunks_trim = 2_000_000, [10_000, 100_000, 1_000_000]
         N_rnea, chunks_rnea = 10_000_000, [10_000, 30_000, 100_000, 300_000, 1_000_000, 5_000_000]
         N_sim, T_sim, chunks_sim, repeat = 10_000, 4.0, [None, 2500, 1000, 500, 100], 2
     try:
@@ -265,9 +239,8 @@ def main(argv=None):
     lc, client = cluster(W)
     try:
         size, dumps, loads, fresh, kernel = model_travel(model, repeat)
-        one, rows, (a, b), ship, threads = rnea_job(client, model, N_rnea, chunks_rnea, repeat)
+        one, single, rows, (a, b), ship, threads = rnea_job(client, model, N_rnea, chunks_rnea, repeat)
         sim_one, sim_rows, everystep, final = ensemble_job(client, N_sim, T_sim, chunks_sim, repeat)
-        trims = trim_job(model, N_trim, chunks_trim, repeat, W)
         share_end = parallelism(W, 1 if args.quick else 3)
     finally:
         client.close()
@@ -283,9 +256,12 @@ def main(argv=None):
     ns = lambda t, k: f"{t / k * 1e9:.0f}"  # noqa: E731
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
               "A data set made where it is used: random states (q, qd, qdd uniform in [-2, 2]) and their torques.",
-              f"One process (NumPy): {one.wall:.2f} s wall, {ns(one.cpu, N_rnea)} ns of CPU per state. On the cluster",
-              "the states are dask arrays (`da.random`) generated on the workers, and the torques stay there",
-              "(`client.persist`); time: from building the graph to the last chunk in the workers' memory.", ""]
+              f"One process (NumPy), {min(N_rnea, 1_000_000):.0e} states at a time: {one.wall:.2f} s wall, "
+              f"{ns(one.cpu, N_rnea)} ns of CPU per state (all {N_rnea:.0e} in one call: {single.wall:.2f} s, "
+              f"{ns(single.cpu, N_rnea)} ns: fresh memory for the whole batch costs page faults).",
+              "On the cluster the states are dask arrays (`da.random`) generated on the workers, and the torques",
+              "stay there (`client.persist`); time: from building the graph to the last chunk in the workers' memory.",
+              ""]
     trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
               f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
     lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",
@@ -302,14 +278,6 @@ def main(argv=None):
               f"{ship[0] / ship[1] * 1e9:.0f} ns per state ({one.wall / N_rnea / ship[0] * ship[1]:.2f}x one process);",
               f"- dask's threaded scheduler in one process (2 threads): {threads:.2f} s ({one.wall / threads:.2f}x): "
               "the kernels are sequences of small NumPy operations and hold the GIL most of the time.", ""]
-    lines += ["Workers' CPU per state [ns] with distributed's default `MALLOC_TRIM_THRESHOLD_=65536` (memory handed",
-              "back to the system at every free) and without it (`dask.config.set("
-              "{'distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_': None})` before the cluster starts), "
-              f"{N_trim:.0e} states:", "",
-              table(["chunk (states)", "default", "without the trim threshold"],
-                    [[f"{c:,}", ns(trims[True, c], 1), ns(trims[False, c], 1)] for c in chunks_trim]), "",
-              "The kernels allocate and free many short-lived rows; with the threshold every free returns memory to",
-              "the system and the next allocation faults it back in (system time).", ""]
     lines += [f"## MATLAB 6C ensemble: {N_sim:,} trajectories of {T_sim:g} s", "",
               "planar3 without gravity, tau = (20, 5, 1) N m, from (-60, 90, 30) deg perturbed by up to 5 deg,",
               "RK4 at dt = 10 ms (a 1 ms step would cost 10x), recorded every 0.1 s." + (
