@@ -263,9 +263,9 @@ def main(argv=None):
               "stay there (`client.persist`); time: from building the graph to the last chunk in the workers' memory.",
               ""]
     trows = [[f"{c:,}", f"{N_rnea // c:,}", f"{m.wall:.2f}", f"{one.wall / m.wall:.2f}x", ns(m.workers, N_rnea),
-              f"{m.here / (N_rnea // c) * 1e3:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
+              f"{m.here:.2f}", f"{m.build * 1e3:.0f}"] for c, m in rows]
     lines += [table(["chunk (states)", "chunks", "wall [s]", "speed-up", "workers' CPU per state [ns]",
-                     "scheduler and client CPU per chunk [ms]", "graph built [ms]"], trows), ""]
+                     "scheduler and client CPU [s]", "graph built [ms]"], trows), ""]
     if a > 0 and b > 0 and len(rows) > 2:
         lines += [f"Fit of the CPU time, `cpu = N a + chunks b`: a = {a * 1e9:.0f} ns per state (one process: "
                   f"{ns(one.cpu, N_rnea)}), b = {b * 1e3:.2f} ms per chunk (scheduling, transfer, the task's "
@@ -276,8 +276,10 @@ def main(argv=None):
     lines += [f"- inputs shipped from the client's memory and results gathered back (`da.from_array`, `.compute()`, "
               f"{ship[1]:.0e} states, {ship[1] * model.n * 32 / 2**20:.0f} MiB moved): {ship[0]:.2f} s, "
               f"{ship[0] / ship[1] * 1e9:.0f} ns per state ({one.wall / N_rnea / ship[0] * ship[1]:.2f}x one process);",
-              f"- dask's threaded scheduler in one process (2 threads): {threads:.2f} s ({one.wall / threads:.2f}x): "
-              "the kernels are sequences of small NumPy operations and hold the GIL most of the time.", ""]
+              f"- dask's threaded scheduler in one process (2 threads): {threads:.2f} s ({one.wall / threads:.2f}x)" + (
+                  ": the kernels are sequences of small NumPy operations and hold the GIL most of the time."
+                  if one.wall / threads < 1.2 else
+                  ": NumPy releases the GIL inside each operation on a row, so threads give part of the gain."), ""]
     lines += [f"## MATLAB 6C ensemble: {N_sim:,} trajectories of {T_sim:g} s", "",
               "planar3 without gravity, tau = (20, 5, 1) N m, from (-60, 90, 30) deg perturbed by up to 5 deg,",
               "RK4 at dt = 10 ms (a 1 ms step would cost 10x), recorded every 0.1 s." + (
