@@ -4,8 +4,7 @@ The batched public functions carry the decorator `dask_blocks`.  A call with a
 dask array in one of its per-state arguments (`PER_STATE`: ``q``, ``qd``,
 ``qdd``, ``tau``, ``f_tool``, ``f_ext``) returns lazy dask arrays: the
 function itself runs on each block, on NumPy arrays, through the usual path
-(``dask.array.blockwise`` over the batch axes).  The
-result has the batch chunks of the inputs and its own trailing axes in one
+(``dask.array.blockwise`` over the batch axes).  The result has the batch chunks of the inputs and its own trailing axes in one
 chunk (``(..., n)``, ``(..., n, n)``, ``(..., 4, 4)``, ...); a function that
 returns a tuple returns a tuple of dask arrays.
 
@@ -21,7 +20,7 @@ returns a tuple returns a tuple of dask arrays.
 
 Without dask arrays a call costs one dictionary lookup more (whether
 ``dask.array`` was ever imported: no dask array can exist before) and the
-forwarding call, about 0.05 us; rne never imports dask unless it is handed a
+forwarding call, under 0.1 us; rne never imports dask unless it is handed a
 dask array.
 
 To make a new batched function lazy on dask arrays, decorate it::
@@ -153,7 +152,6 @@ def _blocks(spec, arrays, fixed):
     if probe.get("kernel", False) is None:
         probe["kernel"] = False                     # the reference path: no kernel generated for the probe
     sample = spec.public(**probe, **{k: np.zeros(a.shape[core[k]:], a.dtype) for k, a in arrays.items()})
-    outs = sample if isinstance(sample, tuple) else (sample,)
     shapes = {k: a.shape[:core[k]] for k, a in arrays.items()}
     try:
         batch = np.broadcast_shapes(*shapes.values())
@@ -177,7 +175,7 @@ def _blocks(spec, arrays, fixed):
         want += tuple((s,) for s in a.shape[core[k]:])
         operands.append(a.rechunk(want) if lazy[k] else da.from_array(a, chunks=want))
     # blockwise over the batch axes; each argument's own axes are one block, handed over as is (as a list
-    # of one block, not concatenated: no copy), and elementwise dask operations before and after fuse with it
+    # of one block, not concatenated: no copy); elementwise dask operations on the result fuse with it
     batch_ind = tuple(f"b{d}" for d in range(B))
     pairs = []
     for (k, a), op in zip(arrays.items(), operands):
