@@ -207,7 +207,7 @@ def test_kernels_are_cached_per_model_and_dropped_with_it():
 
 
 def test_models_pickle_without_derived_data():
-    m = rne.models.puma560()
+    m = rne.models.puma560().replace(name="puma560 for the pickle test")     # a content of its own
     q = np.zeros(6)
     before = rne.forward_dynamics(m, q, q, q)
     m.constants
