@@ -20,6 +20,7 @@ derivatives folded away) where it pays, else the reference path.
 
 from __future__ import annotations
 
+from ._dask import dask_blocks
 from .codegen import cache
 from .dynamics import _evaluate
 from .model import Model
@@ -32,6 +33,7 @@ def _split(out):
     return tuple(out[..., k, :, :] for k in range(out.shape[-3]))
 
 
+@dask_blocks
 def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     """Exact partial derivatives of inverse dynamics, ``d tau / d q`` and ``d tau / d qd``.
 
@@ -72,6 +74,7 @@ def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     return _split(_evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
 
 
+@dask_blocks
 def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
     """Exact partial derivatives of forward dynamics ``qdd = M^-1 (tau - h(q, qd))``.
 

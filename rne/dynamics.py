@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import Batch, chunked, gravity as _gravity, stack, tool_pose
+from ._dask import dask_blocks
 from ._vec import Vec
 from .algorithms import KINDS, SHAPES
 from .algorithms.coriolis import coriolis
@@ -283,6 +284,12 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
         out = (_FAST_RNEA.get(id(model)) or _one_state(model, "rnea"))(q, qd, qdd)
         if out is not None:
             return out
+    return _rnea(model, q, qd, qdd, gravity, kernel, f_tool=f_tool, tool=tool, f_ext=f_ext)
+
+
+@dask_blocks
+def _rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
+    """`rnea` past its fast path, which declines dask arrays: the checked call, lazy on dask arrays."""
     if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
         return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
     return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
@@ -309,6 +316,12 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
         out = run(q, qd)
         if out is not None:
             return out
+    return _bias_torques(model, q, qd, gravity, kernel)
+
+
+@dask_blocks
+def _bias_torques(model, q, qd, gravity=None, kernel=None):
+    """`bias_torques` past its fast path: the checked call, lazy on dask arrays."""
     return _evaluate("bias", model, gravity, kernel, dict(q=q, qd=qd))
 
 
@@ -333,6 +346,12 @@ def gravity_torques(model, q, gravity=None, kernel=None):
         out = run(q)
         if out is not None:
             return out
+    return _gravity_torques(model, q, gravity, kernel)
+
+
+@dask_blocks
+def _gravity_torques(model, q, gravity=None, kernel=None):
+    """`gravity_torques` past its fast path: the checked call, lazy on dask arrays."""
     return _evaluate("gravity", model, gravity, kernel, dict(q=q))
 
 
@@ -358,6 +377,12 @@ def mass_matrix(model, q, kernel=None):
         out = run(q)
         if out is not None:
             return out
+    return _mass_matrix(model, q, kernel)
+
+
+@dask_blocks
+def _mass_matrix(model, q, kernel=None):
+    """`mass_matrix` past its fast path: the checked call, lazy on dask arrays."""
     return _evaluate("mass", model, None, kernel, dict(q=q))
 
 
@@ -396,6 +421,12 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
         out = (_FAST_FD.get(id(model)) or _one_state(model, "fd"))(q, qd, tau)
         if out is not None:
             return out
+    return _forward_dynamics(model, q, qd, tau, gravity, kernel, f_tool=f_tool, tool=tool, f_ext=f_ext)
+
+
+@dask_blocks
+def _forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
+    """`forward_dynamics` past its fast path: the checked call, lazy on dask arrays."""
     if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
         return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
     return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
@@ -454,6 +485,7 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
     return out
 
 
+@dask_blocks
 def friction_torques(model, qd):
     """Joint friction ``F(qd) = viscous qd + coulomb sign(qd)``.
 
@@ -479,6 +511,7 @@ def friction_torques(model, qd):
     return b.joints(chunked(lambda v: stack(friction(c, v, ROWS), v.shape[-1], b.dtype), b["qd"]))
 
 
+@dask_blocks
 def coriolis_matrix(model, q, qd):
     """Coriolis and centrifugal matrix ``C(q, qd)``.
 
@@ -510,6 +543,7 @@ def coriolis_matrix(model, q, qd):
     return b.matrix(chunked(run, b["q"], b["qd"]).reshape(n, n, b.size))
 
 
+@dask_blocks
 def energy(model, q, qd):
     """Kinetic and potential energy.
 

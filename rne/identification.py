@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._checks import Batch, check_model
+from ._dask import dask_blocks
 from .dynamics import _evaluate
 from .model import Model
 from .transform import parameter_names as _parameter_names, parameter_vector
@@ -67,6 +68,7 @@ def parameter_names(model):
     return _parameter_names(check_model(model))
 
 
+@dask_blocks
 def regressor(model, q, qd, qdd, gravity=None, kernel=None):
     """The joint torque regressor ``Y``: ``rnea(model, q, qd, qdd) == Y @ parameters(model)``.
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._checks import Batch, tool_pose
+from ._dask import dask_blocks
 from ._vec import IDENTITY, ZERO, Vec
 from .algorithms.kinematics import frame_velocities, jacobian_columns, joint_transforms, world_frames
 from .codegen import cache
@@ -158,6 +159,7 @@ def tool_jacobians(model, q, qd, link, tool, frame):
     return _array(J, N, dtype), (None if Jd is None else _array(Jd, N, dtype))
 
 
+@dask_blocks
 def fkine(model, q, link=None, tool=None, kernel=None):
     """Pose of a link frame (or of a tool on it) in the base frame.
 
@@ -189,6 +191,7 @@ def fkine(model, q, link=None, tool=None, kernel=None):
     return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
 
 
+@dask_blocks
 def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
     """Geometric Jacobian of a link frame's origin (or of a tool point).
 
@@ -222,6 +225,7 @@ def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
     return _evaluate("jacobian", model, None, kernel, dict(q=q), kind_options(model, "jacobian", link, tool, frame))
 
 
+@dask_blocks
 def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
     """Time derivative of `jacobian` along the motion ``qd``.
 
@@ -244,6 +248,7 @@ def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
     return b.matrix(tool_jacobians(model, b["q"], b["qd"], link, tool, frame)[1])
 
 
+@dask_blocks
 def link_kinematics(model, q, qd, qdd, link=None, point=None):
     """Velocities and accelerations of a link, written in its own frame.
 

@@ -89,3 +89,12 @@ def test_bench_identification(tmp_path):
     for heading in ("## The joint torque regressor", "## A parameter sweep", "## Identification", "## External wrenches"):
         assert heading in text
     assert "| Puma 560 |" in text and "| UR5 |" in text and "CPU:" in text
+
+
+def test_bench_distributed(tmp_path):
+    pytest.importorskip("distributed")
+    run("bench_distributed.py", tmp_path)
+    text = (tmp_path / "distributed.md").read_text()
+    assert "CPU:" in text and "distributed 20" in text and "LocalCluster: 2 worker processes" in text
+    assert "`rnea`" in text and "MATLAB 6C ensemble" in text and "pickle size" in text
+    assert "| yes |" in text and "| NO |" not in text          # every cluster run equal to one process

@@ -196,8 +196,9 @@ def test_the_one_state_path_is_promoted_when_it_pays(monkeypatch):
     """Ski rental: the Python-float kernel serves until its calls have cost about one compile."""
     from rne.codegen import policy
 
-    m = rne.models.craig3()
+    m = rne.models.craig3().with_payload(0.0123)        # a model of this test's own: no kernel of it yet
     q = np.zeros(3)
+    assert cache.of(m).compiled("gravity") is None
     monkeypatch.setattr(policy, "BACKEND", "auto")
     monkeypatch.setattr(cache, "PROMOTE_EVERY", 50)
     monkeypatch.setattr(policy, "COMPILE_BASE", 1e-5)           # 50 calls of 40 operations: 30 us
