@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
-from common import RESULTS, machine, pinocchio_model, table, us, write  # noqa: E402
+from common import (RESULTS, Pure, backend, compiled_model, machine, pinocchio_model, pure_model, table, tier, us,  # noqa: E402
+                    write)
 
 import rne  # noqa: E402
 from rne.urdf import pinocchio_configuration, to_pinocchio  # noqa: E402
@@ -49,7 +50,7 @@ def states(model, N, seed=0):
 
 
 def interleaved(fns, repeat):
-    """Best wall time [s] of each callable, the rounds interleaved."""
+    """Best wall time [s] of each callable, the rounds interleaved (a `Pure` one on the pure path)."""
     for f in fns:
         f()                                                      # warm up: kernels, caches
     best = [np.inf] * len(fns)
@@ -61,6 +62,20 @@ def interleaved(fns, repeat):
     return best
 
 
+def paths(model, kinds):
+    """The model on the pure path, and compiled ahead (None without the compiled tier)."""
+    return pure_model(model), (compiled_model(model, kinds)[0] if tier() else None)
+
+
+def optional(fast, fn):
+    """``fn`` timed only where the compiled model exists."""
+    return [fn] if fast is not None else []
+
+
+def ratio(a, b):
+    return f"{a / b:.2f}x" if a and b else "-"
+
+
 def regressor_table(N, repeat):
     import pinocchio as pin
 
@@ -69,20 +84,28 @@ def regressor_table(N, repeat):
         q, qd, qdd = states(model, N)
         d = pm.createData()
         pq = [pinocchio_configuration(pm, x) for x in q]
-        Y = rne.regressor(model, q, qd, qdd)
+        pure, fast = paths(model, ["regressor"])
+        with backend("numpy"):                                    # the pure model never compiled
+            Y = rne.regressor(pure, q, qd, qdd)
         ref = np.array([pin.computeJointTorqueRegressor(pm, d, a, b, c) for a, b, c in zip(pq[:50], qd, qdd)])
         pi_pin = np.concatenate([pm.inertias[j].toDynamicParameters() for j in range(1, pm.njoints)])
         rigid = slice(0, 10 * model.n)                            # Pinocchio's regressor has no armature, no friction
         err = np.max(np.abs(ref @ pi_pin - Y[:50, :, rigid] @ rne.parameters(model)[rigid]))
-        t_rne, t_pin = interleaved([lambda: rne.regressor(model, q, qd, qdd),
-                                    lambda: [pin.computeJointTorqueRegressor(pm, d, a, b, c)
-                                             for a, b, c in zip(pq, qd, qdd)]], repeat)
-        one = [lambda: rne.regressor(model, q[0], qd[0], qdd[0]),
-               lambda: pin.computeJointTorqueRegressor(pm, d, pq[0], qd[0], qdd[0])]
-        t1 = [t / 200 for t in interleaved([lambda f=f: [f() for _ in range(200)] for f in one], repeat)]
-        ops = rne.codegen.cache.of(model).get("regressor").ops
-        rows.append([label, model.n, Y.shape[-1], ops, us(t_rne / N), us(t_pin / N), f"{t_pin / t_rne:.2f}x",
-                     us(t1[0]), us(t1[1]), f"{err:.1e}"])
+        if fast is not None:
+            err = max(err, np.max(np.abs(ref @ pi_pin - rne.regressor(fast, q[:50], qd[:50], qdd[:50])[..., rigid]
+                                         @ rne.parameters(model)[rigid])))
+        t = interleaved([Pure(lambda: rne.regressor(pure, q, qd, qdd)),
+                         lambda: [pin.computeJointTorqueRegressor(pm, d, a, b, c) for a, b, c in zip(pq, qd, qdd)],
+                         *optional(fast, lambda: rne.regressor(fast, q, qd, qdd))], repeat)
+        t_rne, t_pin, t_fast = t[0], t[1], (t[2] if fast is not None else None)
+        one = [Pure(lambda: [rne.regressor(pure, q[0], qd[0], qdd[0]) for _ in range(200)]),
+               lambda: [pin.computeJointTorqueRegressor(pm, d, pq[0], qd[0], qdd[0]) for _ in range(200)],
+               *optional(fast, lambda: [rne.regressor(fast, q[0], qd[0], qdd[0]) for _ in range(200)])]
+        t1 = [t / 200 for t in interleaved(one, repeat)] + [None]
+        ops = rne.codegen.cache.of(pure).get("regressor").ops
+        rows.append([label, model.n, Y.shape[-1], ops, us(t_rne / N), us(t_fast / N) if t_fast else "-",
+                     us(t_pin / N), ratio(t_pin, t_rne), ratio(t_pin, t_fast), us(t1[0]), us(t1[2]) if t1[2] else "-",
+                     us(t1[1]), f"{err:.1e}"])
     return rows
 
 
@@ -145,14 +168,20 @@ def wrench_table(N, repeat):
                 p = rne.fkine(model, q[k], link=i + 1)[:3, 3] if k < 20 else o    # moment point (check the first 20)
                 fk.append(pin.Force(R.T @ f_ext[k, i, :3], R.T @ (f_ext[k, i, 3:] + np.cross(p - o, f_ext[k, i, :3]))))
             fext.append(fk)
-        ours = rne.rnea(model, q[:20], qd[:20], qdd[:20], f_ext=f_ext[:20]) - rne.friction_torques(model, qd[:20])
+        pure, fast = paths(model, ["rnea", "rnea_f_ext"])
+        with backend("numpy"):
+            ours = rne.rnea(pure, q[:20], qd[:20], qdd[:20], f_ext=f_ext[:20]) - rne.friction_torques(model, qd[:20])
         ref = np.array([pin.rnea(pm, d, pq[k], qd[k], qdd[k], fext[k]) for k in range(20)])
         err = np.max(np.abs(ours - ref)) / np.max(np.abs(ref))
-        t_w, t_plain, t_pin = interleaved([lambda: rne.rnea(model, q, qd, qdd, f_ext=f_ext),
-                                           lambda: rne.rnea(model, q, qd, qdd),
-                                           lambda: [pin.rnea(pm, d, a, b, c, f) for a, b, c, f in zip(pq, qd, qdd, fext)]],
-                                          repeat)
-        rows.append([label, us(t_w / N), us(t_plain / N), us(t_pin / N), f"{t_pin / t_w:.2f}x", f"{err:.1e}"])
+        if fast is not None:
+            ours = rne.rnea(fast, q[:20], qd[:20], qdd[:20], f_ext=f_ext[:20]) - rne.friction_torques(model, qd[:20])
+            err = max(err, np.max(np.abs(ours - ref)) / np.max(np.abs(ref)))
+        t = interleaved([Pure(lambda: rne.rnea(pure, q, qd, qdd, f_ext=f_ext)), Pure(lambda: rne.rnea(pure, q, qd, qdd)),
+                         lambda: [pin.rnea(pm, d, a, b, c, f) for a, b, c, f in zip(pq, qd, qdd, fext)],
+                         *optional(fast, lambda: rne.rnea(fast, q, qd, qdd, f_ext=f_ext))], repeat)
+        t_w, t_plain, t_pin, t_fast = t[0], t[1], t[2], (t[3] if fast is not None else None)
+        rows.append([label, us(t_w / N), us(t_plain / N), us(t_fast / N) if t_fast else "-", us(t_pin / N),
+                     ratio(t_pin, t_w), ratio(t_pin, t_fast), f"{err:.1e}"])
     return rows
 
 
@@ -171,8 +200,9 @@ def main(argv=None):
             "rne: `rne.regressor(model, q, qd, qdd)` on all N states (p = 14 n columns: inertial, armature, "
             "friction); Pinocchio: `computeJointTorqueRegressor` (10 n columns) per state. `ops`: arithmetic "
             "operations of rne's generated kernel. `error`: max |Y_pin pi_pin - Y pi| over the inertial columns [N m].", "",
-            table(["robot", "n", "p", "ops", "rne [us/state]", "pinocchio loop [us/state]", "speed-up",
-                   "rne one state [us]", "pinocchio one call [us]", "error"], regressor_table(N, repeat)), ""]
+            table(["robot", "n", "p", "ops", "rne pure [us/state]", "rne compiled [us/state]",
+                   "pinocchio loop [us/state]", "speed-up pure", "speed-up compiled", "rne pure one state [us]",
+                   "rne compiled one state [us]", "pinocchio one call [us]", "error"], regressor_table(N, repeat)), ""]
     T, S = (50, 20) if quick else (1000, 200)
     out += ["## A parameter sweep", "",
             f"Torques along T states for S parameter sets (+-10 % around the Puma's): one regressor "
@@ -188,8 +218,9 @@ def main(argv=None):
     out += ["## External wrenches", "",
             "`rnea(..., f_ext=)` with a wrench on every body (base axes) against `pin.rnea(..., fext)` with the "
             "same forces in Pinocchio's local joint frames (converted beforehand, not timed).", "",
-            table(["robot", "rne with f_ext [us/state]", "rne without [us/state]", "pinocchio loop [us/state]",
-                   "speed-up", "rel. error"], wrench_table(N, repeat)), ""]
+            table(["robot", "rne pure with f_ext [us/state]", "rne pure without [us/state]",
+                   "rne compiled with f_ext [us/state]", "pinocchio loop [us/state]", "speed-up pure",
+                   "speed-up compiled", "rel. error"], wrench_table(N, repeat)), ""]
     text = "\n".join(out)
     print(text)
     path = write("identification.md", text, args.out)

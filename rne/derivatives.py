@@ -33,7 +33,6 @@ def _split(out):
     return tuple(out[..., k, :, :] for k in range(out.shape[-3]))
 
 
-@dask_blocks
 def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     """Exact partial derivatives of inverse dynamics, ``d tau / d q`` and ``d tau / d qd``.
 
@@ -71,10 +70,15 @@ def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
         out = cache.of(model).one_state("rnea_derivatives")(q, qd, qdd)
         if out is not None:
             return _split(out)
-    return _split(_evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
+    return _rnea_derivatives(model, q, qd, qdd, gravity, kernel)
 
 
 @dask_blocks
+def _rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
+    """`rnea_derivatives` past its fast path: the checked call, lazy on dask arrays."""
+    return _split(_evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
+
+
 def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
     """Exact partial derivatives of forward dynamics ``qdd = M^-1 (tau - h(q, qd))``.
 
@@ -112,4 +116,10 @@ def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
         out = cache.of(model).one_state("fd_derivatives")(q, qd, tau)
         if out is not None:
             return _split(out)
+    return _forward_dynamics_derivatives(model, q, qd, tau, gravity, kernel)
+
+
+@dask_blocks
+def _forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
+    """`forward_dynamics_derivatives` past its fast path: the checked call, lazy on dask arrays."""
     return _split(_evaluate("fd_derivatives", model, gravity, kernel, dict(q=q, qd=qd, tau=tau)))

@@ -29,6 +29,7 @@ import numpy as np
 
 from ._checks import Batch, check_model
 from ._dask import dask_blocks
+from .codegen import cache
 from .dynamics import _evaluate
 from .model import Model
 from .transform import parameter_names as _parameter_names, parameter_vector
@@ -68,7 +69,6 @@ def parameter_names(model):
     return _parameter_names(check_model(model))
 
 
-@dask_blocks
 def regressor(model, q, qd, qdd, gravity=None, kernel=None):
     """The joint torque regressor ``Y``: ``rnea(model, q, qd, qdd) == Y @ parameters(model)``.
 
@@ -101,6 +101,16 @@ def regressor(model, q, qd, qdd, gravity=None, kernel=None):
     Pinocchio's ``computeJointTorqueRegressor(pm, data, q, qd, qdd)`` is
     ``Y[:, :10 n]`` for ``pm = rne.urdf.to_pinocchio(model)``.
     """
+    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
+        out = cache.of(model).one_state("regressor")(q, qd, qdd)
+        if out is not None:
+            return out
+    return _regressor(model, q, qd, qdd, gravity, kernel)
+
+
+@dask_blocks
+def _regressor(model, q, qd, qdd, gravity=None, kernel=None):
+    """`regressor` past its fast path: the checked call, lazy on dask arrays."""
     return _evaluate("regressor", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
 
