@@ -6,7 +6,8 @@ by side, interleaved, minimum over repeats:
 
 * one call (a 1-D ``q``, float64) on planar3, the UR5 and the Panda (fingers
   locked): the last link in base axes, the Panda's ``panda_hand_tcp`` frame in
-  its own axes; rne's kernel (the default), rne's reference path
+  its own axes; rne's pure kernel, its compiled kernel (the last link, where
+  numba is installed), rne's reference path
   (``kernel=False``: the algorithm on NumPy rows) and Pinocchio from Python
   (``forwardKinematics`` + ``updateFramePlacement``, ``computeFrameJacobian``);
 * a batch of N = 10^4 states: kernel and reference path per state, and a
@@ -31,7 +32,7 @@ import numpy as np
 sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)), os.path.dirname(os.path.dirname(os.path.abspath(__file__)))]
 
 import rne  # noqa: E402
-from common import machine, pinocchio_model  # noqa: E402
+from common import Pure, backend, best, compiled_model, machine, pinocchio_model, pure_model, tier  # noqa: E402
 from rne.codegen import cache  # noqa: E402
 
 try:
@@ -41,13 +42,9 @@ except ImportError:  # pragma: no cover - the robots extra is missing
     pin = None
 
 
-def best(fns, number, repeat):
-    """Minimum seconds per call of each function, the functions interleaved."""
-    times = [float("inf")] * len(fns)
-    for _ in range(repeat):
-        for i, fn in enumerate(fns):
-            times[i] = min(times[i], timeit.timeit(fn, number=number) / number)
-    return times
+def compiled(m, frame):
+    """A copy of ``m`` with its compiled last-link kernels (None: no tier, or a named frame)."""
+    return compiled_model(m, ["fkine", "jacobian"])[0] if tier() and frame is None else None
 
 
 def scenes():
@@ -86,22 +83,27 @@ def one_call(quick):
     number, repeat = (3, 2) if quick else (300, 25)
     rows = []
     rng = np.random.default_rng(0)
-    for name, m, pm, frame in scenes():
-        q = rng.uniform(-1.5, 1.5, m.n)
+    for name, model, pm, frame in scenes():
+        q = rng.uniform(-1.5, 1.5, model.n)
+        m, fast = pure_model(model), compiled(model, frame)
         axes = "base" if frame is None else "tool"
-        fk, jac = (lambda: rne.fkine(m, q, frame)), (lambda: rne.jacobian(m, q, frame, axes))
+        fk, jac = Pure(lambda: rne.fkine(m, q, frame)), Pure(lambda: rne.jacobian(m, q, frame, axes))
         fk_ref, jac_ref = (lambda: rne.fkine(m, q, frame, kernel=False)), (lambda: rne.jacobian(m, q, frame, axes, kernel=False))
+        fk_fast, jac_fast = (lambda: rne.fkine(fast, q)), (lambda: rne.jacobian(fast, q))
         pins = _pin_calls(pm, frame) if pm is not None else (None, None, None)
-        for algo, ours, ref, p, check in (("fkine", fk, fk_ref, pins[0], pins[0]),
-                                          ("jacobian", jac, jac_ref, pins[1], pins[2])):
+        for algo, ours, ref, quick_, p, check in (("fkine", fk, fk_ref, fk_fast, pins[0], pins[0]),
+                                                  ("jacobian", jac, jac_ref, jac_fast, pins[1], pins[2])):
             for _ in range(4):
                 ours()                                  # past the kernel's generation (the third call of a frame)
-            fns = [ours, ref] + ([lambda: p(q)] if p else [])
+            fns = [ours, ref] + ([quick_] if fast is not None else []) + ([lambda: p(q)] if p else [])
             t = best(fns, number, repeat)
+            t_fast = t.pop(2) if fast is not None else None
             ok = f"{np.max(np.abs(ours() - check(q))):.1e}" if check is not None else ""
+            if check is not None and fast is not None:
+                ok = f"{max(float(ok), np.max(np.abs(quick_() - check(q)))):.1e}"
             axes_note = ", its own axes" if frame and algo == "jacobian" else ""
             rows.append({"scene": name, "n": m.n, "what": f"{algo}({frame or 'last link'}{axes_note})",
-                         "ours": t[0], "ref": t[1], "pin": t[2] if p else None, "err": ok})
+                         "ours": t[0], "ref": t[1], "fast": t_fast, "pin": t[2] if p else None, "err": ok})
     return rows
 
 
@@ -109,18 +111,23 @@ def batches(quick):
     N = 200 if quick else 10_000
     rows = []
     rng = np.random.default_rng(1)
-    for name, m, pm, frame in scenes():
+    for name, model, pm, frame in scenes():
         if frame is not None:
             continue
+        m, fast = pure_model(model), compiled(model, frame)
         Q = rng.uniform(-1.5, 1.5, (N, m.n))
         pins = _pin_calls(pm, None) if pm is not None else (None, None, None)
         for algo, fn, p in (("fkine", rne.fkine, pins[0]), ("jacobian", rne.jacobian, pins[1])):
-            fns = [lambda: fn(m, Q, kernel=True), lambda: fn(m, Q, kernel=False)]
+            fns = [Pure(lambda: fn(m, Q, kernel=True)), lambda: fn(m, Q, kernel=False)]
+            fns += [lambda: fn(fast, Q)] if fast is not None else []
             if p is not None:
                 fns.append(lambda: [p(x) for x in Q])
             t = best(fns, 1, 2 if quick else 5)
+            t_fast = t.pop(2) if fast is not None else None
+            with backend("numpy"):
+                ops = cache.of(m).get(algo).ops
             rows.append({"scene": name, "algo": algo, "N": N, "kernel": t[0] / N, "ref": t[1] / N,
-                         "pin": t[2] / N if p else None, "ops": cache.of(m).get(algo).ops})
+                         "fast": t_fast / N if t_fast else None, "pin": t[2] / N if p else None, "ops": ops})
     return rows
 
 
@@ -131,21 +138,29 @@ def markdown(info, single, batch):
           "## One call [us] (1-D q, float64; minimum over repeats, interleaved)", "",
           "The kernel is generated at a frame's third call (earlier calls take the reference path); "
           "the times are those of the calls after it.", "",
-          "| scene | n | call | rne (kernel) | rne reference path | pinocchio | kernel / pin | max abs diff to pinocchio |",
-          "|---|---|---|---|---|---|---|---|"]
+          "| scene | n | call | rne pure (kernel) | rne reference path | rne compiled | pinocchio | pure / pin | "
+          "compiled / pin | max abs diff to pinocchio |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in single:
         p = f"{r['pin'] * 1e6:.2f}" if r["pin"] else "-"
+        f = f"{r['fast'] * 1e6:.2f}" if r["fast"] else "-"
         ratio = f"{r['ours'] / r['pin']:.1f}x" if r["pin"] else "-"
-        L.append(f"| {r['scene']} | {r['n']} | `{r['what']}` | {r['ours'] * 1e6:.2f} | {r['ref'] * 1e6:.1f} | {p} "
-                 f"| {ratio} | {r['err'] or '-'} |")
+        fratio = f"{r['fast'] / r['pin']:.2f}x" if r["pin"] and r["fast"] else "-"
+        L.append(f"| {r['scene']} | {r['n']} | `{r['what']}` | {r['ours'] * 1e6:.2f} | {r['ref'] * 1e6:.1f} | {f} "
+                 f"| {p} | {ratio} | {fratio} | {r['err'] or '-'} |")
     L += ["", "Pinocchio: `forwardKinematics` then the placement (`oMi`, or `updateFramePlacement`), and "
           "`computeJointJacobian` / `computeFrameJacobian` (its LOCAL axes), called from Python.", "",
           "## Batches [us per state]", "",
-          "| scene | function | N | kernel | reference path | pinocchio loop | kernel ops |", "|---|---|---|---|---|---|---|"]
+          "| scene | function | N | pure kernel | reference path | compiled | pinocchio loop | kernel ops |",
+          "|---|---|---|---|---|---|---|---|"]
     for r in batch:
         p = f"{r['pin'] * 1e6:.2f}" if r["pin"] else "-"
-        L.append(f"| {r['scene']} | {r['algo']} | {r['N']} | {r['kernel'] * 1e6:.2f} | {r['ref'] * 1e6:.2f} | {p} "
-                 f"| {r['ops']} |")
+        f = f"{r['fast'] * 1e6:.3f}" if r["fast"] else "-"
+        L.append(f"| {r['scene']} | {r['algo']} | {r['N']} | {r['kernel'] * 1e6:.2f} | {r['ref'] * 1e6:.2f} | {f} "
+                 f"| {p} | {r['ops']} |")
+    L += ["", "*pure*: the generated kernel on Python floats / NumPy rows (`RNE_BACKEND=numpy`); *compiled*: "
+          "the same kernel compiled by numba (`rne[fast]`, built ahead with `rne.compile`; named frames are "
+          "compiled on demand like any kind, not timed here)."]
     return "\n".join(L) + "\n"
 
 

@@ -159,7 +159,6 @@ def tool_jacobians(model, q, qd, link, tool, frame):
     return _array(J, N, dtype), (None if Jd is None else _array(Jd, N, dtype))
 
 
-@dask_blocks
 def fkine(model, q, link=None, tool=None, kernel=None):
     """Pose of a link frame (or of a tool on it) in the base frame.
 
@@ -188,10 +187,15 @@ def fkine(model, q, link=None, tool=None, kernel=None):
         out = _fast(model, "fkine", link, "base")(q)
         if out is not None:
             return out
-    return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
+    return _fkine(model, q, link, tool, kernel)
 
 
 @dask_blocks
+def _fkine(model, q, link=None, tool=None, kernel=None):
+    """`fkine` past its fast path: the checked call, lazy on dask arrays."""
+    return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
+
+
 def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
     """Geometric Jacobian of a link frame's origin (or of a tool point).
 
@@ -222,6 +226,12 @@ def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
         out = _fast(model, "jacobian", link, frame)(q)
         if out is not None:
             return out
+    return _jacobian(model, q, link, frame, tool, kernel)
+
+
+@dask_blocks
+def _jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
+    """`jacobian` past its fast path: the checked call, lazy on dask arrays."""
     return _evaluate("jacobian", model, None, kernel, dict(q=q), kind_options(model, "jacobian", link, tool, frame))
 
 
