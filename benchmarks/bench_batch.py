@@ -178,20 +178,26 @@ from common import pinocchio_model
 warnings.simplefilter("ignore")
 model, _ = pinocchio_model({name!r})
 report = rne.compile(model, {kinds!r})
-print(json.dumps({{"seconds": time.perf_counter() - t0,
+print(json.dumps({{"seconds": time.perf_counter() - t0, "kinds": {{k: r["seconds"] for k, r in report.items()}},
                    "cached": all(r["cached"] for r in report.values())}}))
 """
 
 
+def new_process(name, kinds, cache):
+    """A new process that imports rne, builds the robot and compiles (or loads) ``kinds`` with ``cache``."""
+    code = _LOAD.format(bench=str(Path(__file__).resolve().parent), name=name, kinds=kinds)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1]), "RNE_CACHE_DIR": cache}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def scaling(names, N, repeat):
-    """Batch rnea and mass matrix from 6 to 44 joints; compile (cold) and load (warm, new process) times."""
+    """Batch rnea and mass matrix from 6 to 44 joints; compile (cold) and load (warm) times, new processes."""
     rows, pts = [], []
     for name in names:
         model, pm = pinocchio_model(name)
         q, qd, qdd = states(model, N)
-        t0 = time.perf_counter()
-        comp_model, secs = compiled_model(model, ["rnea", "mass"])
-        cold = time.perf_counter() - t0
+        comp_model, _ = compiled_model(model, ["rnea", "mass"])
         pmodel = pure_model(model)
         loops, par, k = pin_calls(pm, q, qd, qdd, k=min(N, 2000))
         fns = [Pure(lambda: rne.rnea(pmodel, q, qd, qdd)), Pure(lambda: rne.mass_matrix(pmodel, q)),
@@ -204,19 +210,18 @@ def scaling(names, N, repeat):
                 c = best([lambda: rne.rnea(comp_model, q, qd, qdd), lambda: rne.mass_matrix(comp_model, q)],
                          number=1, repeat=repeat)
             r["compiled rnea"], r["compiled mass"] = c[0] / N, c[1] / N
-            code = _LOAD.format(bench=str(Path(__file__).resolve().parent), name=name, kinds=["rnea", "mass"])
-            env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-            warm = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                                             check=True).stdout.strip().splitlines()[-1])
-            r["compile rnea"], r["compile mass"], r["cold"], r["warm"] = secs["rnea"], secs["mass"], cold, warm
+            with tempfile.TemporaryDirectory(prefix=f"rne-cold-{name}-") as cache:
+                r["cold"] = new_process(name, ["rnea", "mass"], cache)       # an empty cache: compiles
+                r["warm"] = new_process(name, ["rnea", "mass"], cache)       # the cache it filled: loads
         pts.append((model.n, r))
         row = [name, model.n, us(r["pure rnea"]), us(r.get("compiled rnea", np.nan)), us(r["rneaInParallel(1)"]),
                f"{r['rneaInParallel(1)'] / r.get('compiled rnea', r['pure rnea']):.1f}x",
                us(r["pure mass"]), us(r.get("compiled mass", np.nan)), us(r["pin loop crba"]),
                f"{r['pin loop crba'] / r.get('compiled mass', r['pure mass']):.1f}x"]
         if tier():
-            row += [f"{r['compile rnea']:.2f} + {r['compile mass']:.2f}",
-                    f"{r['warm']['seconds']:.2f}" + ("" if r["warm"]["cached"] else " (not cached!)")]
+            cold, warm = r["cold"], r["warm"]
+            row += [f"{cold['kinds']['rnea']:.2f} + {cold['kinds']['mass']:.2f}", f"{cold['seconds']:.2f}",
+                    f"{warm['seconds']:.2f}" + ("" if warm["cached"] else " (not cached!)")]
         rows.append(row)
     return rows, pts
 
@@ -322,7 +327,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     quick = args.quick
     N = 200 if quick else 10_000
-    repeat = 2 if quick else 7
+    repeat = 2 if quick else 15
     sizes = [1, 10, 100] if quick else [1, 10, 100, 1000, 10_000, 100_000]
     out = ["# Batched dynamics: rne (pure and compiled) against Pinocchio", "", *(f"- {line}" for line in machine()),
            f"- N = {N} random states per call, float64. rne pure: the generated kernels on NumPy rows "
@@ -343,10 +348,12 @@ def main(argv=None):
     names = SCALING[:2] if quick else SCALING
     rows, pts = scaling(names, 50 if quick else N, repeat)
     out += ["## Scaling with the number of joints (N = %d, 1 thread)" % (50 if quick else N), "",
-            "Compile: seconds of a cold compile of the `rnea` + `mass` kernels (empty cache); load: a new process "
-            "that imports rne, builds the model and loads both from the disk cache.", "",
+            "Compile: seconds of a cold compile of the `rnea` + `mass` kernels in a new process with an empty "
+            "cache; cold / warm: the wall time of that new process (import rne, build the robot, compile both) "
+            "and of the next one, which loads them from the disk cache the first filled.", "",
             table(["robot", "n", "pure rnea", "compiled rnea", "rneaInParallel(1)", "speed-up", "pure mass",
-                   "compiled mass", "pin.crba loop", "speed-up"] + (["compile [s]", "load [s]"] if tier() else []),
+                   "compiled mass", "pin.crba loop", "speed-up"]
+                  + (["compile rnea + mass [s]", "cold process [s]", "warm process [s]"] if tier() else []),
                   rows), ""]
     big = 20_000 if quick else 1_000_000
     mem, inputs = memory_run(big)

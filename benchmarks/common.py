@@ -132,8 +132,9 @@ def best(fns, number=1000, repeat=7, budget=2e-3):
     numbers = []
     for f, g in zip(fns, plain):
         with backend("numpy") if isinstance(f, Pure) else contextlib.nullcontext():
-            t0 = time.perf_counter()
             g()                                           # warm up: kernels generated, caches filled
+            t0 = time.perf_counter()
+            g()                                           # the time of a warm call sets the calls per round
             numbers.append(max(1, min(number, int(budget / max(time.perf_counter() - t0, 1e-9)))))
     times = [float("inf")] * len(fns)
     for _ in range(repeat):

@@ -75,7 +75,8 @@ from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
-from .compiled import LOOP_COMPILE, is_numba, loop_module, loop_ready, run as run_compiled, step_function, torque_function
+from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run as run_compiled,
+                       step_function, torque_function)
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
@@ -139,7 +140,7 @@ def _fixed(system, method, q, qd, steps, h, stride):
     else:
         x = system.state_array(q, qd)
         step = _implicit_loop_step(system) if method == "implicit_damping" else system.loop_step(method)
-        R = (steps // stride + 2) if stride else 0
+        R = record_count(steps, stride)
         T, X, S = np.empty(R), np.empty((R,) + x.shape, x.dtype), np.empty((R, 2 * n) + x.shape[1:], x.dtype)
         u = np.zeros((n,) + x.shape[1:], x.dtype)
         torque = system.torque if system.callback else None
@@ -201,11 +202,15 @@ def _compiled_run(system, method, steps, stages):
             return T, X, S, x, status, at
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
         U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
-        runs = _parallel(lambda j: arm(X0[j], U[j], h, steps, stride), X0.shape[0])
+        N, R = X0.shape[0], record_count(steps, stride)
+        Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # run j writes [j], in order
+        runs = _parallel(lambda j: run_compiled(step, loop, X0[j], U[j], torque, h, steps, stride, n,
+                                                Xs[j], Ss[j]), N)
         bad = next((r for r in runs if r[3] != OK), None)
         T = runs[0][0]
-        X = system.records(np.stack([r[1] for r in runs], axis=-1))
-        S = system.records(np.stack([r[2] for r in runs], axis=-1))
+        kept = len(T)
+        X = system.records(Xs[:, :kept].transpose(1, 2, 0))                 # (R, m, N): views, not copies
+        S = system.records(Ss[:, :kept].transpose(1, 2, 0))
         x = X0.reshape(system.shape + (X0.shape[1],))
         return (T, X, S, x, bad[3], bad[4]) if bad is not None else (T, X, S, x, OK, steps)
     return run

@@ -216,11 +216,21 @@ def torque_function(torque):
 _TORQUES = weakref.WeakKeyDictionary()
 
 
-def run(step, loop, x, u, torque, h, steps, stride, n):
-    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays."""
-    m = 2 * n + 2
-    R = (steps // stride + 2) if stride else 0
-    T, X, S = np.empty(R), np.empty((R, m)), np.empty((R, 2 * n))
+def record_count(steps, stride):
+    """The number of records a fixed-step run of ``steps`` steps keeps at most (every ``stride``-th step)."""
+    return (steps // stride + 2) if stride else 0
+
+
+def run(step, loop, x, u, torque, h, steps, stride, n, X=None, S=None):
+    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays.
+
+    ``X`` ``(R, 2 n + 2)`` and ``S`` ``(R, 2 n)``, ``R = record_count(steps, stride)``,
+    receive the records where given (views of an ensemble's arrays, any strides).
+    """
+    m, R = 2 * n + 2, record_count(steps, stride)
+    T = np.empty(R)
+    X = np.empty((R, m)) if X is None else X
+    S = np.empty((R, 2 * n)) if S is None else S
     records, status, at = loop.fixed_steps(step, x, u, torque if torque is not None else loop.no_torque, h, steps,
                                            stride, T, X, S, np.empty(m + 2 * n))
     return T[:records], X[:records], S[:records], status, at

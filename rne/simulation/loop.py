@@ -58,7 +58,7 @@ def fixed_steps(step, x, u, torque, h, steps, stride, T, X, S, out):
         t = k * h
         if not step(t, h, x, u, torque, out):
             return r, SINGULAR, k
-        if not np.isfinite(out[:m]).all():
+        if not np.isfinite(out[:m].sum()):              # a sum: no temporary array per step
             return r, BLOWUP, k
         if stride > 0 and k % stride == 0:
             T[r] = t
