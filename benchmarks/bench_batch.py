@@ -88,10 +88,14 @@ def measure(label, model, pm, N, repeat, algos):
     loops, par, k = pin_calls(pm, q, qd, qdd)
     rows = {}
     for algo in algos:
-        fns = [Pure(pure[algo]), loops[algo]] + [par[t][algo] for t in par if algo in par[t]]
-        t = best(fns, number=1, repeat=repeat)
+        # the one-thread calls interleaved with each other; the multi-threaded ones apart (they load both cores)
+        single = [t for t in par if algo in par[t] and t == 1]
+        multi = [t for t in par if algo in par[t] and t > 1]
+        t = best([Pure(pure[algo]), loops[algo]] + [par[c][algo] for c in single], number=1, repeat=repeat)
+        if multi:
+            t += best([par[c][algo] for c in multi], number=1, repeat=repeat)
         row = {"pure": t[0] / N, "pin loop": t[1] / k}
-        for i, threads_ in enumerate(t for t in par if algo in par[t]):
+        for i, threads_ in enumerate(single + multi):
             row[f"pin parallel {threads_}"] = t[2 + i] / N
         if tier():
             for c in sorted({1, CORES}):

@@ -173,6 +173,30 @@ def jacobian_runs(quick):
     return rows
 
 
+def reading(jac):
+    """What the exact-Jacobian table says, computed from its rows."""
+    one = [r for r in jac if "batch" not in r[0]]
+    many = [r for r in jac if "batch" in r[0]]
+
+    def span(values, fmt):
+        lo, hi = min(values), max(values)
+        return fmt.format(lo) if f"{lo:.1f}" == f"{hi:.1f}" else f"{fmt.format(lo)}-{fmt.format(hi)}"
+
+    text = ("Reading: for one arm Radau and BDF re-evaluate the Jacobian rarely (they reuse it over many steps), "
+            "so the differences were a small part of the evaluations: the exact Jacobian saves "
+            f"{span([100 * (1 - r[6] / r[3]) for r in one], '{:.0f}')} % of them, and it saves between "
+            f"{min(100 * (1 - r[8] / r[5]) for r in one):.0f} % and {max(100 * (1 - r[8] / r[5]) for r in one):.0f} "
+            "% of the wall time (one exact Jacobian of a small arm costs "
+            "about as much as the 2 n + 2 evaluations it replaces; the machine is shared).")
+    if many:
+        by = {m: [r for r in many if r[1] == m] for m in dict.fromkeys(r[1] for r in many)}
+        text += (" For a batch the differences grow with the number of arms, N (2 n + 2) evaluations per "
+                 "Jacobian: with the exact, block-diagonal Jacobian " + "; ".join(
+                     f"{m} takes {span([r[3] / r[6] for r in rows], '{:.1f}')}x fewer evaluations and runs "
+                     f"{span([r[5] / r[8] for r in rows], '{:.1f}')}x faster" for m, rows in by.items()) + ".")
+    return text
+
+
 def fastest(rows, target):
     ok = [r for r in rows if np.isfinite(r[2]) and r[2] <= target]
     return min(ok, key=lambda r: r[3]) if ok else None
@@ -286,12 +310,7 @@ def report(args):
         md.append(f"| {name} | {method} | {tol:g} | {n0} | {j0} | {w0:.3f} | {n1} | {j1} | {w1:.3f} | "
                   f"{1 - w1 / w0:+.0%} | {diff:.1e} |")
         print(md[-1])
-    md += ["", "Reading: for one arm Radau and BDF re-evaluate the Jacobian rarely (they reuse it over many "
-           "steps), so the differences were a small part of the evaluations: the exact Jacobian saves 1-27 % of "
-           "them, and the wall time moves within the noise of this shared machine, since one exact Jacobian of a "
-           "small arm costs about as much as the 2 n + 2 evaluations it replaces. For a batch the differences "
-           "grow with the number of arms, N (2 n + 2) evaluations per Jacobian: with the exact, block-diagonal "
-           "Jacobian a batch of 16 arms takes 2-4x fewer evaluations and runs 2x (BDF) to 8-11x (Radau) faster."]
+    md += ["", reading(jac)]
     (out / "integrators.md").write_text("\n".join(md) + "\n")
     print(f"\nwrote {out / 'integrators.md'}")
 

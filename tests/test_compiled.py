@@ -324,6 +324,27 @@ def test_a_second_process_loads_without_compiling(tmp_path):
     assert stat.S_IMODE(os.stat(kernels).st_mode) == 0o700
 
 
+_SIMULATE = """
+    import numpy as np, rne
+    from rne.codegen import cache
+    m = rne.models.craig3().replace(gravity=(0.0, -9.79, 0.0))     # a step of this test's own
+    tr = rne.simulate(m, np.radians([30.0, 30.0, 10.0]), np.zeros(3), 0.05, method="rk4")
+    plan = cache.of(m).memo(("simulate", "rk4", "constant"), dict)
+    print(plan["step"] is not None, tr.q[-1].tolist())
+"""
+
+
+def test_a_warm_cache_runs_a_short_simulation_compiled_at_once():
+    """A 50 ms run never pays for a compile, but a step another process compiled is loaded at once."""
+    session = os.environ["RNE_CACHE_DIR"]            # the loop module is compiled once per test session
+    first = _run(_SIMULATE, session, {"RNE_BACKEND": "numba"}).split(" ", 1)
+    again = _run(_SIMULATE, session).split(" ", 1)
+    assert first[0] == "True" and again[0] == "True"
+    np.testing.assert_allclose(eval(again[1]), eval(first[1]), rtol=0, atol=0)
+    cold = _run(_SIMULATE.replace("-9.79", "-9.78"), session).split(" ", 1)
+    assert cold[0] == "False"                          # not in the cache, too short to compile: the pure loop
+
+
 def test_concurrent_processes_share_the_cache(tmp_path):
     full = {**os.environ, "RNE_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
     full.pop("RNE_BACKEND", None)

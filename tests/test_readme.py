@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 
 #: What a block needs beyond numpy and scipy, by what it calls.
-NEEDS = {"rne.models.load": "pinocchio", "symbolic": "sympy"}
+NEEDS = {"rne.models.load": "pinocchio", "symbolic": "sympy", "rne.compile": "numba", "distributed": "distributed"}
 
 
 def _env():
@@ -67,7 +67,7 @@ def test_quoted_integrator_figures_state_how_they_recorded():
     """Recording density changes the wall time: the README says how each quoted figure recorded."""
     section = README.split("### Speed against error: integrators", 1)[1].split("###", 1)[0]
     assert "recording" in section and "every = duration" in section
-    assert "recording every step" in README.split("### Speed: one call", 1)[1].split("###", 1)[0]
+    assert "every step recorded" in README.split("### Speed: simulation and ensembles", 1)[1].split("###", 1)[0]
     checks = README.split("## Simulation: what `simulate` checks for you", 1)[1].split("\n## ", 1)[0]
     assert "recording every 1 ms step" in checks and "every=0.1" in checks
 

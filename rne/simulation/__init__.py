@@ -76,7 +76,7 @@ from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
 from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run as run_compiled,
-                       step_function, torque_function)
+                       step_function, step_ready, torque_function)
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
@@ -172,8 +172,9 @@ def _compiled_run(system, method, steps, stages):
     float64 arms (one, or an ensemble: one compiled call per arm, from a pool
     of threads, one per core), an explicit method, a constant torque or a
     numba callback.  The step is compiled once the pure path's time on this
-    model and method reaches its compile time (or at once with
-    ``RNE_BACKEND=numba``, see `rne.codegen.policy.pays`).
+    model and method reaches its compile time, at once with
+    ``RNE_BACKEND=numba``, and loaded at once when it and the loop are in the
+    disk cache (`rne.codegen.policy.pays`).
     """
     if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
         return None
@@ -185,7 +186,9 @@ def _compiled_run(system, method, steps, stages):
         fd = store.get("fd")
         plan["spent"] += system.size * steps * stages * fd.ops * PURE_PER_OP["floats"]
         loop = 0.0 if loop_ready() else LOOP_COMPILE
-        if not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), False):
+        if "on_disk" not in plan:                        # looked up once: a warm cache compiles nothing
+            plan["on_disk"] = step_ready(store, method, mode)
+        if not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
             return None
         plan["step"] = step_function(store, method, mode)
     step, loop, n = plan["step"], loop_module(), system.n

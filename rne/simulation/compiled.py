@@ -22,6 +22,7 @@ forward dynamics.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import sys
@@ -86,7 +87,9 @@ step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
 LOOP_COMPILE = 6.0
 
 
+@functools.cache
 def _loop_key():
+    """The loop module's source and cache key (read once per process: the source does not change)."""
     source = inspect.getsource(_loop)
     return source, "loop" + hashlib.sha256((source + _LOOP_TAIL + _compiled.code_version()).encode()).hexdigest()[:24]
 
@@ -136,6 +139,25 @@ def loop_ready():
     return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_steps")
 
 
+def _step_key(store, method, mode):
+    return "step" + _compiled.digest(store.constants, f"step {method} {mode}", "f8", "model", ())[:24]
+
+
+def step_ready(store, method, mode):
+    """The loop and this model's compiled step of ``method`` are loaded or in the disk cache.
+
+    Then a simulation takes the compiled loop at once: loading costs
+    milliseconds (an `implicit_damping` step also needs the ``euler`` one it
+    evaluates the last sample with).
+    """
+    if not loop_ready():
+        return False
+    keys = [_step_key(store, method, mode)]
+    if method == "implicit_damping":
+        keys.append(_step_key(store, "euler", mode))
+    return all(f"rne_kernel_{k}" in sys.modules or _compiled.on_disk(k, "step") for k in keys)
+
+
 def step_function(store, method, mode):
     """The compiled step of ``method`` for a model's kernels (`rne.codegen.cache.ModelKernels`).
 
@@ -155,7 +177,7 @@ def step_function(store, method, mode):
         return _implicit_function(store, mode, loop)
     fd = store.compiled("fd", force=True)
     kernel = store.get("fd")
-    key = "step" + _compiled.digest(store.constants, f"step {method} {mode}", "f8", "model", ())[:24]
+    key = _step_key(store, method, mode)
     traced = store.memo(("traced step", method, mode), lambda: trace_step(store.constants, method, mode))
     _compiled.register(key, lambda: (*traced, ["t", "h", "x", "u"],
                                      {"fd": (kernel.graph, kernel.outputs, kernel.signature)}))
@@ -177,7 +199,7 @@ def _implicit_function(store, mode, loop):
     mass, rigid = store.compiled("mass", force=True), store.compiled("rigid_bias", force=True)
     evaluate = step_function(store, "euler", mode)
     c = store.constants
-    key = "step" + _compiled.digest(c, f"step implicit_damping {mode}", "f8", "model", ())[:24]
+    key = _step_key(store, "implicit_damping", mode)
     core = "\n\n".join(inspect.getsource(f) for f in (implicit.implicit_state, implicit.stick_slip_one,
                                                       implicit.coordinate_descent))
     fields = dict(label=f"torque {mode}, {store.label}", loop=loop.__name__, mass=mass.module.__name__,
