@@ -75,7 +75,7 @@ from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
-from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run as run_compiled,
+from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run as run_compiled, run_each,
                        step_function, step_ready, torque_function)
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
@@ -206,28 +206,29 @@ def _compiled_run(system, method, steps, stages):
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
         U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
         N, R = X0.shape[0], record_count(steps, stride)
-        Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # run j writes [j], in order
-        runs = _parallel(lambda j: run_compiled(step, loop, X0[j], U[j], torque, h, steps, stride, n,
-                                                Xs[j], Ss[j]), N)
-        bad = next((r for r in runs if r[3] != OK), None)
-        T = runs[0][0]
-        kept = len(T)
-        X = system.records(Xs[:, :kept].transpose(1, 2, 0))                 # (R, m, N): views, not copies
-        S = system.records(Ss[:, :kept].transpose(1, 2, 0))
+        Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # arm j writes [j], in order
+        parts = _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
+                                                Ss[a:b]), N)
+        status = np.concatenate([s for _, s in parts])
+        T = parts[0][0][:status[0, 0]]
+        X = system.records(Xs[:, :len(T)].transpose(1, 2, 0))              # (R, m, N): views, not copies
+        S = system.records(Ss[:, :len(T)].transpose(1, 2, 0))
         x = X0.reshape(system.shape + (X0.shape[1],))
-        return (T, X, S, x, bad[3], bad[4]) if bad is not None else (T, X, S, x, OK, steps)
+        bad = np.flatnonzero(status[:, 1] != OK)
+        return (T, X, S, x, *map(int, status[bad[0], 1:])) if bad.size else (T, X, S, x, OK, steps)
     return run
 
 
 def _parallel(fn, N):
-    """``[fn(j) for j in range(N)]`` over the cores (``fn`` releases the GIL)."""
+    """``[fn(a, b) ...]`` on a contiguous share of ``range(N)`` per core (``fn`` releases the GIL)."""
     workers = min(os.cpu_count() or 1, N)
+    cuts = [N * k // workers for k in range(workers + 1)]
     if workers <= 1:
-        return [fn(j) for j in range(N)]
+        return [fn(0, N)]
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(workers) as pool:
-        return list(pool.map(fn, range(N), chunksize=max(1, N // (4 * workers))))
+        return list(pool.map(fn, cuts[:-1], cuts[1:]))
 
 
 def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):

@@ -48,6 +48,10 @@ STEP = types.FunctionType(STEP_SIG)
 fixed_steps = njit(types.UniTuple(types.int64, 3)(
     STEP, types.float64[:], types.float64[:], TORQUE, types.float64, types.int64, types.int64,
     types.float64[:], types.float64[:, :], types.float64[:, :], types.float64[:]), cache={cache}, nogil=True)(fixed_steps)
+fixed_steps_each = njit(types.void(
+    STEP, types.float64[:, :], types.float64[:, :], TORQUE, types.float64, types.int64, types.int64,
+    types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.float64[:], types.int64[:, :]),
+    cache={cache}, nogil=True)(fixed_steps_each)
 
 
 @njit(T_SIG, cache={cache})
@@ -243,16 +247,22 @@ def record_count(steps, stride):
     return (steps // stride + 2) if stride else 0
 
 
-def run(step, loop, x, u, torque, h, steps, stride, n, X=None, S=None):
-    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays.
-
-    ``X`` ``(R, 2 n + 2)`` and ``S`` ``(R, 2 n)``, ``R = record_count(steps, stride)``,
-    receive the records where given (views of an ensemble's arrays, any strides).
-    """
+def run(step, loop, x, u, torque, h, steps, stride, n):
+    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays."""
     m, R = 2 * n + 2, record_count(steps, stride)
-    T = np.empty(R)
-    X = np.empty((R, m)) if X is None else X
-    S = np.empty((R, 2 * n)) if S is None else S
+    T, X, S = np.empty(R), np.empty((R, m)), np.empty((R, 2 * n))
     records, status, at = loop.fixed_steps(step, x, u, torque if torque is not None else loop.no_torque, h, steps,
                                            stride, T, X, S, np.empty(m + 2 * n))
     return T[:records], X[:records], S[:records], status, at
+
+
+def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S):
+    """Arms ``X0`` ``(k, m)`` one after another in one compiled call (`rne.simulation.loop.fixed_steps_each`).
+
+    Their records go to ``X`` ``(k, R, m)`` and ``S`` ``(k, R, 2 n)``; returns
+    the record times ``(R,)`` and the ``(k, 3)`` statuses.
+    """
+    T, status = np.empty(record_count(steps, stride)), np.empty((X0.shape[0], 3), np.int64)
+    loop.fixed_steps_each(step, X0, U, torque if torque is not None else loop.no_torque, h, steps, stride, T, X, S,
+                          np.empty(X0.shape[1] + 2 * n), status)
+    return T, status

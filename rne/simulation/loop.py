@@ -3,15 +3,16 @@
 It is written in the subset of Python that numba compiles, on NumPy arrays:
 the pure path runs it as it is (with a step function on Python floats or on
 NumPy rows), and the compiled tier runs the very same function compiled, with
-a compiled step: one compiled call per simulation, which releases the GIL, so
-that an ensemble of arms runs on all cores from a pool of threads.
+a compiled step: one compiled call per simulation, which releases the GIL.
+An ensemble of arms runs `fixed_steps_each` on a share of the arms per core,
+from a pool of threads: one compiled call per core.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["fixed_steps", "OK", "SINGULAR", "BLOWUP"]
+__all__ = ["fixed_steps", "fixed_steps_each", "OK", "SINGULAR", "BLOWUP"]
 
 #: Status of a run: finished, a singular mass matrix, a non-finite state.
 OK, SINGULAR, BLOWUP = 0, 1, 2
@@ -75,3 +76,27 @@ def fixed_steps(step, x, u, torque, h, steps, stride, T, X, S, out):
         r += 1
     return r, OK, steps
 
+
+def fixed_steps_each(step, X0, U, torque, h, steps, stride, T, X, S, out, status):
+    """`fixed_steps` for each arm of an ensemble in turn.
+
+    Parameters
+    ----------
+    step, torque, h, steps, stride, out
+        As in `fixed_steps` (one arm's).
+    X0 : ndarray, shape (N, m)
+        The arms' flat states; each advanced in place.
+    U : ndarray, shape (N, n)
+        Their constant torques.
+    T : ndarray, shape (R,)
+        The record times (the same for every arm).
+    X, S : ndarray, shape (N, R, m) and (N, R, 2 n)
+        Arm ``j``'s records go to ``X[j]``, ``S[j]``.
+    status : ndarray of int64, shape (N, 3)
+        Per arm, what `fixed_steps` returns: records, status, the step it stopped at.
+    """
+    for j in range(X0.shape[0]):
+        records, code, at = fixed_steps(step, X0[j], U[j], torque, h, steps, stride, T, X[j], S[j], out)
+        status[j, 0] = records
+        status[j, 1] = code
+        status[j, 2] = at
