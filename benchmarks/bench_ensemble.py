@@ -5,7 +5,8 @@ constant torque (20, 5, 1) N m, from (-60, 90, 30) deg plus a different small
 offset per run, 4 s of RK4 with 1 ms steps, every step recorded -- as one
 ``rne.simulate`` call on a batch of initial states:
 
-* compiled: one compiled loop per run, the runs spread over the cores;
+* compiled: one compiled call per core, each running its share of the runs
+  (every step recorded, and recording only the start and the end);
 * pure: the generated step on NumPy rows, all runs at once;
 * the compiled runs one by one (the ensemble must equal them to the bit);
 * MuJoCo's ``mujoco.rollout`` on the same arm written as MJCF (RK4, same
@@ -111,13 +112,13 @@ def main(argv=None):
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
     N, duration, h = (8, 0.1, 1e-3) if args.quick else (256, 4.0, 1e-3)
-    repeat = 1 if args.quick else 3
+    repeat = 1 if args.quick else 7
     steps = int(round(duration / h))
     model, q0 = arm(), initial(N)
     qd0 = np.zeros_like(q0)
 
-    def simulate(m, q, qd):
-        return rne.simulate(m, q, qd, duration, torque=TAU, dt=h, method="rk4").q
+    def simulate(m, q, qd, every=h):
+        return rne.simulate(m, q, qd, duration, torque=TAU, dt=h, method="rk4", every=every).q
 
     res = {}
     pure = pure_model(model)
@@ -127,6 +128,8 @@ def main(argv=None):
         with backend("numba"):                    # the compiled step and loop built now, not inside a timing
             simulate(model, q0[:2], qd0[:2])
         res["compiled"] = best(lambda: simulate(model, q0, qd0), repeat)
+        t_end, q_end = best(lambda: simulate(model, q0, qd0, every=duration), repeat)
+        res["compiled, recording only the start and the end"] = (t_end, q_end)
         serial = best(lambda: np.stack([simulate(model, q, qd) for q, qd in zip(q0, qd0)], axis=1), repeat)
         res["compiled, one run per call"] = serial
     run = mujoco_runs(model, q0, steps)
@@ -144,7 +147,7 @@ def main(argv=None):
     base = res.get("MuJoCo rollout, %d threads" % CORES if CORES > 1 else "MuJoCo rollout, 1 thread")
     for label, (t, q) in res.items():
         q = q if not label.startswith("MuJoCo") else np.swapaxes(q, 0, 1)
-        diff = float(np.max(np.abs(q - ref)))
+        diff = float(np.max(np.abs(q - (ref[[0, -1]] if len(q) == 2 else ref))))
         rows.append([label, f"{t:.3f}", f"{t / N * 1e3:.2f}", f"{base[0] / t:.1f}x" if base else "-",
                      f"{diff:.1e}"])
     lines += [table(["run", "wall [s]", "per run [ms]", "MuJoCo (same threads) / this",
@@ -152,7 +155,10 @@ def main(argv=None):
     if tier():
         same = np.array_equal(res["compiled"][1], res["compiled, one run per call"][1])
         lines += [f"The ensemble equals the runs one by one {'to the bit' if same else 'NOT to the bit'}; the pure "
-                  "path (all runs at once on NumPy rows) agrees to the printed difference.", ""]
+                  "path (all runs at once on NumPy rows) agrees to the printed difference. Recording every step "
+                  f"writes {N * (steps + 1) * 14 * 8 / 2**20:.0f} MiB of fresh memory per call (MuJoCo's rollout "
+                  "records every step too); the run that records only the start and the end shows the cost of the "
+                  "steps alone (its difference column compares those two records).", ""]
     text = "\n".join(lines)
     path = write("ensemble.md", text, args.out)
     print(text)

@@ -169,9 +169,9 @@ def _fixed(system, method, q, qd, steps, h, stride):
 def _compiled_run(system, method, steps, stages):
     """The compiled loop for this run, or None (tier off, not worth it yet, or not applicable).
 
-    float64 arms (one, or an ensemble: one compiled call per arm, from a pool
-    of threads, one per core), an explicit method, a constant torque or a
-    numba callback.  The step is compiled once the pure path's time on this
+    float64 arms (one, or an ensemble: one compiled call per core, on its
+    share of the arms, from a pool of threads), an explicit method, a constant
+    torque or a numba callback.  The step is compiled once the pure path's time on this
     model and method reaches its compile time, at once with
     ``RNE_BACKEND=numba``, and loaded at once when it and the loop are in the
     disk cache (`rne.codegen.policy.pays`).
