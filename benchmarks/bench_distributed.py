@@ -256,7 +256,7 @@ def main(argv=None):
     ns = lambda t, k: f"{t / k * 1e9:.0f}"  # noqa: E731
     lines += [f"## {label} `rnea`, {N_rnea:.0e} states", "",
               "A data set made where it is used: random states (q, qd, qdd uniform in [-2, 2]) and their torques.",
-              f"One process (NumPy), {min(N_rnea, 1_000_000):.0e} states at a time: {one.wall:.2f} s wall, "
+              f"One process (the default path), {min(N_rnea, 1_000_000):.0e} states at a time: {one.wall:.2f} s wall, "
               f"{ns(one.cpu, N_rnea)} ns of CPU per state (all {N_rnea:.0e} in one call: {single.wall:.2f} s, "
               f"{ns(single.cpu, N_rnea)} ns: fresh memory for the whole batch costs page faults).",
               "On the cluster the states are dask arrays (`da.random`) generated on the workers, and the torques",
