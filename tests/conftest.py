@@ -80,3 +80,13 @@ def rng():
 def rel_err(a, b):
     a, b = np.asarray(a, float), np.asarray(b, float)
     return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
+
+
+#: The five dynamics calls with one signature ``f(model, q, qd, x, **kw)`` (``x`` is qdd or tau), by kind.
+CALLS = {
+    "rnea": lambda m, q, qd, x, **kw: rne.rnea(m, q, qd, x, **kw),
+    "bias": lambda m, q, qd, x, **kw: rne.bias_torques(m, q, qd, **kw),
+    "gravity": lambda m, q, qd, x, **kw: rne.gravity_torques(m, q, **kw),
+    "mass": lambda m, q, qd, x, **kw: rne.mass_matrix(m, q, **{k: v for k, v in kw.items() if k != "gravity"}),
+    "fd": lambda m, q, qd, x, **kw: rne.forward_dynamics(m, q, qd, x, **kw),
+}

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import rne
-from conftest import random_links
+from conftest import CALLS, random_links, rel_err as rel
 from rne.codegen import cache, emit, policy
 from rne.codegen.kernels import LOOP, Kernel
 from rne.codegen.trace import Graph
@@ -51,20 +51,6 @@ def models(rng):
     links[2].inertia = None
     out.append(("point_masses", rne.Model.from_mdh(links)))
     return out
-
-
-def rel(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
-
-
-CALLS = {
-    "rnea": lambda m, q, qd, x, **kw: rne.rnea(m, q, qd, x, **kw),
-    "bias": lambda m, q, qd, x, **kw: rne.bias_torques(m, q, qd, **kw),
-    "gravity": lambda m, q, qd, x, **kw: rne.gravity_torques(m, q, **kw),
-    "mass": lambda m, q, qd, x, **kw: rne.mass_matrix(m, q, **{k: v for k, v in kw.items() if k != "gravity"}),
-    "fd": lambda m, q, qd, x, **kw: rne.forward_dynamics(m, q, qd, x, **kw),
-}
 
 
 def pinocchio_values(m, q, qd, x):

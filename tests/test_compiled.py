@@ -20,24 +20,11 @@ import pytest
 pytest.importorskip("numba")
 
 import rne  # noqa: E402
-from conftest import random_links  # noqa: E402
+from conftest import CALLS, random_links, rel_err as rel  # noqa: E402
 from rne.codegen import cache, compiled  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
-
-CALLS = {
-    "rnea": lambda m, q, qd, x, **kw: rne.rnea(m, q, qd, x, **kw),
-    "bias": lambda m, q, qd, x, **kw: rne.bias_torques(m, q, qd, **kw),
-    "gravity": lambda m, q, qd, x, **kw: rne.gravity_torques(m, q, **kw),
-    "mass": lambda m, q, qd, x, **kw: rne.mass_matrix(m, q, **{k: v for k, v in kw.items() if k != "gravity"}),
-    "fd": lambda m, q, qd, x, **kw: rne.forward_dynamics(m, q, qd, x, **kw),
-}
-
-
-def rel(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
 
 
 def models(rng):

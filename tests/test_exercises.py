@@ -13,7 +13,7 @@ import rne
 from rne.codegen import cache
 from rne import exercises
 
-from conftest import random_links
+from conftest import random_links, rel_err as rel
 
 
 # ------------------------------------------------------------------ hand references
@@ -38,11 +38,6 @@ def dalembert_planar(q, qd, qdd, L, m, Izz, com, g=9.81):
     grav = np.array([0.0, -g])
     return np.array([sum(cross(p[i] - joints[j], m[i] * (pdd[i] - grav)) + Izz[i] * phidd[i] for i in range(j, n))
                      for j in range(n)])
-
-
-def rel(a, b):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
 
 
 # ------------------------------------------------------------------ numeric exercises
