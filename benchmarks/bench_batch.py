@@ -29,7 +29,7 @@ import numpy as np
 
 sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
 from common import (RESULTS, Pure, best, compiled_model, machine, pin_parallel, pinocchio_model, pure_model,  # noqa: E402
-                    table, threads, tier, us, write)
+                    run_with_own_cache, table, threads, tier, us, write)
 
 import rne  # noqa: E402
 from rne.urdf import pinocchio_configuration  # noqa: E402
@@ -380,7 +380,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    with tempfile.TemporaryDirectory(prefix="rne-bench-cache-") as cache_dir:
-        if "RNE_CACHE_DIR" not in os.environ or "--quick" not in sys.argv:
-            os.environ["RNE_CACHE_DIR"] = cache_dir       # cold compiles, measured; the user's cache untouched
-        sys.exit(main())
+    run_with_own_cache(main)

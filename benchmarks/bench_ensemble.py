@@ -25,14 +25,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
-from common import RESULTS, backend, machine, pure_model, table, tier, write  # noqa: E402
+from common import RESULTS, backend, machine, pure_model, run_with_own_cache, table, tier, write  # noqa: E402
 
 import rne  # noqa: E402
 
@@ -167,7 +166,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    with tempfile.TemporaryDirectory(prefix="rne-bench-cache-") as cache_dir:
-        if "RNE_CACHE_DIR" not in os.environ or "--quick" not in sys.argv:
-            os.environ["RNE_CACHE_DIR"] = cache_dir       # compiles of this run's own; the user's cache untouched
-        sys.exit(main())
+    run_with_own_cache(main)

@@ -36,7 +36,8 @@ import numpy as np
 sys.path[:0] = [os.path.dirname(os.path.abspath(__file__)), os.path.dirname(os.path.dirname(os.path.abspath(__file__)))]
 
 import rne  # noqa: E402
-from common import Pure, backend, best, compiled_model, machine, pinocchio_model, pure_model, tier  # noqa: E402
+from common import (Pure, backend, best, compiled_model, machine, pinocchio_model, pure_model,  # noqa: E402
+                    run_with_own_cache, tier)
 from rne.codegen import cache  # noqa: E402
 
 try:
@@ -359,7 +360,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    with tempfile.TemporaryDirectory(prefix="rne-bench-cache-") as cache_dir:
-        if "RNE_CACHE_DIR" not in os.environ or "--quick" not in sys.argv:
-            os.environ["RNE_CACHE_DIR"] = cache_dir       # compiles of this run's own; the user's cache untouched
-        sys.exit(main())
+    run_with_own_cache(main)

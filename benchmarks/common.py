@@ -15,6 +15,8 @@ from __future__ import annotations
 import contextlib
 import os
 import platform
+import sys
+import tempfile
 import time
 import timeit
 from pathlib import Path
@@ -48,6 +50,19 @@ def machine():
     if env:
         lines.append("environment: " + ", ".join(f"{k}={v}" for k, v in env.items()))
     return lines
+
+
+def run_with_own_cache(main):
+    """``sys.exit(main())`` with a kernel cache of this run's own (``RNE_CACHE_DIR``, a temporary directory).
+
+    Compiles are then part of the run (and measured where a script measures
+    them) and the user's cache is left untouched; ``--quick`` keeps an
+    ``RNE_CACHE_DIR`` already set (the test suite's).
+    """
+    with tempfile.TemporaryDirectory(prefix="rne-bench-cache-") as cache_dir:
+        if "RNE_CACHE_DIR" not in os.environ or "--quick" not in sys.argv:
+            os.environ["RNE_CACHE_DIR"] = cache_dir
+        sys.exit(main())
 
 
 # ------------------------------------------------------------------ the two paths
