@@ -286,6 +286,21 @@ def test_update_matches_simulate_and_steps_exactly(backend):
     assert cache.of(m).is_compiled("fd") == (backend == "numba")
 
 
+def test_a_singular_mass_matrix_mid_run_names_the_arm_that_met_it(backend):
+    """Link 2 a point mass, link 1 massless: M is singular exactly at q2 = 0, which the third arm's
+    RK4 stage reaches (q2 + h/2 qd2 = 0); the error gives that arm's state, not the first arm's."""
+    links = [rne.Link(mass=0.0, inertia=np.zeros((3, 3))),
+             rne.Link(a=1.0, mass=2.0, com=(0.5, 0, 0), inertia=np.zeros((3, 3)))]
+    arm = rne.Model.from_mdh(links, gravity=(0, 0, 0), check_inertia=False)
+    q0 = np.array([[0.0, 0.5], [0.0, 0.7], [0.3, 0.0005]])
+    qd0 = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, -1.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StabilityWarning)
+        with pytest.raises(ValueError, match=re.escape("singular to working precision at q = [0.3, 0.0005]")):
+            rne.simulate(arm, q0, qd0, 0.01, method="rk4", dt=1e-3)
+    assert cache.of(arm).is_compiled("fd") == (backend == "numba")
+
+
 def test_trajectory_records_torque_and_acceleration():
     m = rne.models.planar3().replace(gravity=(0, 0, 0))
     tau = lambda t, q, qd: np.array([20.0, 5.0, 1.0]) * np.cos(t)  # noqa: E731

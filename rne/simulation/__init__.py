@@ -136,7 +136,7 @@ def _fixed(system, method, q, qd, steps, h, stride):
     stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
     run = _compiled_run(system, method, steps, stages)
     if run is not None:
-        T, X, S, x, status, at = run(q, qd, h, steps, stride)
+        T, X, S, x, status, at, which = run(q, qd, h, steps, stride)
     else:
         x = system.state_array(q, qd)
         step = _implicit_loop_step(system) if method == "implicit_damping" else system.loop_step(method)
@@ -157,9 +157,9 @@ def _fixed(system, method, q, qd, steps, h, stride):
             records, status, at = fixed_steps(guarded, x, u, torque, h, steps, stride, T, X, S,
                                               np.empty((m + 2 * n,) + x.shape[1:], x.dtype))
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
-        x = system.records(x[None])[0]
+        x, which = system.records(x[None])[0], pivot[0]
     if status == SINGULAR:
-        q = np.asarray(x)[..., :n].reshape(-1, n)[0 if run is not None else pivot[0]]
+        q = np.asarray(x)[..., :n].reshape(-1, n)[which]
         raise system.singular(at * h, q, last=q)
     if status == BLOWUP:
         raise system.blowup(at * h)
@@ -171,8 +171,8 @@ def _compiled_run(system, method, steps, stages):
 
     float64 arms (one, or an ensemble: one compiled call per core, on its
     share of the arms, from a pool of threads), an explicit method, a constant
-    torque or a numba callback.  The step is compiled once the pure path's time on this
-    model and method reaches its compile time, at once with
+    torque or a numba callback.  The step is compiled once the pure path's
+    time on this model and method reaches its compile time, at once with
     ``RNE_BACKEND=numba``, and loaded at once when it and the loop are in the
     disk cache (`rne.codegen.policy.pays`).
     """
@@ -194,15 +194,13 @@ def _compiled_run(system, method, steps, stages):
     step, loop, n = plan["step"], loop_module(), system.n
     torque = torque_function(system._user) if system.callback else None
 
-    def arm(x, u, h, steps, stride):
-        return run_compiled(step, loop, x, u, torque, h, steps, stride, n)
-
     def run(q, qd, h, steps, stride):
+        """``(T, X, S, x, status, at, arm)``: records, final state, how the run ended and which arm ended it."""
         if system.shape == ():
             x = system.state_array(q, qd)
-            T, X, S, status, at = arm(x, np.array(system.array(system._constant)) if not system.callback
-                                      else np.zeros(n), h, steps, stride)
-            return T, X, S, x, status, at
+            u = np.zeros(n) if system.callback else np.array(system.array(system._constant))
+            T, X, S, status, at = run_compiled(step, loop, x, u, torque, h, steps, stride, n)
+            return T, X, S, x, status, at, 0
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
         U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
         N, R = X0.shape[0], record_count(steps, stride)
@@ -215,7 +213,9 @@ def _compiled_run(system, method, steps, stages):
         S = system.records(Ss[:, :len(T)].transpose(1, 2, 0))
         x = X0.reshape(system.shape + (X0.shape[1],))
         bad = np.flatnonzero(status[:, 1] != OK)
-        return (T, X, S, x, *map(int, status[bad[0], 1:])) if bad.size else (T, X, S, x, OK, steps)
+        if bad.size:
+            return (T, X, S, x, *map(int, status[bad[0], 1:]), int(bad[0]))
+        return T, X, S, x, OK, steps, 0
     return run
 
 
