@@ -21,9 +21,7 @@ derivatives folded away) where it pays, else the reference path.
 from __future__ import annotations
 
 from ._dask import dask_blocks
-from .codegen import cache
-from .dynamics import _evaluate
-from .model import Model
+from .dynamics import _evaluate, _one_state
 
 __all__ = ["rnea_derivatives", "forward_dynamics_derivatives"]
 
@@ -66,8 +64,8 @@ def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     >>> dq.shape
     (6, 6)
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("rnea_derivatives")(q, qd, qdd)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        out = _one_state(model, "rnea_derivatives")(q, qd, qdd)
         if out is not None:
             return _split(out)
     return _rnea_derivatives(model, q, qd, qdd, gravity, kernel)
@@ -112,8 +110,8 @@ def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
     ValueError
         If ``M`` is singular at some state (as `rne.forward_dynamics`).
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("fd_derivatives")(q, qd, tau)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        out = _one_state(model, "fd_derivatives")(q, qd, tau)
         if out is not None:
             return _split(out)
     return _forward_dynamics_derivatives(model, q, qd, tau, gravity, kernel)

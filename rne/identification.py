@@ -29,9 +29,7 @@ import numpy as np
 
 from ._checks import Batch, check_model
 from ._dask import dask_blocks
-from .codegen import cache
-from .dynamics import _evaluate
-from .model import Model
+from .dynamics import _evaluate, _one_state
 from .transform import parameter_names as _parameter_names, parameter_vector
 
 __all__ = ["parameters", "parameter_names", "regressor", "BaseParameters", "base_parameters", "Identified",
@@ -101,8 +99,8 @@ def regressor(model, q, qd, qdd, gravity=None, kernel=None):
     Pinocchio's ``computeJointTorqueRegressor(pm, data, q, qd, qdd)`` is
     ``Y[:, :10 n]`` for ``pm = rne.urdf.to_pinocchio(model)``.
     """
-    if gravity is None and kernel is None and type(model) is Model:                # the one-state fast path
-        out = cache.of(model).one_state("regressor")(q, qd, qdd)
+    if gravity is None and kernel is None:                                          # the one-state fast path
+        out = _one_state(model, "regressor")(q, qd, qdd)
         if out is not None:
             return out
     return _regressor(model, q, qd, qdd, gravity, kernel)
