@@ -75,8 +75,8 @@ from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
 from ..codegen.policy import PURE_PER_OP, pays
 from ..numbers import Singular
-from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run as run_compiled, run_each,
-                       step_function, step_ready, torque_function)
+from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run_each, step_function,
+                       step_ready, torque_function)
 from .loop import BLOWUP, OK, SINGULAR, fixed_steps
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
@@ -196,14 +196,17 @@ def _compiled_run(system, method, steps, stages):
 
     def run(q, qd, h, steps, stride):
         """``(T, X, S, x, status, at, arm)``: records, final state, how the run ended and which arm ended it."""
+        R = record_count(steps, stride)
         if system.shape == ():
             x = system.state_array(q, qd)
             u = np.zeros(n) if system.callback else np.array(system.array(system._constant))
-            T, X, S, status, at = run_compiled(step, loop, x, u, torque, h, steps, stride, n)
-            return T, X, S, x, status, at, 0
+            X, S = np.empty((1, R, x.shape[0])), np.empty((1, R, 2 * n))
+            T, status = run_each(step, loop, x[None], u[None], torque, h, steps, stride, n, X, S)
+            records, code, at = map(int, status[0])
+            return T[:records], X[0, :records], S[0, :records], x, code, at, 0
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
         U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
-        N, R = X0.shape[0], record_count(steps, stride)
+        N = X0.shape[0]
         Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # arm j writes [j], in order
         parts = _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
                                                 Ss[a:b]), N)

@@ -4,8 +4,9 @@ Two generated modules, cached on disk like the kernels
 (`rne.codegen.compiled`):
 
 * the *loop module*, one per installation: the source of
-  `rne.simulation.loop` itself, compiled -- `fixed_steps`, releasing the GIL
-  -- with the step and the torque callback as first-class function
+  `rne.simulation.loop` itself, compiled -- `fixed_steps` and
+  `fixed_steps_each` (one arm, or an ensemble's share of arms), releasing
+  the GIL -- with the step and the torque callback as first-class function
   arguments (typing those makes it the slowest module to compile, about 6 s,
   once);
 * a *step module* per model, method and torque mode: the traced step
@@ -140,7 +141,7 @@ def loop_module():
 def loop_ready():
     """The loop module is loaded or in the disk cache (compiling it no longer costs `LOOP_COMPILE`)."""
     _, key = _loop_key()
-    return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_steps")
+    return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_steps_each")
 
 
 def _step_key(store, method, mode):
@@ -247,17 +248,10 @@ def record_count(steps, stride):
     return (steps // stride + 2) if stride else 0
 
 
-def run(step, loop, x, u, torque, h, steps, stride, n):
-    """One arm through the compiled `rne.simulation.loop.fixed_steps`; records as arrays."""
-    m, R = 2 * n + 2, record_count(steps, stride)
-    T, X, S = np.empty(R), np.empty((R, m)), np.empty((R, 2 * n))
-    records, status, at = loop.fixed_steps(step, x, u, torque if torque is not None else loop.no_torque, h, steps,
-                                           stride, T, X, S, np.empty(m + 2 * n))
-    return T[:records], X[:records], S[:records], status, at
-
-
 def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S):
     """Arms ``X0`` ``(k, m)`` one after another in one compiled call (`rne.simulation.loop.fixed_steps_each`).
+
+    One arm is ``k = 1``.
 
     Their records go to ``X`` ``(k, R, m)`` and ``S`` ``(k, R, 2 n)``; returns
     the record times ``(R,)`` and the ``(k, 3)`` statuses.
