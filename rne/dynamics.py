@@ -103,7 +103,7 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
             out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype, options)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
-    return b.matrix(out.reshape(spec.shape(model.n) + (b.size,)))
+    return b.matrix(out.reshape(shape + (b.size,)))
 
 
 def run_compiled(comp, states, N, size, dtype, ops):
@@ -145,7 +145,7 @@ def reference(kind, c, g, rows, dtype, options=()):
     """
     spec, kw = KINDS[kind], dict(options)
     g = Vec(*(g if g is not None else c.gravity))
-    eps, kw = float(np.finfo(dtype).eps), dict(options)
+    eps = float(np.finfo(dtype).eps)
     return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps, **kw), r[0].shape[-1], dtype), *rows)
 
 
