@@ -113,22 +113,26 @@ def kind_options(model, kind, link=None, tool=None, frame="base"):
 
 
 def _fast(model, kind, link, frame):
-    """The one-state runner of ``kind`` for ``(link, frame)``, kept in the model's store."""
+    """The one-state runner of ``kind`` for ``(link, frame)`` (`rne.codegen.cache.ModelKernels.one_state`).
+
+    The options ``(link, frame)`` resolve to are kept in the model's store;
+    the runner is asked of the store at every call, so that a kernel compiled
+    later takes over.
+    """
     store = cache.of(model)
     key = (kind, type(link), link, type(frame), frame)
     try:
-        return store.calls[key]
-    except KeyError:
-        pass
+        entry = store.calls.get(key)
     except TypeError:                       # unhashable: the checked path says what is wrong
         return cache.declined
-    options = kind_options(model, kind, link, None, frame)
-    if options and not store.has(kind, options):
-        return cache.declined                   # the checked path counts the call, generates the kernel when due
-    run = store.one_state(kind, options)
-    if run is not cache.declined:
-        store.calls[key] = run
-    return run
+    if entry is None:
+        entry = store.calls[key] = [kind_options(model, kind, link, None, frame), False]
+    options, ready = entry
+    if not ready:
+        if options and not store.has(kind, options):
+            return cache.declined           # the checked path counts the call, generates the kernel when due
+        entry[1] = True
+    return store.one_state(kind, options)
 
 
 def tool_jacobians(model, q, qd, link, tool, frame):

@@ -200,6 +200,28 @@ def test_the_one_state_path_is_promoted_when_it_pays(monkeypatch):
     np.testing.assert_allclose(rne.gravity_torques(m, q), rne.gravity_torques(m, q, kernel=False), rtol=1e-13)
 
 
+def test_a_promoted_kinematics_kernel_takes_over_the_one_state_calls(monkeypatch):
+    """After `fkine`'s kernel is compiled by promotion, its one-state calls run it, not the checked path."""
+    import rne.kinematics as kinematics
+    from rne.codegen import policy
+
+    m = rne.models.craig3().with_payload(0.0321)        # a model of this test's own
+    q = np.zeros(3)
+    monkeypatch.setattr(policy, "BACKEND", "auto")
+    monkeypatch.setattr(cache, "PROMOTE_EVERY", 50)
+    monkeypatch.setattr(policy, "COMPILE_BASE", 1e-5)
+    monkeypatch.setattr(policy, "COMPILE_PER_OP", 0.0)
+    monkeypatch.setattr(policy, "NUMBA_IMPORT", 0.0)
+    for _ in range(60):
+        rne.fkine(m, q)
+    assert cache.of(m).is_compiled("fkine")
+    checked, evaluate = [], kinematics._evaluate
+    monkeypatch.setattr(kinematics, "_evaluate", lambda *a, **k: checked.append(1) or evaluate(*a, **k))
+    T = [rne.fkine(m, q) for _ in range(20)]
+    assert not checked                                  # the compiled one-state runner took every call
+    np.testing.assert_allclose(T[-1], rne.fkine(m, q, kernel=False), rtol=0, atol=1e-14)
+
+
 # ------------------------------------------------------------------ simulation
 @pytest.mark.filterwarnings("ignore::rne.CoulombWarning")   # the Puma's friction, on both paths alike
 @pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])

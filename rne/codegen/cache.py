@@ -43,8 +43,7 @@ class ModelKernels:
         The model's gravity.
     calls : dict
         The public functions' own memo, per model: e.g. `rne.kinematics`
-        keeps there the one-state runner of each ``(link, frame)`` it has
-        resolved to kind options.
+        keeps there the kind options each ``(link, frame)`` resolves to.
     """
 
     def __init__(self, model):
