@@ -234,6 +234,10 @@ def corke_table(python, quick):
     return {"version": res["version"], "rows": rows}
 
 
+#: The goals' verdict where the compiled tier is off.
+OFF = "not measured: the compiled tier is off (numba not installed, or RNE_BACKEND=numpy)"
+
+
 def goals(lat, sim, start):
     def row(scene, algo):
         return next((r for r in lat if r["scene"] == scene and r["algo"] == algo), None)
@@ -242,11 +246,18 @@ def goals(lat, sim, start):
     for scene, algo, ref in (("ur5", "rnea", "pin.rnea"), ("ur5", "forward_dynamics", "pin.aba"),
                              ("planar3", "rnea", "pin.rnea")):
         r = row(scene, algo)
-        if r is None or r["pin"] is None or r["compiled"] is None:
+        if r is None or r["pin"] is None:
+            continue
+        if r["compiled"] is None:
+            out.append((f"{scene} `{algo}` one call, compiled", "-", f"{ref} {r['pin'] * 1e6:.2f} us", "-", "<= 1.0x",
+                        OFF))
             continue
         ratio = r["compiled"] / r["pin"]
         out.append((f"{scene} `{algo}` one call, compiled", f"{r['compiled'] * 1e6:.2f} us",
                     f"{ref} {r['pin'] * 1e6:.2f} us", f"{ratio:.2f}x", "<= 1.0x", "yes" if ratio <= 1.0 else "no"))
+    if sim and not sim["compiled"]:
+        out.append((f"ur5 `simulate` {sim['duration']:g} s RK4 dt = 1 ms, compiled", "-",
+                    f"RK4 loop on pin.aba {sim['pin'] * 1e3:.1f} ms", "-", ">= 10x faster", OFF))
     if sim and sim["compiled"]:
         ratio = sim["pin"] / sim["compiled"]
         out.append((f"ur5 `simulate` {sim['duration']:g} s RK4 dt = 1 ms, compiled", f"{sim['compiled'] * 1e3:.2f} ms",

@@ -22,7 +22,10 @@ def _env():
 
 
 def _missing(text):
-    return sorted({mod for key, mod in NEEDS.items() if key in text and importlib.util.find_spec(mod) is None})
+    missing = {mod for key, mod in NEEDS.items() if key in text and importlib.util.find_spec(mod) is None}
+    if "rne.compile" in text and os.environ.get("RNE_BACKEND", "").strip().lower() == "numpy":
+        missing.add("the compiled tier (RNE_BACKEND=numpy switches it off)")
+    return sorted(missing)
 
 
 def python_blocks():
