@@ -17,7 +17,7 @@ import numpy as np
 
 from ..algorithms import KINDS
 from ..numbers import Singular
-from . import compiled, policy
+from . import compiled, entry, policy
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
@@ -161,8 +161,10 @@ class ModelKernels:
         conversion, so that a large batch costs nothing here).  Returns the
         result array, or None for anything else and for a vanishing pivot: the
         caller's checked path then takes the call and raises the clear errors.
-        The compiled kernel when the tier has it; else the Python-float
-        kernel, whose calls count towards compiling it.
+        The compiled kernel when the tier has it -- through its C-level entry
+        point `rne.codegen.entry` (1-D or C-contiguous 2-D arrays), a tenth of a
+        microsecond from Python and back; else the Python-float kernel, whose
+        calls count towards compiling it.
         """
         key = (kind, options) if options else kind
         run = self._fast.get(key)
@@ -174,8 +176,7 @@ class ModelKernels:
                     return declined              # not kept: the policy may take the kernel at a later call
                 run = declined                   # the model is too large for kernels: for good
             elif (comp := self.compiled(kind, options=options)) is not None:
-                run = _one_compiled(comp, self.n, shape_out, self.get(kind, options=options).ops,
-                                    len(KINDS[kind].inputs))
+                run = _one_compiled(comp, shape_out, self.get(kind, options=options).ops)
             else:
                 kern = self.get(kind, options=options)
                 per_call = kern.ops * policy.PURE_PER_OP["floats"]
@@ -240,10 +241,15 @@ def _one_state(fn, n, shape_out, promote):
     return run
 
 
-def _one_compiled(comp, n, shape_out, ops, arity):
+def _one_compiled(comp, shape_out, ops):
+    """The one-state runner of a compiled kernel: its C-level entry point, else numba's dispatch."""
+    most = policy.PARALLEL_OPS // max(ops, 1)           # beyond: the batch path, over all cores
+    if comp.c_one is not None:
+        run = entry.bind(comp.c_one.address, comp.sizes, shape_out, most)
+        if run is not None:
+            return run
     one, few, empty, size, ndarray, f64 = (comp.one_checked, comp.few_checked, np.empty, int(np.prod(shape_out)),
                                            np.ndarray, _F64)
-    most = policy.PARALLEL_OPS // max(ops, 1)           # beyond: the batch path, over all cores
     matrix = shape_out if len(shape_out) > 1 else None
 
     def run(*arrays):                                    # the compiled code checks sizes and finiteness
@@ -263,24 +269,6 @@ def _one_compiled(comp, n, shape_out, ops, arity):
             return None
         return out.reshape(arrays[0].shape[:1] + shape_out)
 
-    # one state of the common arities with the checks written out: a tenth of a microsecond less
-    if arity == 3 and matrix is None:
-        def run3(a, b, c):
-            if (type(a) is ndarray and type(b) is ndarray and type(c) is ndarray and a.ndim == 1 and b.ndim == 1
-                    and c.ndim == 1 and a.dtype is f64 and b.dtype is f64 and c.dtype is f64):
-                out = empty(size)
-                return out if one(a, b, c, out) else None
-            return run(a, b, c)
-        return run3
-    if arity == 1:
-        def run1(a):
-            if type(a) is ndarray and a.ndim == 1 and a.dtype is f64:
-                out = empty(size)
-                if not one(a, out):
-                    return None
-                return out if matrix is None else out.reshape(matrix)
-            return run(a)
-        return run1
     return run
 
 

@@ -15,7 +15,9 @@ Each kernel becomes a small generated module (`_MODULE`) with
 
 * ``state`` -- one state: arrays in, the results written into ``out``;
   False when a pivot of the mass matrix vanished;
-* ``one`` -- one state, checked finite, result allocated: the one-call path;
+* ``one`` -- one state, checked finite, results written into ``out``;
+* ``c_one`` -- ``one`` behind a C signature (float64 only), for the one-call
+  entry point `rne.codegen.entry`;
 * ``rows`` / ``rows_parallel`` -- a batch laid out state by state ``(N, k)``
   (the user's own layout, no transposes), serial or over the cores.
 
@@ -418,7 +420,8 @@ def register(key, build):
 # ------------------------------------------------------------------ the generated module
 _MODULE = '''"""rne compiled kernel {key}: {label}.  Generated; safe to delete."""
 import numpy as np
-from numba import njit, prange, boolean, int64, {ty}
+from numba import njit, cfunc, carray, prange, boolean, int32, int64, {ty}
+from numba.types import CPointer
 from rne.codegen.compiled import intrinsic
 
 _k = intrinsic("{key}", {ninputs})
@@ -460,6 +463,14 @@ def rows_parallel({rows_args}, OUT):
         if not ok[j]:
             return j
     return -1
+{entry}'''
+
+#: float64 modules also give `one` a C entry, for `rne.codegen.entry`: 1 when ``out`` was written, else 0.
+_ENTRY = '''
+
+@cfunc(int32(CPointer(CPointer(float64)), CPointer(float64)), cache={cache})
+def c_one(inputs, out):
+    return 1 if one({carrays}, carray(out, ({size},))) else 0
 '''
 
 
@@ -488,12 +499,18 @@ class Compiled:
         nout)``; the first state whose pivot vanished, or -1.
     rows_parallel : callable
         The same over the cores.
+    c_one : numba CFunc or None
+        ``int c_one(double **inputs, double *out)``: `one` for C callers,
+        its address ``c_one.address`` (float64 kernels; None for float32).
+    sizes : tuple of int
+        The number of scalars of each input.
     cached : bool
         Loaded from or written to the disk cache (else compiled in memory).
     """
 
-    def __init__(self, module, cached):
-        self.module, self.cached = module, cached
+    def __init__(self, module, cached, sizes):
+        self.module, self.cached, self.sizes = module, cached, tuple(sizes)
+        self.c_one = getattr(module, "c_one", None)
         module.one.disable_compile()                      # other argument types raise TypeError
         module.few.disable_compile()
         self.one, self.few = module.one, module.few
@@ -543,10 +560,13 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         checks="".join(f"    if {n}.shape[0] != {m}:\n        return False\n    for x in {n}:\n"
                        f"        if not np.isfinite(x):\n            return False\n" for n, m in zip(names, sizes))
         + f"    if out.shape[0] != {kernel.size}:\n        return False\n")
+    entry = _ENTRY.format(cache="{cache}", size=kernel.size, carrays=", ".join(
+        f"carray(inputs[{k}], ({m},))" for k, m in enumerate(sizes))) if ty == "float64" else ""
     with _LOCK:
         _GRAPHS[key] = lambda: (kernel.graph, kernel.outputs, kernel.signature, None)
-        module, cached = load_module(key, lambda cache: _MODULE.format(cache=cache, **fields))
-        return Compiled(module, cached)
+        module, cached = load_module(key, lambda cache: _MODULE.format(cache=cache, entry=entry.format(cache=cache),
+                                                                       **fields))
+        return Compiled(module, cached, sizes)
 
 
 def load_module(key, source):
