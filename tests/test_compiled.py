@@ -177,6 +177,8 @@ def test_the_one_state_entry_point_is_the_numba_kernel_behind_a_c_call(arms, rng
         for kind, call in CALLS.items():
             run, comp = store.one_state(kind), store.compiled(kind)
             assert type(run).__name__ == "builtin_function_or_method", kind      # the entry, not numba's dispatch
+            with pytest.raises(ValueError):
+                run.__self__.setflags(write=True)                                 # its kernel's address: fixed
             arity = len(rne.algorithms.KINDS[kind].inputs)
             for shape in ((), (1,), (4,)):
                 arrays = list(rng.normal(size=(arity,) + shape + (m.n,)))
@@ -188,6 +190,23 @@ def test_the_one_state_entry_point_is_the_numba_kernel_behind_a_c_call(arms, rng
                 for j in np.ndindex(shape):
                     assert comp.one(*[a[j] for a in arrays], by_numba[j])
                 np.testing.assert_array_equal(out.reshape(by_numba.shape), by_numba)
+
+
+def test_without_the_entry_point_numba_dispatch_serves_the_same(arms, rng, monkeypatch):
+    """Where the entry point cannot be built (another Python's layout), one-state calls go through numba."""
+    m = rne.models.planar3().with_payload(0.0321)
+    rne.compile(m, list(CALLS))
+    monkeypatch.setattr(entry, "bind", lambda *args: None)
+    store = cache.of(m)
+    for kind, call in CALLS.items():
+        run = store.one_state(kind)
+        assert type(run).__name__ == "function", kind
+        arity = len(rne.algorithms.KINDS[kind].inputs)
+        for shape in ((), (4,)):
+            arrays = list(rng.normal(size=(arity,) + shape + (m.n,)))
+            ref = call(m, *arrays + [None] * (3 - arity), kernel=False)
+            assert rel(run(*arrays), ref) < (1e-12 if kind == "fd" else 1e-13), (kind, shape)
+        assert run(*[a.astype(np.float32) for a in arrays]) is None
 
 
 class _Sub(np.ndarray):

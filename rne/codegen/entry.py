@@ -99,7 +99,7 @@ def bind(address, sizes, shape_out, most):
         int(np.prod(shape_out))
     desc[_OUT_DIMS:_OUT_DIMS + len(shape_out)] = shape_out
     desc[_IN_SIZES:_IN_SIZES + len(sizes)] = sizes
-    return make(desc)
+    return make(np.frombuffer(desc.tobytes(), np.int64))       # read-only for good: its base is bytes
 
 
 def _entry():
