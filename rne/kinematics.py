@@ -115,9 +115,10 @@ def kind_options(model, kind, link=None, tool=None, frame="base"):
 def _fast(model, kind, link, frame):
     """The one-state runner of ``kind`` for ``(link, frame)`` (`rne.codegen.cache.ModelKernels.one_state`).
 
-    The options ``(link, frame)`` resolve to are kept in the model's store;
-    the runner is asked of the store at every call, so that a kernel compiled
-    later takes over.
+    The options ``(link, frame)`` resolve to, and the runner they give, are
+    kept in the model's store; the runner is asked of the store again once
+    the store's `~rne.codegen.cache.ModelKernels.generation` moves, so that a
+    kernel compiled later takes over.
     """
     store = cache.of(model)
     key = (kind, type(link), link, type(frame), frame)
@@ -126,13 +127,16 @@ def _fast(model, kind, link, frame):
     except TypeError:                       # unhashable: the checked path says what is wrong
         return cache.declined
     if entry is None:
-        entry = store.calls[key] = [kind_options(model, kind, link, None, frame), False]
-    options, ready = entry
-    if not ready:
-        if options and not store.has(kind, options):
-            return cache.declined           # the checked path counts the call, generates the kernel when due
-        entry[1] = True
-    return store.one_state(kind, options)
+        entry = store.calls[key] = [kind_options(model, kind, link, None, frame), None, None]
+    elif entry[1] == store.generation:
+        return entry[2]
+    options = entry[0]
+    if options and not store.has(kind, options):
+        return cache.declined               # the checked path counts the call, generates the kernel when due
+    run = store.one_state(kind, options)
+    if run is not cache.declined:           # declined for now: the policy may take the kernel at a later call
+        entry[1:] = store.generation, run
+    return run
 
 
 def tool_jacobians(model, q, qd, link, tool, frame):
