@@ -210,6 +210,14 @@ def _module(api):
         b.cbranch(condition, ok, decline)
         b.position_at_end(ok)
 
+    def loop(name):                                      # a loop's first block and its counter (from 0)
+        before, body = b.block, fn.append_basic_block(name)
+        b.branch(body)
+        b.position_at_end(body)
+        counter = b.phi(i64)
+        counter.add_incoming(c64(0), before)
+        return body, counter
+
     eq = lambda x, y: b.icmp_signed("==", x, y)          # noqa: E731
     arity = field(_ARITY)
     require(eq(nargs, arity))
@@ -223,12 +231,7 @@ def _module(api):
     last = b.zext(two, i64)                              # the index of the state's own axis
 
     # every input: an aligned float64 ndarray of the first's dimension, contiguous, of the kernel's size
-    before = b.block
-    each = fn.append_basic_block("input")
-    b.branch(each)
-    b.position_at_end(each)
-    i = b.phi(i64)
-    i.add_incoming(c64(0), before)
+    each, i = loop("input")
     x = b.load(b.gep(args, [i]))
     require(eq(b.ptrtoint(field_of(x, _TYPE, obj), i64), ndarray))
     require(eq(field_of(x, _ND, i32), nd))
@@ -263,12 +266,7 @@ def _module(api):
     out_size = field(_OUT_SIZE)
 
     # one kernel call per state
-    before = b.block
-    state = fn.append_basic_block("state")
-    b.branch(state)
-    b.position_at_end(state)
-    s = b.phi(i64)
-    s.add_incoming(c64(0), before)
+    state, s = loop("state")
     for k in range(MAX_INPUTS):
         at = b.mul(s, field(_IN_SIZES + k))
         b.store(b.gep(b.load(b.gep(pointers, [c64(k)])), [at]), b.gep(current, [c64(k)]))
