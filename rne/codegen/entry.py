@@ -49,7 +49,8 @@ _IN_SIZES = _OUT_DIMS + MAX_OUTPUT_DIMS
 _FIELDS = _IN_SIZES + MAX_INPUTS
 
 _LOCK = threading.Lock()
-_BUILT = []                                              # [(make, keep-alive)] once built, [None] if unavailable
+_BUILT = []                                              # [make] once built, [None] where it cannot be
+_KEEP = []                                               # the entry point's machine code and method table
 
 
 class _MethodDef(ctypes.Structure):
@@ -166,9 +167,6 @@ def _build():
     address = ctypes.addressof(method)
     _KEEP.append((library, method))
     return lambda desc: new(address, desc, None)
-
-
-_KEEP = []
 
 
 def _module(api):
