@@ -199,13 +199,13 @@ def singular_error(model, q, index=None):
 
 
 def _wrenched(base, model, gravity, kernel, arrays, f_tool, f_ext, tool):
-    """A call of kind ``base`` with external wrenches: the kind ``base_f_tool``, ``base_f_ext`` ..."""
+    """A checked call of kind ``base``; with external wrenches the kind ``base_f_tool``, ``base_f_ext`` ..."""
     if f_tool is None and tool is not None:
         raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
-    names = tuple(k for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None)
-    arrays.update({k: v for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None})
+    wrenches = {k: v for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None}
+    arrays.update(wrenches)
     options = () if f_tool is None or tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
-    return _evaluate("_".join((base, *names)), model, gravity, kernel, arrays, options)
+    return _evaluate("_".join((base, *wrenches)), model, gravity, kernel, arrays, options)
 
 
 def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
@@ -290,9 +290,7 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
 @dask_blocks
 def _rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
     """`rnea` past its fast path, which declines dask arrays: the checked call, lazy on dask arrays."""
-    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
-        return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
-    return _evaluate("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
+    return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
 
 
 def bias_torques(model, q, qd, gravity=None, kernel=None):
@@ -427,9 +425,7 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
 @dask_blocks
 def _forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
     """`forward_dynamics` past its fast path: the checked call, lazy on dask arrays."""
-    if f_tool is not None or f_ext is not None or tool is not None:               # external wrenches
-        return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
-    return _evaluate("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau))
+    return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
 
 
 def compile_kernels(model, kinds=None, dtype=np.float64):

@@ -485,14 +485,15 @@ class Compiled:
         False for arrays of the wrong size, a non-finite input or a vanishing
         pivot.  (Allocating ``out`` in Python is cheaper than returning a new
         array from compiled code.)
-    few : callable
-        ``few(*arrays, out) -> bool``: `one` over the rows of 2-D arrays
-        ``(N, size)`` (any layout), results into ``out`` ``(N, nout)``;
-        False for any row `one` refuses or a mismatch in ``N``.
-    one_checked, few_checked : callable
+    one_checked : callable
         The same machine code called without numba's type dispatch (0.15 us
-        less per call): the caller must pass arrays of the kernel's dtype and
-        dimension, nothing else.
+        less per call): the caller must pass 1-D arrays of the kernel's
+        dtype, nothing else.
+    few_checked : callable
+        ``few_checked(*arrays, out) -> bool``: `one` over the rows of 2-D
+        arrays ``(N, size)`` (any layout), results into ``out`` ``(N,
+        nout)``; False for any row `one` refuses or a mismatch in ``N``;
+        without type dispatch, as `one_checked`.
     rows : callable
         ``rows(*states, out) -> int``: a batch, each input ``(N, size)``
         (gravity, when an input, ``(3,)``), results into ``out`` ``(N,
@@ -513,7 +514,7 @@ class Compiled:
         self.c_one = getattr(module, "c_one", None)
         module.one.disable_compile()                      # other argument types raise TypeError
         module.few.disable_compile()
-        self.one, self.few = module.one, module.few
+        self.one = module.one
         # the machine code behind the dispatchers, without their type resolution: only for callers that
         # have checked the arguments themselves (float64 arrays of the right dimension)
         self.one_checked = module.one.overloads[module.one.signatures[0]].entry_point

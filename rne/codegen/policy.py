@@ -42,8 +42,8 @@ import warnings
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP", "BACKEND", "pays",
-           "compile_cost"]
+__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP",
+           "BACKEND", "pays", "compile_cost"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
