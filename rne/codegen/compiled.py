@@ -24,8 +24,10 @@ Each kernel becomes a small generated module (`_MODULE`) with
 Compile cost is handled like a real tool:
 
 * the modules and numba's machine code are cached on disk, keyed by the
-  model's content, the kind, its options, the dtype and the source of the
-  code generator (`digest`), so a second process loads them without
+  model's content, the kind, its options, the dtype, the source of the whole
+  package and the versions of Python, NumPy, numba and llvmlite (`digest`;
+  a model's name is not part of it and never enters the generated text), so
+  a second process loads them without
   compiling; the directory is ``RNE_CACHE_DIR`` (default: the user's cache
   directory, ``$XDG_CACHE_HOME/rne`` or ``~/.cache/rne``);
 * numba's cache index is a pickle, that is code that gets loaded: the
@@ -42,6 +44,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import re
 import stat
 import sys
 import tempfile
@@ -129,16 +132,25 @@ def _warn_once(message):
         warnings.warn(message, CacheWarning, stacklevel=4)
 
 
-def _source_version():
-    """A hash of the code that shapes a kernel: algorithms, tracer, emitter, this module."""
-    root = Path(__file__).resolve().parents[1]
+def _source_version(root=None):
+    """A hash of everything that shapes generated code: every source file of the package and the tools' versions.
+
+    The whole installed package is hashed (``rne/**/*.py``, in path order,
+    each file's path and bytes), not a list of the modules believed to take
+    part: a kernel, a simulation step or a loop is generated from the
+    algorithms, the tracer, the emitter, the integrators' tableaux, the
+    transforms and the model, and any of them may change in an upgrade.
+    Python's, NumPy's, numba's and llvmlite's versions complete the key.
+    """
+    root = Path(root or Path(__file__).resolve().parents[1])
     h = hashlib.sha256()
-    for p in sorted([*root.glob("algorithms/*.py"), *root.glob("codegen/*.py"), root / "_vec.py",
-                     root / "numbers.py", root / "model.py"]):
-        h.update(p.read_bytes())
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    import llvmlite
     import numba
 
-    h.update(f"{numba.__version__} {sys.version}".encode())
+    h.update(f"{sys.version} numpy {np.__version__} numba {numba.__version__} "
+             f"llvmlite {llvmlite.__version__}".encode())
     return h.hexdigest()
 
 
@@ -146,7 +158,7 @@ _VERSION = []
 
 
 def code_version():
-    """A hash of the code generator, numba and Python: part of every cache key."""
+    """A hash of the package's source and the versions of Python, NumPy, numba and llvmlite: part of every cache key."""
     if not _VERSION:
         _VERSION.append(_source_version())
     return _VERSION[0]
@@ -418,7 +430,7 @@ def register(key, build):
 
 
 # ------------------------------------------------------------------ the generated module
-_MODULE = '''"""rne compiled kernel {key}: {label}.  Generated; safe to delete."""
+_MODULE = '''"""rne compiled kernel {key}.  Generated; safe to delete."""
 import numpy as np
 from numba import njit, cfunc, carray, prange, boolean, int32, int64, {ty}
 from numba.types import CPointer
@@ -540,7 +552,8 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
     dtype : numpy dtype
         float64 or float32.
     label : str
-        For the module's docstring.
+        What the kernel is (kind and model), for messages only: it never
+        enters the generated text (a model's name is data, not code).
 
     Returns
     -------
@@ -551,7 +564,7 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
     names = [f"a{k}" for k in range(ninputs)]
     rows_names = [n.upper() if s else n for n, s in zip(names, per_state)]
     fields = dict(
-        key=key, label=label, ty=ty, ninputs=ninputs, size=kernel.size,
+        key=key, ty=ty, ninputs=ninputs, size=kernel.size,
         state_types=", ".join(["A"] * ninputs), state_args=", ".join(names),
         rows_types=", ".join("M" if s else "A" for s in per_state), rows_args=", ".join(rows_names),
         few_types=", ".join("A2" if s else "A" for s in per_state),
@@ -567,7 +580,13 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         _GRAPHS[key] = lambda: (kernel.graph, kernel.outputs, kernel.signature, None)
         module, cached = load_module(key, lambda cache: _MODULE.format(cache=cache, entry=entry.format(cache=cache),
                                                                        **fields))
-        return Compiled(module, cached, sizes)
+        compiled = Compiled(module, cached, sizes)
+        compiled.label = label
+        return compiled
+
+
+#: What a generated module's key may be: it names a module and a file.
+_KEY = re.compile(r"[0-9a-z]{1,64}")
 
 
 def load_module(key, source):
@@ -585,6 +604,8 @@ def load_module(key, source):
     -------
     module, cached : the module, and whether it came from (or went to) the disk cache.
     """
+    if not _KEY.fullmatch(key):
+        raise ValueError(f"key: a generated module's key is letters and digits, got {key!r}")
     name = f"rne_kernel_{key}"
     with _LOCK:
         if name in sys.modules:

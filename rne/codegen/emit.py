@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from .trace import Sym
 
-__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops", "live_nodes"]
+__all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops", "live_nodes", "literal"]
 
 #: Arithmetic operations (counted by `live_ops`).
 ARITHMETIC = ("add", "sub", "mul", "scale", "offset", "div", "rdiv", "cos", "sin")
@@ -67,6 +67,20 @@ ROWS = Target("rows", "gt0({0})", "lt0({0})", "absmax({args})", "pivot({0}, {1})
 NUMBA = Target("numba", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else 0.0)", None,
                "if not {0} > {1}: return False", "index", "out")
 TARGETS = {t.name: t for t in (PYTHON, ROWS, NUMBA)}
+
+
+def literal(x):
+    """The source text of the float ``x`` that evaluates to it in Python and numba, infinities and NaN included.
+
+    ``repr`` writes ``inf`` and ``nan``, names that generated code does not
+    define; ``1e999`` is a literal that overflows to infinity.
+    """
+    x = float(x)
+    if x != x:
+        return "(1e999 - 1e999)"
+    if x in (float("inf"), float("-inf")):
+        return "1e999" if x > 0 else "(-1e999)"
+    return repr(x)
 
 
 def live_nodes(graph, outputs):
@@ -145,7 +159,7 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalar
     def ref(a):
         """The code of operand ``a`` (a plain float, a name, or an inlined expression)."""
         if not isinstance(a, Sym):
-            return repr(float(a))
+            return literal(a)
         k = a.index
         code, d = (pending.pop(k), depth[k]) if k in pending else (names[k], 0)
         ref.depth = max(ref.depth, d)
@@ -190,11 +204,11 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalar
             code = f"{names[args[0].index]}[{args[1]}]"
         elif op == "offset":
             x, c = ref(args[0]), float(args[1])
-            code = f"{x} + {c!r}" if c > 0 else f"{x} - {-c!r}"
+            code = f"{x} + {literal(c)}" if c > 0 else f"{x} - {literal(-c)}"
         elif op in ("scale", "rdiv"):
-            code = _INFIX[op].format(repr(float(args[0])), ref(args[1]))
+            code = _INFIX[op].format(literal(args[0]), ref(args[1]))
         elif op == "div" and not isinstance(args[1], Sym):
-            code = f"{ref(args[0])} / {float(args[1])!r}"
+            code = f"{ref(args[0])} / {literal(args[1])}"
         elif op in ("gt0", "lt0"):
             code = getattr(target, op).format(ref(args[0]))
         elif op == "absmax":

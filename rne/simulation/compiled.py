@@ -32,6 +32,7 @@ import weakref
 import numpy as np
 
 from ..codegen import compiled as _compiled
+from ..codegen.emit import literal
 from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
@@ -62,7 +63,7 @@ def no_torque(t, q, qd):
 
 #: A step with a constant torque: the traced step as LLVM IR (`rne.codegen.compiled`),
 #: the forward dynamics an internal function of it -- no allocation per step.
-_STEP = '''"""rne compiled step: {label}.  Generated; safe to delete."""
+_STEP = '''"""rne compiled step {key}.  Generated; safe to delete."""
 from numba import njit
 from rne.codegen.compiled import intrinsic
 from {loop} import STEP_SIG
@@ -77,7 +78,7 @@ def step(t, h, x, u, torque, out):
 
 #: A step that calls a torque callback: the traced step as numba source, calling
 #: the callback and the compiled forward dynamics.
-_STEP_CALLBACK = '''"""rne compiled step: {label}.  Generated; safe to delete."""
+_STEP_CALLBACK = '''"""rne compiled step (a torque callback).  Generated; safe to delete."""
 import numpy as np
 from numba import njit
 from {loop} import STEP_SIG
@@ -101,7 +102,7 @@ def _loop_key():
 
 #: ``implicit_damping``: the numba-compatible core of `rne.simulation.implicit`
 #: compiled, with ``M`` and ``C qd + g`` from the compiled kernels.
-_IMPLICIT = '''"""rne compiled step: implicit_damping, {label}.  Generated; safe to delete."""
+_IMPLICIT = '''"""rne compiled step: implicit_damping.  Generated; safe to delete."""
 import numpy as np
 from numba import njit
 from {loop} import STEP_SIG
@@ -186,16 +187,20 @@ def step_function(store, method, mode):
     traced = store.memo(("traced step", method, mode), lambda: trace_step(store.constants, method, mode))
     _compiled.register(key, lambda: (*traced, ["t", "h", "x", "u"],
                                      {"fd": (kernel.graph, kernel.outputs, kernel.signature)}))
-    label = f"{method}, torque {mode}, {store.label}"
 
     def source(cache):
         if mode == CONSTANT:
-            return _STEP.format(label=label, loop=loop.__name__, key=key, cache=cache)
-        return _STEP_CALLBACK.format(label=label, loop=loop.__name__, fd=fd.module.__name__,
+            return _STEP.format(loop=loop.__name__, key=key, cache=cache)
+        return _STEP_CALLBACK.format(loop=loop.__name__, fd=fd.module.__name__,
                                      body=step_source(*traced, "numba"), cache=cache)
 
     module, _ = _compiled.load_module(key, source)
     return module.step
+
+
+def _floats(values):
+    """A tuple of floats as source text (`rne.codegen.emit.literal` for each)."""
+    return "(" + "".join(f"{literal(v)}, " for v in values) + ")"
 
 
 def _implicit_function(store, mode, loop):
@@ -207,10 +212,10 @@ def _implicit_function(store, mode, loop):
     key = _step_key(store, "implicit_damping", mode)
     core = "\n\n".join(inspect.getsource(f) for f in (implicit.implicit_state, implicit.stick_slip_one,
                                                       implicit.coordinate_descent))
-    fields = dict(label=f"torque {mode}, {store.label}", loop=loop.__name__, mass=mass.module.__name__,
+    fields = dict(loop=loop.__name__, mass=mass.module.__name__,
                   rigid=rigid.module.__name__, evaluate=evaluate.py_func.__module__, core=core, n=c.n,
-                  viscous=repr(tuple(map(float, c.viscous))), cp=repr(tuple(float(p[0]) for p in c.coulomb)),
-                  cm=repr(tuple(float(p[1]) for p in c.coulomb)),
+                  viscous=_floats(c.viscous), cp=_floats(p[0] for p in c.coulomb),
+                  cm=_floats(p[1] for p in c.coulomb),
                   torque="u" if mode == CONSTANT else "torque(t, q, qd)")
     module, _ = _compiled.load_module(key, lambda cache: _IMPLICIT.format(cache=cache, **fields))
     return module.step
