@@ -331,6 +331,9 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     model : Model
     q : array_like, shape (..., n)
     gravity : array_like, shape (3,), optional
+        The gravity vector in the base frame [m/s^2] (default the model's).
+        It is the third positional argument: gravity torques do not depend
+        on the joint velocities, so there is no ``qd``.
     kernel : bool, optional
         See `rnea`.
 
@@ -338,7 +341,21 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     -------
     g : ndarray, shape (..., n)
         [N m or N]
+
+    Raises
+    ------
+    ValueError
+        ``gravity`` is not a 3-vector (e.g. joint velocities given in its place).
     """
+    if gravity is not None:
+        try:
+            shape = np.shape(gravity)
+        except ValueError:                                  # ragged: the general check below says so
+            shape = (3,)
+        if shape != (3,):
+            raise ValueError(f"gravity_torques(model, q, gravity): the third positional argument is gravity, a "
+                             f"3-vector (x, y, z) [m/s^2], got shape {shape}; if you meant joint velocities, "
+                             "gravity torques do not depend on them: call gravity_torques(model, q)")
     if gravity is None and kernel is None:                                          # the one-state fast path
         run = _FAST["gravity"].get(id(model)) or _one_state(model, "gravity")
         out = run(q)

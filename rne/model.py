@@ -105,6 +105,15 @@ class Link:
     qlim: Any = None
     name: str | None = None
 
+    def __new__(cls, *args, **kwargs):
+        if args:
+            raise TypeError(
+                f"Link() takes keyword arguments only, got {len(args)} positional: the two DH conventions "
+                "order the four parameters differently (modified DH: alpha, a, d, theta; standard DH: d, "
+                "theta, a, alpha), so positional values would be ambiguous; name them, e.g. "
+                "Link(alpha=np.pi / 2, a=1.0)")
+        return super().__new__(cls)
+
 
 def _pose(R=np.eye(3), p=(0.0, 0.0, 0.0)):
     T = np.eye(4)
@@ -613,7 +622,8 @@ class Model:
         lock : dict or sequence, optional
             Joints to lock (0-based indices or names, as everywhere), as
             ``{joint: value}`` [rad or m] or a sequence (locked at 0):
-            ``lock=[6]`` locks the seventh joint, ``q[6]``.
+            ``lock=[6]`` locks the seventh joint, ``q[6]``.  A value outside
+            the joint's limits (``qlim``) warns (UserWarning).
         tip : str or int or sequence, optional
             Keep only the joints on the path from the base to this link frame
             (or to each of these): a link or frame name, or a frame number
@@ -628,6 +638,12 @@ class Model:
         Returns
         -------
         Model
+
+        Warns
+        -----
+        UserWarning
+            A ``lock`` value outside the joint's limits ``qlim`` (the message
+            names the joint, the value and the limits).
         """
         from .reduce import reduced
 

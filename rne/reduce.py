@@ -9,6 +9,8 @@ what Pinocchio's ``buildReducedModel`` does with spatial inertias.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .inertia import parallel_axis
@@ -59,6 +61,11 @@ def reduced(model, lock=None, tip=None, drop=False):
         if v.shape != () or not np.isfinite(v):
             raise ValueError(f"lock: the value of joint {model.joint_names[i]!r} must be a finite number, got {v!r}")
         locked[i], value[i] = True, float(v)
+        lo, hi = model.qlim[i]
+        if lo < hi and not lo <= value[i] <= hi:                 # lo == hi: no range given (URDF limits 0, 0)
+            unit = "m" if model.prismatic[i] else "rad"
+            warnings.warn(f"lock: joint {model.joint_names[i]!r} locked at {value[i]:g} {unit}, outside its "
+                          f"limits [{lo:g}, {hi:g}] {unit}", UserWarning, stacklevel=3)
     on_path = np.ones(n, bool)
     if tip is not None:
         tips = [tip] if isinstance(tip, (str, int, np.integer)) else list(tip)

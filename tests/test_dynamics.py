@@ -233,6 +233,18 @@ def test_bad_inputs(call, error, match):
         call(rne.models.craig3())
 
 
+def test_gravity_torques_names_its_third_argument():
+    """gravity_torques(model, q, qd): the third positional slot is gravity; the message says so."""
+    m = rne.models.puma560()
+    q = np.zeros(6)
+    for kernel in (None, False):
+        with pytest.raises(ValueError, match=r"the third positional argument is gravity, a 3-vector .* got shape "
+                                             r"\(6,\); if you meant joint velocities, gravity torques do not "
+                                             r"depend on them"):
+            rne.gravity_torques(m, q, q, kernel=kernel)
+    np.testing.assert_allclose(rne.gravity_torques(m, q, (0, 0, -9.81)), rne.gravity_torques(m, q), atol=1e-12)
+
+
 def test_large_batches_run_in_chunks(rng, monkeypatch):
     """The generic path evaluates long batches in chunks; the chunk size never shows in the results."""
     import rne._checks

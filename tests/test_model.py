@@ -1,4 +1,5 @@
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -167,3 +168,22 @@ def test_help_on_model_explains_itself():
     for phrase in ("joint frame", "link frame", "link_com", "0-based", "from_mdh", "from_urdf", "replace"):
         assert phrase in text, phrase
     assert "module docstring" not in text
+
+
+def test_positional_link_says_why_keywords():
+    """The TypeError of a positional Link names the reason: the DH conventions order the parameters differently."""
+    with pytest.raises(TypeError, match=r"keyword arguments only, got 2 positional: the two DH conventions order"):
+        rne.Link(0, 1.0)
+    with pytest.raises(TypeError, match="ambiguous"):
+        rne.Link(np.pi / 2, a=1.0)
+
+
+def test_locking_beyond_the_limits_warns():
+    m = rne.models.puma560()                                 # q2 moves in [-45, 225] deg
+    with pytest.warns(UserWarning, match=r"lock: joint 'q2' locked at -1\.5 rad, outside its limits "
+                                         r"\[-0\.785398, 3\.92699\] rad"):
+        m.reduced(lock={"q2": -1.5})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m.reduced(lock={"q2": 0.4, "q3": m.qlim[2, 0]})      # within the limits (the lower one itself): silent
+        m.reduced(tip=3)                                     # joints locked by a tip at 0 are not checked

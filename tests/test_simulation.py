@@ -643,3 +643,24 @@ def test_the_step_taken_is_reported():
                                          r"for dt = 0.003 s\)"):
         rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.003, every=0.01)
     assert rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.5, method="RK45").dt == 0.5
+
+
+def test_method_names_in_any_case_and_close_matches():
+    """'RK4' is 'rk4' and 'rk45' is scipy's 'RK45'; an unknown name gets the closest ones."""
+    from rne.simulation import method_name
+
+    m = rne.models.craig3()
+    assert method_name("RK4") == "rk4" and method_name("rk45") == "RK45" and method_name("radau") == "Radau"
+    assert method_name("Stick_Slip") == "stick_slip" and method_name("euler", METHODS) == "euler"
+    tr = rne.simulate(m, B0, np.zeros(3), 0.01, method="RK4")
+    assert tr.method == "rk4"
+    np.testing.assert_array_equal(tr.q, rne.simulate(m, B0, np.zeros(3), 0.01, method="rk4").q)
+    assert rne.simulate(m, B0, np.zeros(3), 0.01, method="dop853").method == "DOP853"
+    th, _ = rne.update(m, np.zeros(3), 0.01, B0, np.zeros(3), method="Euler")
+    np.testing.assert_array_equal(th, rne.update(m, np.zeros(3), 0.01, B0, np.zeros(3), method="euler")[0])
+    with pytest.raises(ValueError, match=r"method must be one of .*, got 'rk5'; did you mean 'RK45' or 'rk4'\?"):
+        rne.simulate(m, B0, np.zeros(3), 0.01, method="rk5")
+    with pytest.raises(ValueError, match=r"got 'stick-slip'; did you mean 'stick_slip'\?"):
+        rne.simulate(m, B0, np.zeros(3), 0.01, method="stick-slip")
+    with pytest.raises(ValueError, match=r"got 'RK45'; did you mean"):      # update takes fixed-step methods only
+        rne.update(m, np.zeros(3), 0.01, B0, np.zeros(3), method="RK45")

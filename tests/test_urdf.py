@@ -268,6 +268,27 @@ def test_load_errors(monkeypatch):
     assert robots.available() == []
 
 
+def test_robot_names_in_any_case_and_close_matches():
+    assert robots.robot_name("Panda") == "panda" and robots.robot_name("UR5") == "ur5"
+    with pytest.raises(ValueError, match=r"unknown robot 'pnda'; did you mean 'panda'\?"):
+        rne.models.load("pnda")
+    with pytest.raises(TypeError, match="name must be a str"):
+        rne.models.load(5)
+
+
+@needs_data
+def test_load_in_any_case_and_lock_beyond_the_limits_warns():
+    panda = rne.models.load("Panda")
+    assert panda.name == "panda" and panda.joint_names == rne.models.load("panda").joint_names
+    with pytest.warns(UserWarning, match=r"lock: joint 'panda_finger_joint1' locked at 0\.2 m, outside its "
+                                         r"limits \[0, 0\.04\] m"):
+        panda.reduced(lock={"panda_finger_joint1": 0.2, "panda_finger_joint2": 0.02})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        panda.reduced(lock=["panda_finger_joint1", "panda_finger_joint2"])       # at 0, the lower limit
+        rne.models.load("double_pendulum").reduced(lock={"joint2": 1.0})        # limits 0, 0: none given
+
+
 def test_missing_pinocchio(monkeypatch, tmp_path):
     import sys
 

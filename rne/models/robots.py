@@ -9,12 +9,13 @@ quadrupeds): their root link is the base frame.
 
 from __future__ import annotations
 
+import difflib
 import importlib.metadata
 import os
 import sys
 from pathlib import Path
 
-__all__ = ["load", "available", "urdf_path", "data_dir"]
+__all__ = ["load", "available", "urdf_path", "data_dir", "robot_name"]
 
 _EXTRA = "pip install rne[robots]"
 _SHARE = Path("share", "example-robot-data", "robots")
@@ -108,12 +109,41 @@ def data_dir() -> Path:
     )
 
 
-def urdf_path(name) -> Path:
-    """Path of the URDF file of robot ``name`` (see `available`)."""
+def robot_name(name) -> str:
+    """The robot named ``name``, in any case: ``"Panda"`` and ``"UR5"`` name ``"panda"`` and ``"ur5"``.
+
+    Parameters
+    ----------
+    name : str
+        A robot name (see `available`), in any case.
+
+    Returns
+    -------
+    str
+        The name as `ROBOTS` spells it.
+
+    Raises
+    ------
+    TypeError
+        ``name`` is not a str.
+    ValueError
+        No robot has that name; the message suggests the closest names.
+    """
     if not isinstance(name, str):
         raise TypeError(f"name must be a str, got {type(name).__name__}")
-    if name not in ROBOTS:
-        raise ValueError(f"unknown robot {name!r}; available: {sorted(ROBOTS)}")
+    if name in ROBOTS:
+        return name
+    folded = {key.lower(): key for key in ROBOTS}
+    if name.lower() in folded:
+        return folded[name.lower()]
+    close = difflib.get_close_matches(name.lower(), list(folded), n=3)
+    hint = f"did you mean {' or '.join(repr(folded[c]) for c in close)}? " if close else ""
+    raise ValueError(f"unknown robot {name!r}; {hint}available: {sorted(ROBOTS)}")
+
+
+def urdf_path(name) -> Path:
+    """Path of the URDF file of robot ``name`` (see `available`; any case, see `robot_name`)."""
+    name = robot_name(name)
     path = data_dir() / ROBOTS[name]
     if not path.is_file():
         raise FileNotFoundError(f"robot {name!r}: {path} is missing in this example-robot-data version")
@@ -141,8 +171,9 @@ def load(name, **kwargs):
     Parameters
     ----------
     name : str
-        One of `available()`: ``"ur5"``, ``"panda"`` (7 arm joints and 2
-        fingers), ``"kinova"``, ``"baxter"`` (two arms and the head, 19 joints),
+        One of `available()`, in any case (``"Panda"`` is ``"panda"``):
+        ``"ur5"``, ``"panda"`` (7 arm joints and 2 fingers), ``"kinova"``,
+        ``"baxter"`` (two arms and the head, 19 joints),
         ``"talos"`` (humanoid tree, 32 joints), ``"talos_full"`` (44),
         ``"talos_arm"`` (7), ``"tiago"``, ``"pr2"``, ``"double_pendulum"``...
     **kwargs
@@ -151,14 +182,17 @@ def load(name, **kwargs):
     Returns
     -------
     Model
-        Named ``name`` unless ``name=`` is given.
+        Named ``name`` (as `available` spells it) unless ``name=`` is given.
 
     Raises
     ------
+    ValueError
+        ``name`` is no robot's; the message suggests the closest names.
     ModuleNotFoundError
         If Pinocchio or example-robot-data is missing (``pip install rne[robots]``).
     """
     from ..urdf import from_urdf
 
+    name = robot_name(name)
     kwargs.setdefault("name", name)
     return from_urdf(urdf_path(name), **kwargs)

@@ -62,11 +62,12 @@ four steps of 0.25 s).  `Trajectory.dt` is the step taken; the messages name it.
 
 from __future__ import annotations
 
+import difflib
 import os
 
 import numpy as np
 
-from .._checks import Batch, check_model, choice, positive
+from .._checks import Batch, check_model, positive
 from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
 from .guards import CoulombWarning, StabilityWarning, check_stability, closed_loop_rates, damping_rate, warn_coulomb
@@ -85,10 +86,47 @@ from .trajectory import Trajectory
 __all__ = [
     "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
     "CoulombWarning", "update", "simulate", "Trajectory", "damping_rate", "closed_loop_rates", "solve_stick_slip",
+    "method_name",
 ]
 
 #: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
 EVENT_DRIVEN = ("stick_slip",)
+
+
+def method_name(method, options=None):
+    """The integration method named ``method``, in any case where that is unambiguous.
+
+    Parameters
+    ----------
+    method : str
+        A method name: ``'rk4'``, ``'RK4'`` and ``'Rk4'`` all name ``'rk4'``,
+        ``'rk45'`` names scipy's ``'RK45'``.
+    options : iterable of str, optional
+        The methods accepted (default: every method of `simulate`).
+
+    Returns
+    -------
+    str
+        The method's name as spelled in ``options``.
+
+    Raises
+    ------
+    ValueError
+        ``method`` names none of ``options`` (the message lists them and
+        suggests the closest), or matches several of them in different cases.
+    """
+    options = sorted(set(METHODS) | set(ADAPTIVE) | set(EVENT_DRIVEN) if options is None else set(options))
+    if isinstance(method, str):
+        if method in options:
+            return method
+        folded = [name for name in options if name.lower() == method.lower()]
+        if len(folded) == 1:
+            return folded[0]
+        lower = {name.lower(): name for name in options}
+        close = folded or [lower[x] for x in difflib.get_close_matches(method.lower(), list(lower), n=3)]
+        hint = f"; did you mean {' or '.join(map(repr, close))}?" if close else ""
+        raise ValueError(f"method must be one of {options}, got {method!r}{hint}")
+    raise ValueError(f"method must be one of {options} (a str), got {method!r}")
 
 
 def _state(model, q0, qd0, names):
@@ -253,6 +291,8 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     dt : float
         Largest integration step [s], > 0.
     method : {'euler', 'semi_implicit_euler', 'midpoint', 'rk4', 'implicit_damping'}
+        In any case (``'RK4'`` is ``'rk4'``); an unknown name raises ValueError
+        with the closest.
 
     Returns
     -------
@@ -273,7 +313,7 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     """
     check_model(model)
     period, dt = positive("period", period), positive("dt", dt)
-    choice("method", method, set(METHODS))
+    method = method_name(method, METHODS)
     q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"))
     system = System(model, tau, shape, dtype, method, "tau")
     steps = _steps(period, dt)
@@ -320,7 +360,9 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         (high-gain control) a smaller ``dt`` (the `StabilityWarning` gives it)
         or ``'Radau'`` / ``'BDF'``, which treat the callback implicitly too.
         ``'Radau'``, ``'BDF'`` and ``'LSODA'`` are given the exact Jacobian of
-        the state equation (`rne.simulation.adaptive.state_jacobian`).
+        the state equation (`rne.simulation.adaptive.state_jacobian`).  Any
+        case is accepted where it names one method (``'RK4'``, ``'rk45'``;
+        `method_name`), and the trajectory records the name as spelled here.
     every : float, optional
         Recording interval [s], a multiple of the step taken; default every
         step.  Recording has a cost: every sample of an adaptive or
@@ -371,7 +413,7 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
-    choice("method", method, set(METHODS) | set(ADAPTIVE) | set(EVENT_DRIVEN))
+    method = method_name(method)
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
     system = System(model, torque, shape, dtype, method, f_tool=f_tool, f_ext=f_ext, tool=tool)
     steps = _steps(duration, dt)
