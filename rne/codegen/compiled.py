@@ -27,16 +27,13 @@ Compile cost is handled like a real tool:
   model's content, the kind, its options, the dtype, the source of the whole
   package and the versions of Python, NumPy, numba and llvmlite (`digest`;
   a model's name is not part of it and never enters the generated text), so
-  a second process loads them without
-  compiling; the directory is ``RNE_CACHE_DIR`` (default: the user's cache
-  directory, ``$XDG_CACHE_HOME/rne`` or ``~/.cache/rne``);
-* numba's cache index is a pickle, that is code that gets loaded: the
-  directory is created private to the user (mode 0700), and a directory or
-  file that another user can write is never loaded from -- the kernel is then
-  compiled in memory, with a `CacheWarning`;
-* files are written atomically (a temporary file, then a rename), so
-  concurrent processes never see half a module; an entry that fails to load
-  (corrupted, or from another numba) is deleted and rebuilt, never trusted.
+  a second process loads them without compiling: `rne.codegen.diskcache`
+  (private, verified against a manifest of digests, bounded);
+* after a ``fork`` (``multiprocessing``'s default on Linux) batches in the
+  child run on one core (`parallel_ok`): numba's OpenMP threading layer does
+  not survive a fork, and a child that started parallel work would hang.
+  ``NUMBA_THREADING_LAYER=workqueue`` (or ``tbb``), or the ``spawn`` /
+  ``forkserver`` start methods, keep the child's batches parallel.
 """
 
 from __future__ import annotations
@@ -44,29 +41,38 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
-import re
-import stat
 import sys
-import tempfile
 import threading
-import warnings
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
-__all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",
-           "digest"]
+from .diskcache import LOCK, CacheWarning, cache_dir, load_module, on_disk, seal
 
-_LOCK = threading.RLock()
+__all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",
+           "digest", "parallel_ok"]
+
+_LOCK = LOCK
 #: Graph builders of the kernels being compiled in this process, by digest.
 _GRAPHS = {}
 #: Parallel calls go one at a time: numba's default thread pool is not re-entrant.
 PARALLEL_LOCK = threading.Lock()
+_FORKED = []
 
 
-class CacheWarning(RuntimeWarning):
-    """The compiled-kernel cache was not used (unsafe permissions, or not writable)."""
+def _forked():
+    _FORKED.append(True)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forked)
+
+
+def parallel_ok():
+    """Whether batches may run over the cores: not in a child forked from this process (see above)."""
+    if not _FORKED:
+        return True
+    return os.environ.get("NUMBA_THREADING_LAYER", "").strip().lower() in ("workqueue", "tbb")
 
 
 def available():
@@ -77,59 +83,6 @@ def available():
 def loaded():
     """numba is imported in this process (compiling no longer pays its import)."""
     return "numba" in sys.modules
-
-
-def on_disk(key, function="one"):
-    """A compiled module of this digest (with ``function`` compiled) is in the (safe) disk cache."""
-    directory = cache_dir()
-    return directory is not None and (directory / f"k{key}.py").exists() and \
-        any((directory / "__pycache__").glob(f"k{key}.{function}-*.nbi"))
-
-
-# ------------------------------------------------------------------ the cache directory
-def cache_dir():
-    """The private cache directory, created if needed; None if it is not safe or not writable.
-
-    Returns
-    -------
-    pathlib.Path or None
-    """
-    root = os.environ.get("RNE_CACHE_DIR")
-    if not root:
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        root = os.path.join(base, "rne")
-    path = Path(root) / "kernels"
-    try:
-        path.mkdir(mode=0o700, parents=True, exist_ok=True)
-    except OSError as err:
-        _warn_once(f"cannot create the kernel cache {path} ({err}); compiling in memory")
-        return None
-    for p in (path.parent, path):
-        if not _private(p):
-            _warn_once(f"the kernel cache {p} is writable by other users (or not owned by you): not loading "
-                       "compiled code from it; compiling in memory (set RNE_CACHE_DIR to a private directory)")
-            return None
-    return path
-
-
-def _private(path):
-    """``path`` belongs to this user and no one else can write it."""
-    try:
-        st = os.stat(path)
-    except OSError:
-        return True                                    # not there yet: nothing to trust
-    if hasattr(os, "getuid") and st.st_uid != os.getuid():
-        return False
-    return not st.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
-
-
-_WARNED = set()
-
-
-def _warn_once(message):
-    if message not in _WARNED:
-        _WARNED.add(message)
-        warnings.warn(message, CacheWarning, stacklevel=4)
 
 
 def _source_version(root=None):
@@ -532,7 +485,15 @@ class Compiled:
         self.one_checked = module.one.overloads[module.one.signatures[0]].entry_point
         self.few_checked = module.few.overloads[module.few.signatures[0]].entry_point
         self.rows = module.rows.overloads[module.rows.signatures[0]].entry_point
-        self.rows_parallel = module.rows_parallel                # compiled on first use
+        self.key = module.__name__.removeprefix("rne_kernel_")
+
+    def rows_parallel(self, *arrays):
+        """`rows` over the cores; compiled on first use, after which the cache entry is sealed anew."""
+        fresh = not self.module.rows_parallel.signatures
+        result = self.module.rows_parallel(*arrays)
+        if fresh:
+            seal(self.key)
+        return result
 
 
 def compile_kernel(kernel, key, per_state, sizes, dtype, label):
@@ -583,79 +544,3 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         compiled = Compiled(module, cached, sizes)
         compiled.label = label
         return compiled
-
-
-#: What a generated module's key may be: it names a module and a file.
-_KEY = re.compile(r"[0-9a-z]{1,64}")
-
-
-def load_module(key, source):
-    """Import a generated module from the disk cache, or compile it in memory.
-
-    Parameters
-    ----------
-    key : str
-        Its name: ``rne_kernel_<key>``, file ``k<key>.py``.
-    source : callable
-        ``source(cache) -> str``, the module text with numba's ``cache=``
-        set to ``cache``.
-
-    Returns
-    -------
-    module, cached : the module, and whether it came from (or went to) the disk cache.
-    """
-    if not _KEY.fullmatch(key):
-        raise ValueError(f"key: a generated module's key is letters and digits, got {key!r}")
-    name = f"rne_kernel_{key}"
-    with _LOCK:
-        if name in sys.modules:
-            return sys.modules[name], True
-        directory = cache_dir()
-        if directory is not None:
-            try:
-                return _load(directory, key, source(True)), True
-            except PermissionError as err:             # a file others can write: never loaded
-                _warn_once(f"{err}: not loading compiled code from the kernel cache; compiling in memory")
-            except Exception as err:                    # noqa: BLE001 - a bad entry is rebuilt, never trusted
-                _purge(directory, key)
-                try:
-                    return _load(directory, key, source(True)), True
-                except Exception:                       # noqa: BLE001
-                    _warn_once(f"the kernel cache {directory} could not be used ({err!r}); compiling in memory")
-        module = ModuleType(name)
-        sys.modules[name] = module
-        exec(compile(source(False), f"<rne kernel {key}>", "exec"), module.__dict__)
-        return module, False
-
-
-def _load(directory, key, source):
-    """Write the module (atomically, if new) and import it."""
-    path = directory / f"k{key}.py"
-    (directory / "__pycache__").mkdir(mode=0o700, exist_ok=True)      # numba's cache goes here
-    if not path.exists() or path.read_text() != source:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".k", suffix=".py")
-        with os.fdopen(fd, "w") as f:
-            f.write(source)
-        os.chmod(tmp, 0o600)
-        os.replace(tmp, path)
-    for p in (path, directory / "__pycache__", *sorted((directory / "__pycache__").glob(f"k{key}.*"))):
-        if not _private(p):
-            raise PermissionError(f"{p} is writable by other users (or not owned by you)")
-    name = f"rne_kernel_{key}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module                           # numba's cache finds the module's globals by name
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        sys.modules.pop(name, None)
-        raise
-    return module
-
-
-def _purge(directory, key):
-    for p in [directory / f"k{key}.py", *(directory / "__pycache__").glob(f"k{key}.*")]:
-        try:
-            p.unlink()
-        except OSError:
-            pass
