@@ -326,7 +326,7 @@ def plot(curve, sizes, pts, out_dir):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless")
+    parser.add_argument("--check", "--quick", dest="quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless (checks the figures are finite)")
     parser.add_argument("--out", default=str(RESULTS), help="results folder (default benchmarks/results)")
     args = parser.parse_args(argv)
     quick = args.quick

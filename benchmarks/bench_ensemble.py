@@ -107,7 +107,7 @@ def best(fn, repeat):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a smoke run: 8 runs of 0.1 s")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="a smoke run: 8 runs of 0.1 s (checks the figures are finite)")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
     N, duration, h = (8, 0.1, 1e-3) if args.quick else (256, 4.0, 1e-3)

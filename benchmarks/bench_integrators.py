@@ -239,7 +239,7 @@ def corke_note():
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="seconds-long smoke test")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="seconds-long smoke test (checks the figures are finite)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"), help="output directory")
     args = ap.parse_args(argv)
     with backend("numpy"):           # one path for every method: the compiled loops are timed in bench_latency

@@ -166,7 +166,7 @@ def markdown(info, single, batch):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smoke run in seconds")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="smoke run in seconds (checks the figures are finite)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()

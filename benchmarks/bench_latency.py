@@ -344,7 +344,7 @@ def plot(path, lat):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smoke run in a few seconds")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="smoke run in a few seconds (checks the figures are finite)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
     ap.add_argument("--rtb-python", default=os.environ.get("RNE_RTB_PYTHON"),
                     help="a Python interpreter with roboticstoolbox-python installed (if not this one)")

@@ -56,11 +56,11 @@ def run_with_own_cache(main):
     """``sys.exit(main())`` with a kernel cache of this run's own (``RNE_CACHE_DIR``, a temporary directory).
 
     Compiles are then part of the run (and measured where a script measures
-    them) and the user's cache is left untouched; ``--quick`` keeps an
+    them) and the user's cache is left untouched; ``--check`` (``--quick``) keeps an
     ``RNE_CACHE_DIR`` already set (the test suite's).
     """
     with tempfile.TemporaryDirectory(prefix="rne-bench-cache-") as cache_dir:
-        if "RNE_CACHE_DIR" not in os.environ or "--quick" not in sys.argv:
+        if "RNE_CACHE_DIR" not in os.environ or not {"--quick", "--check"} & set(sys.argv):
             os.environ["RNE_CACHE_DIR"] = cache_dir
         sys.exit(main())
 
@@ -211,6 +211,16 @@ def us(seconds):
 
 
 def write(name, text, out_dir=None):
+    """Write a report into ``out_dir`` (default ``benchmarks/results``), after checking its figures are finite.
+
+    Every benchmark's ``--check`` run (a reduced size) ends here, so a table
+    cell that reads ``nan`` or ``inf`` fails the run: the check of the
+    figures' sanity, never of their speed.
+    """
+    bad = [line for line in text.splitlines() if line.startswith("|")
+           and any(cell.strip().lower() in ("nan", "inf", "-inf", "nan x", "inf x") for cell in line.split("|"))]
+    if bad:
+        raise ValueError(f"{name}: non-finite figures in the report: {bad[:3]}")
     out_dir = Path(out_dir or RESULTS)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / name

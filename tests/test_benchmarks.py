@@ -1,4 +1,8 @@
-"""Smoke tests of the benchmark scripts in ``--quick`` mode (they run end to end; no timing assertions)."""
+"""The benchmark scripts' ``--check`` runs: reduced sizes end to end, figures finite, no timing assertions.
+
+A slow tier (``python -m pytest -q -m slow``): each script compiles and
+measures for tens of seconds.
+"""
 
 import importlib.util
 import os
@@ -10,6 +14,8 @@ import pytest
 
 from rne.codegen import cache
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -17,7 +23,7 @@ def run(script, tmp_path, timeout=600):
     env = dict(os.environ)
     env.pop("RNE_RTB_PYTHON", None)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--quick", "--out", str(tmp_path)],
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), "--check", "--out", str(tmp_path)],
                          env=env, capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, res.stderr
     return res.stdout
@@ -63,7 +69,7 @@ def test_bench_integrators(tmp_path):
     spec = importlib.util.spec_from_file_location("bench_integrators", ROOT / "benchmarks" / "bench_integrators.py")
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
-    bench.main(["--quick", "--out", str(tmp_path)])
+    bench.main(["--check", "--out", str(tmp_path)])
     report = (tmp_path / "integrators.md").read_text()
     for heading in ("craig3 (b)", "MATLAB 6C", "Puma 560 + friction", "Fastest method", "Energy drift",
                     "Exact Jacobians for Radau and BDF"):

@@ -3,7 +3,8 @@
 The notebooks hold asserts (independent checks of their numbers), so a notebook
 that runs to the end is a notebook whose answers are right.  The kernel gets
 this checkout's root on PYTHONPATH so it imports the `rne` under test, and runs
-in a temporary directory so nothing is written into the repository.
+in a temporary directory so nothing is written into the repository.  Executing
+them is a slow tier (``python -m pytest -q -m slow``).
 """
 
 import os
@@ -46,6 +47,7 @@ def test_every_exercise_is_worked_in_a_named_notebook():
         assert _names(key, first), (key, path.name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
