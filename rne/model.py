@@ -773,9 +773,7 @@ class Model:
         """SHA-256 of the model's content (its constructor fields), hex: equal content, equal digest."""
         d = self._digest
         if d is None:
-            h = hashlib.sha256()
-            _feed(h, self._fields())
-            d = h.hexdigest()
+            d = _content_digest(self._fields())
             object.__setattr__(self, "_digest", d)
         return d
 
@@ -789,7 +787,10 @@ class Model:
         one (the first model of that content pickled or unpickled in the
         process, see `_restore`), so the copies that arrive with every task on
         a worker are one object, with one set of kernels.  Models are
-        immutable: an equal model stands for another.
+        immutable: an equal model stands for another.  The digest is computed
+        anew from the fields on unpickling, never taken from the pickle: a
+        pickle cannot pass itself off as another model.  (A pickle is code,
+        like any pickle: load model pickles only from sources you trust.)
         """
         _register(self)
         return _restore, (type(self), self.digest, self._fields())
@@ -816,8 +817,19 @@ def _register(model):
         return _MODELS.setdefault(model.digest, model)
 
 
+def _content_digest(fields):
+    h = hashlib.sha256()
+    _feed(h, fields)
+    return h.hexdigest()
+
+
 def _restore(cls, digest, fields):
-    """Unpickle a model: the process's model of this digest, else one built (and checked) from the fields."""
+    """Unpickle a model: the process's model of this content, else one built (and checked) from the fields.
+
+    ``digest`` (the one the pickle carries) is not trusted: the content's
+    digest is computed from ``fields``.
+    """
+    digest = _content_digest(fields)
     with _REGISTRY:
         model = _MODELS.get(digest)
     if model is None:

@@ -187,3 +187,20 @@ def test_locking_beyond_the_limits_warns():
         warnings.simplefilter("error")
         m.reduced(lock={"q2": 0.4, "q3": m.qlim[2, 0]})      # within the limits (the lower one itself): silent
         m.reduced(tip=3)                                     # joints locked by a tip at 0 are not checked
+
+
+def test_an_unpickled_model_is_known_by_its_content_not_by_the_digest_it_carries():
+    """A pickle that carries a genuine model's digest with other masses is its own model, never the genuine one."""
+    import pickle
+
+    from rne.model import _restore
+
+    genuine = rne.models.puma560()
+    twin = pickle.loads(pickle.dumps(genuine))
+    assert twin.digest == genuine.digest and np.array_equal(twin.mass, genuine.mass)
+    restore, (cls, digest, fields) = genuine.__reduce__()
+    forged = restore(cls, digest, {**fields, "mass": fields["mass"] * 10})           # the genuine digest, 10x masses
+    assert forged.digest != genuine.digest and np.array_equal(forged.mass, genuine.mass * 10)
+    again = pickle.loads(pickle.dumps(genuine))                                      # the registry is not poisoned
+    assert np.array_equal(again.mass, genuine.mass)
+    assert _restore(type(genuine), "0" * 64, fields).digest == genuine.digest
