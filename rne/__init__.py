@@ -19,8 +19,7 @@ from .simulation import CoulombWarning, StabilityWarning, Trajectory, simulate, 
 from .simulation.linearize import linearize
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
-
-__version__ = "0.1.0"
+from ._version import __version__
 
 #: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
 #: works without importing matplotlib (or the exercises, or dask) up front.
@@ -68,4 +67,5 @@ __all__ = [
     "identify",
     "Identified",
     "CoulombWarning",
+    "__version__",
 ]
