@@ -4,6 +4,7 @@ import re
 import shlex
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -210,3 +211,124 @@ def test_simulate_bad_arguments(tmp_path):
         cli.main(["simulate", "planar3", "--q0", "1,2", "--csv", str(tmp_path / "x.csv"), "--plot", ""])
     with pytest.raises(SystemExit):
         cli.main(["simulate", "planar3", "--dt", "-1", "--csv", str(tmp_path / "x.csv"), "--plot", ""])
+
+
+def _cli(*args, cwd=None, **kw):
+    return subprocess.run([sys.executable, "-m", "rne", *args], cwd=cwd, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}, timeout=300, **kw)
+
+
+def test_version_and_python_m_rne():
+    res = _cli("--version")
+    assert res.returncode == 0 and res.stdout == f"rne {rne.__version__}\n" and res.stderr == ""
+    from rne._version import __version__
+
+    assert rne.__version__ == __version__ and __version__.count(".") == 2
+    res = _cli("exercise", "6b")                                  # python -m rne runs the command line
+    assert res.returncode == 0 and res.stdout.startswith("MATLAB 6B")
+
+
+@pytest.mark.parametrize("args", [["exercise", "--list"], ["exercise", "6b"], ["--help"], ["--version"],
+                                  ["simulate", "planar3", "--duration", "0.01", "--plot", "", "--csv", "x.csv"]])
+def test_closed_stdout_exits_quietly_with_141(args, tmp_path):
+    """A reader that closes the pipe before reading: no traceback, exit status 141 (128 + SIGPIPE).
+
+    argparse itself writes the help and version texts and drops them quietly when the pipe is closed: 0.
+    """
+    proc = subprocess.Popen([sys.executable, "-m", "rne", *args], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc.stdout.close()                                            # closed before the command writes
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == (0 if args[0].startswith("--") else cli.PIPE_CLOSED) and cli.PIPE_CLOSED == 141
+    assert err == ""
+
+
+def test_head_one_reads_the_first_line(tmp_path):
+    """``rne exercise --list | head -1``: the first line, and 0 or 141 (the pipe closed early), no traceback."""
+    proc = subprocess.Popen([sys.executable, "-m", "rne", "exercise", "--list"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    first = proc.stdout.readline().decode()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) in (0, 141) and err == ""
+    assert first.startswith("6.1 ")
+
+
+def test_simulate_with_coulomb_friction_defaults_to_stick_slip(tmp_path, capsys):
+    csv = str(tmp_path / "x.csv")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        cli.main(["simulate", "puma560", "--duration", "0.05", "--csv", csv, "--plot", ""])
+    out, err = capsys.readouterr()
+    assert "0.05 s with stick_slip (event-driven; the default for Coulomb friction)" in out and err == ""
+    cli.main(["simulate", "planar3", "--duration", "0.01", "--csv", csv, "--plot", ""])   # no friction: rk4
+    assert "with rk4, dt = 0.001 s" in capsys.readouterr().out
+
+
+def test_simulate_warnings_are_one_line_each(tmp_path):
+    """An explicit rk4 on Coulomb friction warns in one line, without a line of Python source."""
+    res = _cli("simulate", "Puma560", "--method", "RK4", "--duration", "0.01", "--plot", "", "--csv", "x.csv",
+               cwd=tmp_path)
+    assert res.returncode == 0 and "with rk4, dt = 0.001 s" in res.stdout
+    assert res.stderr.splitlines() == [res.stderr.strip()]
+    assert res.stderr.startswith("rne simulate: CoulombWarning: the fixed-step method 'rk4'")
+    assert ".py" not in res.stderr and "warn(" not in res.stderr
+
+
+def test_simulate_names_and_methods_in_any_case(tmp_path, capsys):
+    csv = str(tmp_path / "x.csv")
+    cli.main(["simulate", "PLANAR3", "--method", "Midpoint", "--duration", "0.01", "--csv", csv, "--plot", ""])
+    assert "planar3: 3 joints" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match=r"unknown scene 'planar4'; did you mean 'planar3'"):
+        cli.main(["simulate", "planar4", "--csv", csv, "--plot", ""])
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["simulate", "planar3", "--method", "rk5", "--csv", csv, "--plot", ""])
+    assert exc.value.code == 2 and "did you mean 'RK45' or 'rk4'?" in capsys.readouterr().err
+
+
+def test_simulate_initial_state_units(tmp_path):
+    """--q0 is --q0-deg and --qd0 is --qd0-rad; --q0-rad and --qd0-deg give the same run."""
+    def run(*flags):
+        csv = tmp_path / "x.csv"
+        cli.main(["simulate", "planar3", "--duration", "0.02", "--dt", "0.01", *flags, "--csv", str(csv),
+                  "--plot", ""])
+        return np.loadtxt(csv, delimiter=",", skiprows=1)
+
+    deg = run("--q0=-60,90,30", "--qd0", "1,0,-0.5")
+    q = ",".join(repr(float(x)) for x in np.radians([-60, 90, 30]))
+    qd = ",".join(repr(float(x)) for x in np.degrees([1, 0, -0.5]))
+    np.testing.assert_allclose(run("--q0-deg=-60,90,30", "--qd0-rad", "1,0,-0.5"), deg, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(run(f"--q0-rad={q}", f"--qd0-deg={qd}"), deg, rtol=1e-9, atol=1e-12)
+    with pytest.raises(SystemExit):                                 # one unit per quantity
+        run("--q0", "1,2,3", "--q0-rad", "1,2,3")
+
+
+def _option_help(text, flag):
+    """The help text of one option in ``--help`` output (its lines up to the next option)."""
+    lines = text.split("\n")
+    start = next(i for i, line in enumerate(lines) if re.match(rf"\s+{re.escape(flag)}\b", line))
+    block = [lines[start]]
+    for line in lines[start + 1:]:
+        if re.match(r"\s{1,4}-", line) or not line.strip():
+            break
+        block.append(line)
+    return " ".join(" ".join(block).split())
+
+
+def test_simulate_help_states_every_numeric_unit():
+    text = _cli("simulate", "--help").stdout
+    for flag, unit in [("--duration", "[s]"), ("--dt", "[s]"), ("--every", "[s]"), ("--gravity", "[m/s^2]"),
+                       ("--lock", "[deg, or m for prismatic"), ("--q0 Q0, --q0-deg", "in DEGREES (m for prismatic"),
+                       ("--q0-rad", "in radians (m for prismatic)"), ("--qd0 QD0, --qd0-rad", "in rad/s (m/s"),
+                       ("--qd0-deg", "in deg/s (m/s"), ("--tau", "[N m, or N for prismatic")]:
+        assert unit in _option_help(text, flag), (flag, _option_help(text, flag))
+    assert "current folder" in _option_help(text, "--csv") and "current folder" in _option_help(text, "--plot")
+
+
+def test_every_file_written_is_reported_with_its_path(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    cli.main(["simulate", "planar3", "--duration", "0.01"])          # the default outputs, in the current folder
+    out = capsys.readouterr().out
+    assert f"11 samples written to {tmp_path / 'trajectory.csv'} (" in out
+    pytest.importorskip("matplotlib")
+    assert f"plot written to {tmp_path / 'trajectory.png'}" in out and (tmp_path / "trajectory.png").exists()
