@@ -27,6 +27,7 @@ import os
 import sys
 import tempfile
 import time
+import warnings
 
 import numpy as np
 
@@ -119,6 +120,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="smoke run in seconds")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
     args = ap.parse_args(argv)
+    warnings.filterwarnings("ignore", "Animation was deleted without rendering")   # the ones built to be timed
     repeat = 1 if args.quick else 5
     frames = 10 if args.quick else 125
     date = datetime.date.today().isoformat()
