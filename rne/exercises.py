@@ -11,7 +11,9 @@ The closed forms need sympy (``pip install 'rne[symbolic]'``); it is imported
 only by the functions that use it, so the numeric exercises run with NumPy and
 SciPy alone.  The arms of the closed-form exercises are built by `symbolic_arm`;
 where the book's figure is not reproduced, the geometry chosen is stated in
-`ARMS` and in each answer.
+`ARMS` and in each answer; where the printed data leave a choice, the other
+reading is `OTHER_READINGS` (``other=True``), and the answer shows it as a
+remark.
 """
 
 from __future__ import annotations
@@ -28,9 +30,9 @@ from .model import Link, Model
 from .simulation import simulate
 
 __all__ = [
-    "CRAIG3_TESTS", "HANGING", "programming_exercise", "verdicts", "conserved_6c",
+    "CRAIG3_TESTS", "HANGING", "programming_exercise", "verdicts", "conserved_6c", "MOTION_B_TIMES", "motion_b",
     "ResolvedRate", "matlab_6a", "matlab_6b", "matlab_6c", "table_memory", "one_link_6_12",
-    "ARMS", "symbolic_arm", "closed_form", "numeric_model", "cartesian_form", "base_frame_6_6",
+    "ARMS", "OTHER_READINGS", "symbolic_arm", "closed_form", "numeric_model", "cartesian_form", "base_frame_6_6",
     "claimed_6_14", "check_6_14", "steps_6_15", "skew_6_17", "example_6_5", "eq_6_60", "PE_VALUES", "CRAIG3_I3",
     "Exercise", "report", "EXERCISES", "listing",
 ]
@@ -119,10 +121,79 @@ def conserved_6c(traj, inertia3=CRAIG3_I3):
     return Q, kick * v * h * (qd[..., 2] - qd[0, 2])
 
 
-def verdicts(runs):
-    """One line per test of `programming_exercise`: at rest / energy drift / decay to rest.
+#: The times [s] at which `motion_b` (and the answer of test (b)) gives a run's
+#: distance from the exact motion.
+MOTION_B_TIMES = (0.5, 1.0, 3.0, 5.0)
 
-    Test (c) also checks the conserved quantity ``I3 phi3' + v theta3`` (see
+
+def motion_b(run=None, rtol=1e-12, times=MOTION_B_TIMES):
+    """Test (b) of the Programming Exercise: the motion it must show, and how far a run is from it.
+
+    Link 3's centre of mass is on joint 3's axis and no torque acts at joint 3,
+    so joint 3's row of craig3's dynamics is ``I3 (thdd1 + thdd2 + thdd3) = 0``:
+    started at rest, link 3 keeps its orientation in space,
+    ``phi3 = theta1 + theta2 + theta3`` stays at its initial 70 deg for good.
+    The arm moves as a double pendulum (links 1 and 2, with ``m2 + m3`` at the
+    end of link 2) carrying a balanced rotor that does not turn;
+    ``theta3 = phi3 - theta1 - theta2`` only mirrors the swing of links 1 and 2.
+    Euler keeps ``phi3`` too: at every step ``phi3'' = 0`` (to round-off), so
+    ``phi3'`` stays 0 and ``phi3`` does not move.  It does not keep the double
+    pendulum's motion: that motion magnifies every error, and the run leaves
+    the exact one within about a second.  The exact motion is a DOP853 run at a
+    tight tolerance, checked against itself at a ten times tighter one.
+
+    Parameters
+    ----------
+    run : Trajectory, optional
+        A run of test (b) on ``models.craig3()`` with equally spaced samples
+        (default: the exercise's, Euler with 1 ms steps for 5 s, recorded
+        every 0.1 s).
+    rtol : float
+        Relative (and absolute) tolerance of the DOP853 reference; the
+        refined reference uses ``rtol / 10``.
+    times : sequence of float
+        Times [s] at which to give the run's departure from the reference
+        (those within the run; the run's end if none is).
+
+    Returns
+    -------
+    dict
+        ``'run'``; ``'phi3'``, shape (T,): ``theta1 + theta2 + theta3`` along
+        the run [deg]; ``'phi3_deviation'``: its largest distance from its
+        initial value [deg]; ``'reference'``, ``'refined'``: the DOP853 runs
+        at ``rtol`` and ``rtol / 10`` on the run's samples; ``'self_error'``:
+        their largest joint-angle difference over the run [deg] (the
+        reference's own error); ``'departure'``, shape (T,): the run's largest
+        joint-angle difference from the reference at each sample [deg];
+        ``'departures'``: time [s] -> departure [deg] at ``times``; ``'rtol'``.
+    """
+    if run is None:
+        theta0 = {name: theta for name, theta, _, _ in CRAIG3_TESTS}["b"]
+        run = simulate(models.craig3(), np.radians(theta0), np.zeros(3), 5.0, dt=1e-3, method="euler", every=0.1)
+    t = np.asarray(run.t)
+    if t.size < 2 or not np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0.0):
+        raise ValueError("motion_b needs a run with at least two equally spaced samples")
+    step = t[-1] / (t.size - 1)
+    ref, fine = (simulate(run.model, run.q[0], run.qd[0], t[-1], dt=step, method="DOP853", rtol=tol, atol=tol)
+                 for tol in (rtol, rtol / 10))
+    phi3 = np.degrees(np.asarray(run.q).sum(axis=-1))
+    departure = np.degrees(np.max(np.abs(run.q - ref.q), axis=-1))
+    within = [float(x) for x in times if x <= t[-1] + 1e-9] or [float(t[-1])]
+    at = {x: float(departure[int(np.argmin(np.abs(t - x)))]) for x in within}
+    return dict(run=run, phi3=phi3, phi3_deviation=float(np.max(np.abs(phi3 - phi3[0]))), reference=ref,
+                refined=fine, self_error=float(np.degrees(np.max(np.abs(ref.q - fine.q)))), departure=departure,
+                departures=at, rtol=rtol)
+
+
+def verdicts(runs):
+    """One entry per test of `programming_exercise`: at rest / energy drift / decay to rest.
+
+    Entries are printable text; test (b)'s spans three lines, and test (c)'s
+    second line is an entry of its own.  Test (b) also states what the motion
+    must be and checks it: link 3's orientation ``theta1 + theta2 + theta3``
+    stays at its initial value (to 1e-9 deg); and it gives the run's
+    departure from the exact motion (`motion_b`) at `MOTION_B_TIMES`.  Test
+    (c) also checks the conserved quantity ``I3 phi3' + v theta3`` (see
     `conserved_6c`) against the integrator's exact discrete balance, to
     1e-10 N m s (round-off over the run), and that theta3 returns to its start.
     """
@@ -131,10 +202,30 @@ def verdicts(runs):
     lines = [f"(a) {'at rest' if moved < 1e-9 else 'MOVED'}: largest joint excursion {moved:.1e} rad"]
     E = b.total_energy
     drift = E[-1] - E[0]
-    lines.append(
+    energy = (
         f"(b) energy drift of the {b.method} integrator: {drift:+.4f} J over {b.t[-1]:g} s "
         f"({drift / abs(E[0]) * 100:+.2f}% of E0 = {E[0]:.3f} J; no friction, so the exact motion keeps E constant)"
     )
+    mb = motion_b(b)
+    phi0, dev = mb["phi3"][0], mb["phi3_deviation"]
+    expected = (
+        f"    expected: link 3's centre of mass is on joint 3's axis and no torque acts at joint 3, so link 3 keeps "
+        f"its orientation in space: phi3 = theta1 + theta2 + theta3 stays at {phi0:g} deg "
+        f"({'held' if dev < 1e-9 else 'NOT held'}: largest deviation over the run {dev:.1e} deg); the arm moves as a "
+        f"double pendulum (links 1 and 2, m2 + m3 at the end of link 2) carrying a balanced rotor, and "
+        f"theta3 = phi3 - theta1 - theta2 only mirrors the swing of links 1 and 2 (link 3 does not swing)"
+    )
+    ref, dep = mb["reference"], mb["departure"]
+    far = np.flatnonzero(dep > 1.0)
+    exact = (
+        f"    the {b.method} run against the exact motion (DOP853 at rtol {mb['rtol']:g}, which agrees with rtol "
+        f"{mb['rtol'] / 10:g} to {mb['self_error']:.0e} deg): it departs by "
+        + ", ".join(f"{d:.3g} deg at {x:g} s" for x, d in mb["departures"].items())
+        + (f" (more than 1 deg from t = {b.t[far[0]]:g} s on: its curves are not the motion after that)" if far.size
+           else "")
+        + f"; exact theta({ref.t[-1]:g} s) = {_fmt(np.degrees(ref.q[-1]), 2)} deg"
+    )
+    lines.append("\n".join((energy, expected, exact)))
     err = np.degrees(np.max(np.abs(c.q[-1, :2] - HANGING[:2])))
     speed = np.max(np.abs(c.qd[-1]))
     ok = err < 0.1 and speed < 1e-3
@@ -331,9 +422,10 @@ ARMS = {
     "6.5": "The non-planar 2R of Fig. 6.8 (the first two links of 6.3's arm): rows (0, 0, 0, th1), "
            "(90 deg, l1, 0, th2); point masses m1 at l1 X1, m2 at l2 X2; viscous friction v1, v2; "
            "gravity g along -Z0.",
-    "6.8": "Reading (Fig. 4.6 is not reproduced): the arm of Fig. 6.8 with link 1's centre of mass at "
-           "l1/2 X1 and inertia tensor diag(Ixx1, Iyy1, Izz1) about it, link 2 a point mass m2 at the "
-           "end effector l2 X2; gravity g opposite Z1; no friction.",
+    "6.8": "Fig. 4.6 is not reproduced: the arm of Fig. 6.8, rows (0, 0, 0, th1), (90 deg, l1, 0, th2). The data "
+           "as given: link 1 has its inertia tensor diag(Ixx1, Iyy1, Izz1), about the origin of {1} on joint "
+           "1's axis, and no mass or centre of mass elsewhere; link 2 is a point mass m2 at the end effector "
+           "l2 X2; gravity g opposite Z1; no friction.",
     "6.9": "The RPR arm of Fig. 3.9: rows (0, 0, 0, th1), (90 deg, 0, d2, 0) sliding, (0, 0, L2, th3); "
            "link 1: tensor diag(Ixx1, Iyy1, Izz1), centre of mass on joint 1's axis; link 2: point mass m2 "
            "at the origin of {2}; link 3: tensor diag(Ixx3, Iyy3, Izz3) about its centre of mass at the "
@@ -343,13 +435,22 @@ ARMS = {
             "mass at l1 from the axis (l1 along -Y1), link 2's at the origin of {2}, d2 from the axis; "
             "tensors diag(Ixx1, Iyy1, Izz1), diag(Ixx2, Iyy2, Izz2); gravity g along -Y0.",
     "6.14": "6.15's RP arm with point masses (the claimed equations have no moments of inertia).",
-    "6.16": "Reading (Fig. 6.10 is not reproduced): the PR arm with rows (0, 0, d1, 0) sliding along the "
-            "horizontal Z0, (90 deg, 0, 0, th2); centres of mass -l1 Z1 (behind the carriage) and l2 X2; "
-            "tensors diag(Ixx1, Iyy1, Izz1), diag(Ixx2, Iyy2, Izz2); X0 upward, gravity g along -X0; "
-            "no friction.",
+    "6.16": "Fig. 6.10 is not reproduced: the PR arm with rows (0, 0, d1, 0) sliding along the horizontal Z0, "
+            "(90 deg, 0, 0, th2); tensors diag(Ixx1, Iyy1, Izz1), diag(Ixx2, Iyy2, Izz2); X0 upward, gravity g "
+            "along -X0; no friction. The printed centres of mass are garbled; read as ^1P_C1 = -l1 Z1 (behind "
+            "the carriage) and ^2P_C2 = l2 X2 (link 2's centre of mass l2 out along the link), because the "
+            "exercise asks to include gravity: with ^2P_C2 = 0 (the other reading) gravity does no work, G = 0.",
     "PE": "The three-link planar arm of Example 3.3 (Programming Exercise, part 1): rows (0, 0, 0, th1), "
           "(0, l1, 0, th2), (0, l2, 0, th3); m1, m2 at the distal ends l1 X1, l2 X2; link 3's mass m3 at "
           "the origin of {3} with tensor diag(Ixx3, Iyy3, Izz3); gravity g along -Y0.",
+}
+
+#: The second reading of the arms whose data leave a choice: id -> what it changes
+#: (`symbolic_arm` with ``other=True`` builds it; the answers show it as a remark).
+OTHER_READINGS = {
+    "6.8": "link 1 also has a mass m1 at its middle, l1/2 X1, with the tensor about that centre of mass; "
+           "the exercise gives link 1 no mass and no centre of mass",
+    "6.16": "^2P_C2 = 0: link 2's centre of mass on joint 2's axis, at the origin of {2}",
 }
 
 #: Which arm each closed-form exercise uses.
@@ -360,7 +461,7 @@ def _key(name):
     return str(name).strip().upper()
 
 
-def symbolic_arm(name):
+def symbolic_arm(name, other=False):
     """The links of a closed-form exercise's arm, with sympy symbols.
 
     Parameters
@@ -369,6 +470,9 @@ def symbolic_arm(name):
         An id of `ARMS` (``'6.2'``, ``'6.3'``, ``'6.5'``, ``'6.8'``, ``'6.9'``,
         ``'6.14'``, ``'6.15'``, ``'6.16'``, ``'6.20'``, ``'PE'``) or an exercise
         that uses one of them (``'6.6'``, ``'6.10'``, ``'6.13'``, ``'6.17'``, ``'6.19'``).
+    other : bool
+        The arm under the second reading of its data (`OTHER_READINGS`: 6.8,
+        6.10 and 6.16) instead of the one `ARMS` states.
 
     Returns
     -------
@@ -381,6 +485,8 @@ def symbolic_arm(name):
     key = _ARM_OF.get(_key(name), _key(name))
     if key not in ARMS:
         raise ValueError(f"no closed-form arm for {name!r}; known: {', '.join(list(ARMS) + list(_ARM_OF))}")
+    if other and key not in OTHER_READINGS:
+        raise ValueError(f"arm {key} has one reading only; a second one exists for {', '.join(OTHER_READINGS)}")
     S = lambda names: sp.symbols(names, positive=True)  # noqa: E731
     g, half = symbolic.g, sp.pi / 2
     if key == "6.20":
@@ -398,9 +504,10 @@ def symbolic_arm(name):
         if key == "6.5":
             v1, v2 = S("v1 v2")
             first = Link(mass=m1, com=(l1, 0, 0), viscous=v1)
-        else:
+        else:                                   # as given: a tensor on joint 1's axis, no mass off it
             v2 = 0
-            first = Link(mass=m1, com=(l1 / 2, 0, 0), inertia=sp.diag(*S("Ixx1 Iyy1 Izz1")))
+            I1 = sp.diag(*S("Ixx1 Iyy1 Izz1"))
+            first = Link(mass=m1, com=(l1 / 2, 0, 0), inertia=I1) if other else Link(inertia=I1)
         return [first, Link(a=l1, alpha=half, mass=m2, com=(l2, 0, 0), viscous=v2)], (0, 0, -g)
     if key == "6.9":
         m1, m2, m3, L2, v1, v2, v3 = S("m1 m2 m3 L2 v1 v2 v3")
@@ -416,14 +523,15 @@ def symbolic_arm(name):
     if key == "6.16":
         l1, l2, m1, m2 = S("l1 l2 m1 m2")
         return [Link(joint="P", mass=m1, com=(0, 0, -l1), inertia=sp.diag(*S("Ixx1 Iyy1 Izz1"))),
-                Link(alpha=half, mass=m2, com=(l2, 0, 0), inertia=sp.diag(*S("Ixx2 Iyy2 Izz2")))], (-g, 0, 0)
+                Link(alpha=half, mass=m2, com=(0, 0, 0) if other else (l2, 0, 0),
+                     inertia=sp.diag(*S("Ixx2 Iyy2 Izz2")))], (-g, 0, 0)
     l1, l2, m1, m2, m3 = S("l1 l2 m1 m2 m3")                                  # PE
     return [Link(mass=m1, com=(l1, 0, 0)), Link(a=l1, mass=m2, com=(l2, 0, 0)),
             Link(a=l2, mass=m3, inertia=sp.diag(*S("Ixx3 Iyy3 Izz3")))], (0, -g, 0)
 
 
 @lru_cache(maxsize=None)
-def closed_form(name, method="newton_euler", simplify=True):
+def closed_form(name, method="newton_euler", simplify=True, other=False):
     """The closed-form dynamics of an exercise's arm (`symbolic_arm`), by `rne.symbolic.derive`.
 
     Parameters
@@ -432,6 +540,8 @@ def closed_form(name, method="newton_euler", simplify=True):
         As for `symbolic_arm`.
     method : {'newton_euler', 'lagrange'}
     simplify : bool
+    other : bool
+        The second reading of the arm's data (`OTHER_READINGS`).
 
     Returns
     -------
@@ -440,11 +550,11 @@ def closed_form(name, method="newton_euler", simplify=True):
         cached, so treat it as read-only.
     """
     _, symbolic = _symbolic()
-    links, gravity = symbolic_arm(name)
+    links, gravity = symbolic_arm(name, other=other)
     return symbolic.derive(links, gravity=gravity, method=method, simplify=simplify)
 
 
-def numeric_model(name, values):
+def numeric_model(name, values, other=False):
     """An rne `Model` of an exercise's arm with numbers for its symbols.
 
     Parameters
@@ -454,13 +564,15 @@ def numeric_model(name, values):
     values : dict
         Symbol (or its name) -> number, for every parameter, ``g`` included
         (SI units).
+    other : bool
+        The second reading of the arm's data (`OTHER_READINGS`).
 
     Returns
     -------
     Model
     """
     sp, symbolic = _symbolic()
-    links, gravity = symbolic_arm(name)
+    links, gravity = symbolic_arm(name, other=other)
     subs = {sp.Symbol(k, positive=True) if isinstance(k, str) else k: v for k, v in values.items()}
     used = set().union(*(sp.sympify(getattr(k, f)).free_symbols for k in links
                          for f in ("a", "alpha", "d", "theta", "mass", "viscous")),
@@ -482,7 +594,8 @@ def numeric_model(name, values):
         out.append(Link(a=num(link.a), alpha=num(link.alpha), d=num(link.d), theta=num(link.theta), joint=link.joint,
                         mass=num(link.mass), com=num(link.com, (3,)), inertia=num(link.inertia, (3, 3)),
                         viscous=num(link.viscous)))
-    return Model.from_mdh(out, gravity=num(gravity, (3,)), name=f"exercise {name}")
+    label = f"exercise {name}" + (" (other reading)" if other else "")
+    return Model.from_mdh(out, gravity=num(gravity, (3,)), name=label)
 
 
 #: The Cartesian exercises: id -> (frame, axes, what the frame is).
@@ -738,8 +851,8 @@ PE_VALUES = {"l1": 0.5, "l2": 0.5, "m1": 4.6, "m2": 2.3, "m3": 1.0, "Ixx3": 0.05
 
 
 # ------------------------------------------------------------------ answers
-def _fmt(v):
-    return "(" + ", ".join(f"{x:.4f}" for x in np.atleast_1d(v)) + ")"
+def _fmt(v, digits=4):
+    return "(" + ", ".join(f"{x:.{digits}f}" for x in np.atleast_1d(v)) + ")"
 
 
 def _book(dyn, X):
@@ -877,11 +990,37 @@ def _report_6_7():
             f"and when gravity is along joint 1's axis G does not either: 16^2 * 27 = {t['reduced_axial_gravity']}"]
 
 
+def _remark_lines(name, dyn, other):
+    """The entries of M, V, G that the second reading of arm ``name`` changes, in book notation."""
+    _, symbolic = _symbolic()
+    lines = [f"Remark, the other reading of the data: {OTHER_READINGS[name]}. It changes"]
+    for what in "MVG":
+        X, Y = getattr(dyn, what), getattr(other, what)
+        for i in range(X.rows):
+            for j in range(X.cols):
+                if (what != "M" or j >= i) and not symbolic.is_zero(X[i, j] - Y[i, j]):
+                    label = f"{what}{i + 1}" + (f"{j + 1}" if X.cols > 1 else "")
+                    lines.append(f"  {label} = {_book(other, Y[i:i + 1, j:j + 1])[0]}  (instead of "
+                                 f"{_book(dyn, X[i:i + 1, j:j + 1])[0]})")
+    return lines
+
+
 def _report_6_8():
+    sp, symbolic = _symbolic()
+    dyn, other = closed_form("6.8"), closed_form("6.8", other=True)
+    l1, l2, m1, m2, Izz1 = sp.symbols("l1 l2 m1 m2 Izz1", positive=True)
+    r = l1 + l2 * sp.cos(dyn.q[1])
+    compact = symbolic.is_zero(dyn.M[0, 0] - (Izz1 + m2 * r**2))
+    alt = symbolic.is_zero(other.M[0, 0] - (Izz1 + m1 * l1**2 / 4 + m2 * r**2))
     return (["6.8: two-link arm, inertia tensor on link 1, point mass on link 2, gravity opposite Z1",
-             _arm_line("6.8")] + _equations(closed_form("6.8"))
-            + ["Only Izz1 of link 1's tensor reaches the actuators: link 1 turns about Z1 alone "
-               "(Ixx1, Iyy1 load joint 1's bearing)."])
+             _arm_line("6.8")] + _equations(dyn)
+            + [f"that is M11 = Izz1 + m2 (l1 + l2 c2)^2 ({'identical' if compact else 'DIFFERENT'}): m2 turns about "
+               "joint 1's axis at the radius l1 + l2 c2, and link 1 adds its moment about that axis. Only Izz1 of "
+               "link 1's tensor reaches the actuators: link 1 turns about Z1 alone (Ixx1, Iyy1 load joint 1's "
+               "bearing)."]
+            + _remark_lines("6.8", dyn, other)
+            + [f"  i.e. M11 = Izz1 + m1 l1^2/4 + m2 (l1 + l2 c2)^2 ({'identical' if alt else 'DIFFERENT'}; the "
+               "parallel-axis theorem). V and G do not change: link 1 turns about a fixed vertical axis."])
 
 
 def _report_6_9():
@@ -891,9 +1030,19 @@ def _report_6_9():
 
 
 def _report_6_10():
+    sp, symbolic = _symbolic()
+    frame, axes, _ = _CARTESIAN["6.10"]
+    l1, l2, m1, Izz1 = sp.symbols("l1 l2 m1 Izz1", positive=True)
+    used = cartesian_form("6.10")
+    other = closed_form("6.10", other=True).cartesian(frame=frame, axes=axes, tool=(l2, 0, 0))
+    shift = {Izz1: Izz1 + m1 * l1**2 / 4}
+    same = all(symbolic.is_zero(getattr(other, k) - getattr(used, k).xreplace(shift)) for k in ("Mx", "Vx", "Gx"))
     return (["6.10: Cartesian dynamics of 6.8's arm in frame {2}", _arm_line("6.10")] + _cartesian_lines("6.10")
             + ["The X2 row is left out: the tip cannot move along link 2 (J's x row is zero), so y and z are "
-               "the two Cartesian coordinates."])
+               "the two Cartesian coordinates.",
+               f"Remark, the other reading of 6.8's data ({OTHER_READINGS['6.8']}): Izz1 becomes "
+               f"Izz1 + m1 l1^2/4 everywhere above ({'checked: identical' if same else 'NOT so'} to the Cartesian "
+               "form derived for that arm)."])
 
 
 def _report_6_11():
@@ -972,9 +1121,17 @@ def _report_6_15():
 
 
 def _report_6_16():
+    _, symbolic = _symbolic()
+    dyn, other = closed_form("6.16"), closed_form("6.16", other=True)
+    zero = symbolic.is_zero(other.G) and symbolic.is_zero(other.V)
     return (["6.16: the PR arm of Fig. 6.10, gravity included, no friction", _arm_line("6.16")]
-            + _equations(closed_form("6.16"))
-            + ["Link 1 only translates and link 2 only turns about Z2, so only m1, m2 and Izz2 appear."])
+            + _equations(dyn)
+            + ["Link 1 only translates and link 2 only turns about Z2, so only m1, m2 and Izz2 appear."]
+            + _remark_lines("6.16", dyn, other)
+            + [f"  so G = 0 and V = 0 ({'identically' if zero else 'NOT so'}): the carriage slides horizontally and "
+               "link 2 turns about its own centre of mass, so gravity does no work and the joints do not couple "
+               "(f1 = (m1 + m2) d̈1, τ2 = Izz2 θ̈2); an exercise that asks to include gravity needs the reading "
+               "above."])
 
 
 def _report_6_17():
@@ -1062,6 +1219,9 @@ def _report_6b():
         "theta = (10, 20, 30) deg, thetadot = (1, 2, 3) rad/s, thetaddot = (0.5, 1, 1.5) rad/s^2",
         f"joint torques by Newton-Euler  tau = {_fmt(tau)} N m",
         f"gravity load alone             G   = {_fmt(g)} N m",
+        "(b) Corke's Robotics Toolbox: notebook 05 builds this arm from the data above as a roboticstoolbox-python "
+        "DHRobot (standard DH) and compares its rne() and gravload() with these to 1e-12; where that package is not "
+        "installed it compares Pinocchio (the arm built by hand) and d'Alembert's principle instead",
     ]
 
 

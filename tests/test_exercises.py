@@ -4,7 +4,10 @@ The references are written here by hand (d'Alembert sums, closed forms typed
 from the book or derived on paper, Pinocchio), never rne's own printed digits.
 """
 
+import json
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,6 +84,25 @@ def test_matlab_6b_against_dalembert_and_pinocchio():
     assert rel(tau, tau_pin) < 1e-12
 
 
+def test_matlab_6b_against_corke_toolbox(rng):
+    """MATLAB 6B(b): Corke's Robotics Toolbox, its rne() and gravload(), on the arm built from the data."""
+    rtb = pytest.importorskip("roboticstoolbox", reason="Corke's Robotics Toolbox (pip install roboticstoolbox-python) "
+                              "is not installed: 6B is checked against d'Alembert and Pinocchio only")
+    L, m, Izz = (4.0, 3.0, 2.0), (20.0, 15.0, 10.0), (0.5, 0.2, 0.1)
+    # standard DH: link i's frame at its distal end, the centre of mass L_i / 2 back along X_i
+    links = [rtb.RevoluteDH(a=Li, m=mi, r=[-Li / 2, 0, 0], I=[0, Ii, Ii, 0, 0, 0], Jm=0, G=1, B=0, Tc=[0, 0])
+             for Li, mi, Ii in zip(L, m, Izz)]
+    corke = rtb.DHRobot(links, gravity=[0, -9.81, 0], name="planar3")
+    tau, G = exercises.matlab_6b()
+    q = np.radians([10.0, 20.0, 30.0])
+    assert rel(tau, corke.rne(q, [1.0, 2.0, 3.0], [0.5, 1.0, 1.5])) < 1e-12
+    assert rel(G, corke.gravload(q)) < 1e-12
+    model = rne.models.planar3()
+    for _ in range(10):
+        q, qd, qdd = (rng.uniform(-2, 2, 3) for _ in range(3))
+        assert rel(rne.rnea(model, q, qd, qdd), corke.rne(q, qd, qdd)) < 1e-12
+
+
 def test_matlab_6c_accuracy(backend):
     traj, err = exercises.matlab_6c(dt=1e-2, every=0.5)
     assert traj.q.shape == (9, 3) and err < 1e-6
@@ -133,6 +155,57 @@ def test_conserved_quantity_of_test_c(method, dt, backend):
     assert np.max(np.abs(Q - Q[0] - predicted)) < 1e-12
     if k:
         assert np.max(np.abs(predicted)) > 1e-6       # the balance term is not negligible: the check can fail
+
+
+def test_programming_exercise_b_keeps_link_3_still_and_euler_leaves_the_motion():
+    """Test (b): phi3 = theta1 + theta2 + theta3 stays at 70 deg; the 1 ms Euler run is not the motion for long."""
+    res = exercises.motion_b()                          # the exercise's run: Euler, 1 ms, 5 s, every 0.1 s
+    run = res["run"]
+    assert run.method == "euler" and np.isclose(run.dt, 1e-3) and np.isclose(run.t[-1], 5.0)
+    np.testing.assert_allclose(np.degrees(run.q[0]), [30, 30, 10], atol=1e-12)
+    # why: joint 3's row is I3 (thdd1 + thdd2 + thdd3) = tau3 = 0 at ANY state (link 3's COM is on joint 3's axis)
+    arm = rne.models.craig3()
+    rng = np.random.default_rng(70)
+    q, qd = rng.uniform(-3, 3, (200, 3)), rng.uniform(-3, 3, (200, 3))
+    assert np.max(np.abs(rne.forward_dynamics(arm, q, qd, np.zeros((200, 3))).sum(axis=1))) < 1e-12
+    # so link 3's orientation stays at 70 deg: to round-off in the Euler run (every step, not only the samples)
+    every_step = rne.simulate(arm, run.q[0], run.qd[0], 5.0, dt=1e-3, method="euler")
+    phi3 = np.degrees(every_step.q.sum(axis=1))
+    assert np.max(np.abs(phi3 - 70.0)) < 1e-9 and np.max(np.abs(every_step.qd.sum(axis=1))) < 1e-12
+    assert res["phi3_deviation"] == np.max(np.abs(np.degrees(run.q.sum(axis=1)) - 70.0)) < 1e-9
+    # while theta3 itself sweeps hundreds of degrees (it mirrors links 1 and 2)
+    assert np.ptp(np.degrees(run.q[:, 2])) > 300
+    # the reference is converged: DOP853 at rtol 1e-12 against 1e-13 ...
+    ref = res["reference"]
+    assert np.allclose(ref.t, run.t) and res["self_error"] == np.degrees(np.max(np.abs(ref.q - res["refined"].q)))
+    assert res["self_error"] < 1e-6
+    # ... and against RK4, which converges to it at fourth order when its step is halved
+    at5 = {h: rne.simulate(arm, run.q[0], run.qd[0], 5.0, dt=h, method="rk4", every=0.1).q for h in (5e-4, 2.5e-4)}
+    halving = np.degrees(np.max(np.abs(at5[5e-4][-1] - at5[2.5e-4][-1])))
+    assert halving < 1e-4 and np.degrees(np.max(np.abs(at5[2.5e-4][-1] - ref.q[-1]))) < halving / 8
+    # the exact motion keeps the energy and phi3
+    assert np.max(np.abs(ref.total_energy - ref.total_energy[0])) < 1e-7
+    assert np.max(np.abs(np.degrees(ref.q.sum(axis=1)) - 70.0)) < 1e-7
+    # the departures are |Euler - exact| at the reported times, here against the RK4 reference
+    mine = {x: np.degrees(np.max(np.abs(run.q[k] - at5[2.5e-4][k])))
+            for x, k in ((0.5, 5), (1.0, 10), (3.0, 30), (5.0, 50))}
+    assert list(res["departures"]) == list(exercises.MOTION_B_TIMES) == list(mine)
+    for x, d in mine.items():
+        assert abs(res["departures"][x] - d) < 1e-4 * max(1.0, d)
+    assert mine[0.5] < 1 < mine[1.0] and mine[3.0] > 90      # close at first, then a different motion
+    # and computed from the run it is given: a run with half the step departs less, by its own amounts
+    half = rne.simulate(arm, run.q[0], run.qd[0], 1.0, dt=5e-4, method="euler", every=0.1)
+    res_half = exercises.motion_b(half)
+    assert list(res_half["departures"]) == [0.5, 1.0]
+    for x, k in ((0.5, 5), (1.0, 10)):
+        d = np.degrees(np.max(np.abs(half.q[k] - at5[2.5e-4][k])))
+        assert abs(res_half["departures"][x] - d) < 1e-6 and d < mine[x]
+    # the answer prints these numbers and says what to expect
+    runs = {**exercises.programming_exercise(dt=1e-2, method="rk4"), "b": run}
+    text = "\n".join(exercises.verdicts(runs))
+    assert "phi3 = theta1 + theta2 + theta3 stays at 70 deg (held" in text and "double pendulum" in text
+    assert all(f"{res['departures'][x]:.3g} deg at {x:g} s" in text for x in mine)
+    assert f"exact theta(5 s) = ({', '.join(f'{v:.2f}' for v in np.degrees(at5[2.5e-4][-1]))}) deg" in text
 
 
 def test_demo_verdict_states_the_conserved_quantity():
@@ -190,6 +263,69 @@ def test_closed_forms_against_pinocchio(sym, name, rng):
         rigid = pin.rnea(pm, data, q, qd, qdd)
         assert rel(f(q, qd, qdd) - F(q, qd, qdd), rigid) < 1e-12
         assert rel(f(q, qd, qdd), rne.rnea(model, q, qd, qdd)) < 1e-12
+
+
+def test_6_8_data_as_given(sym, rng):
+    """6.8 as printed: a tensor on link 1 about joint 1's axis, a point mass m2; M11 = Izz1 + m2 (l1 + l2 c2)^2."""
+    dyn = exercises.closed_form("6.8")
+    (t1, t2), (w1, w2) = dyn.q, dyn.qd
+    l1, l2, m1, m2, Izz1 = S("l1 l2 m1 m2 Izz1")
+    g, r, s2 = sym.g, l1 + l2 * sp.cos(t2), sp.sin(t2)
+    M = sp.diag(Izz1 + m2 * r**2, m2 * l2**2)
+    V = sp.Matrix([-2 * m2 * r * l2 * s2 * w1 * w2, m2 * r * l2 * s2 * w1**2])
+    G = sp.Matrix([0, m2 * g * l2 * sp.cos(t2)])
+    assert sym.is_zero(dyn.M - M) and sym.is_zero(dyn.V - V) and sym.is_zero(dyn.G - G)
+    assert not dyn.tau.has(m1)
+    # the closed form against rne's mass matrix of the arm built here, and of numeric_model
+    values = dict(l1=0.7, l2=0.5, m2=1.2, Ixx1=0.01, Iyy1=0.09, Izz1=0.085)
+    arm = rne.Model.from_mdh([rne.Link(inertia=np.diag([0.01, 0.09, 0.085])),
+                              rne.Link(a=0.7, alpha=np.pi / 2, mass=1.2, com=(0.5, 0, 0))], gravity=(0, 0, -9.81))
+    subs = {sp.Symbol(k, positive=True): v for k, v in values.items()}
+    fM = sp.lambdify([t1, t2], M.xreplace(subs))
+    fM_other = sp.lambdify([t1, t2], exercises.closed_form("6.8", other=True).M.xreplace({**subs, m1: 2.0}))
+    model = exercises.numeric_model("6.8", {**values, "g": 9.81})
+    other = rne.Model.from_mdh([rne.Link(mass=2.0, com=(0.35, 0, 0), inertia=np.diag([0.01, 0.09, 0.085])),
+                                rne.Link(a=0.7, alpha=np.pi / 2, mass=1.2, com=(0.5, 0, 0))], gravity=(0, 0, -9.81))
+    for _ in range(20):
+        q = rng.uniform(-3, 3, 2)
+        assert rel(np.array(fM(*q), float), rne.mass_matrix(arm, q)) < 1e-13
+        assert rel(rne.mass_matrix(model, q), rne.mass_matrix(arm, q)) < 1e-13
+        assert np.isclose(rne.mass_matrix(arm, q)[0, 0], 0.085 + 1.2 * (0.7 + 0.5 * np.cos(q[1])) ** 2, rtol=1e-14)
+        # the other reading: m1 at l1/2 adds m1 l1^2 / 4 to M11
+        assert rel(np.array(fM_other(*q), float), rne.mass_matrix(other, q)) < 1e-13
+        assert np.isclose(rne.mass_matrix(other, q)[0, 0] - rne.mass_matrix(arm, q)[0, 0], 2.0 * 0.7**2 / 4, rtol=1e-12)
+    text = "\n".join(exercises.report("6.8"))
+    assert "M11 = Izz1 + m2 (l1 + l2 c2)^2 (identical)" in text
+    assert "Remark, the other reading" in text and "M11 = Izz1 + m1 l1^2/4 + m2 (l1 + l2 c2)^2 (identical" in text
+    assert "checked: identical" in "\n".join(exercises.report("6.10"))
+
+
+def test_6_16_both_readings(sym, rng):
+    """6.16: the reading used, 2P_C2 = l2 X2, and the other one, 2P_C2 = 0, where gravity does no work."""
+    dyn, other = exercises.closed_form("6.16"), exercises.closed_form("6.16", other=True)
+    (_, t2), (_, w2), (b1, a2) = dyn.q, dyn.qd, dyn.qdd
+    m1, m2, l2, Izz2 = S("m1 m2 l2 Izz2")
+    c2, s2, g = sp.cos(t2), sp.sin(t2), sym.g
+    used = [(m1 + m2) * b1 + m2 * l2 * c2 * a2 - m2 * l2 * s2 * w2**2,
+            m2 * l2 * c2 * b1 + (m2 * l2**2 + Izz2) * a2 - m2 * g * l2 * s2]
+    assert sym.compare(dyn, used).ok
+    assert sym.compare(other, [(m1 + m2) * b1, Izz2 * a2]).ok
+    assert sym.is_zero(other.G) and not sym.is_zero(dyn.G)
+    # numerically, on the arms built here: X0 up, the carriage slides along the horizontal Z0
+    I1, I2 = np.diag([0.1, 0.12, 0.05]), np.diag([0.012, 0.03, 0.04])
+    for com2, dynamics in (((0.45, 0, 0), dyn), ((0, 0, 0), other)):
+        arm = rne.Model.from_mdh([rne.Link(joint="P", mass=6.0, com=(0, 0, -0.2), inertia=I1),
+                                  rne.Link(alpha=np.pi / 2, mass=2.0, com=com2, inertia=I2)], gravity=(-9.81, 0, 0))
+        values = {sp.Symbol(k, positive=True): v for k, v in dict(m1=6.0, m2=2.0, l1=0.2, l2=0.45, Ixx1=0.1, Iyy1=0.12,
+                                                                   Izz1=0.05, Ixx2=0.012, Iyy2=0.03, Izz2=0.04).items()}
+        f = dynamics.lambdify("tau", {**values, g: 9.81})
+        q, qd, qdd = (rng.uniform(-2, 2, (50, 2)) for _ in range(3))
+        assert rel(f(q, qd, qdd), rne.rnea(arm, q, qd, qdd)) < 1e-12
+        if com2 == (0, 0, 0):
+            assert np.max(np.abs(rne.gravity_torques(arm, q))) < 1e-12
+    text = "\n".join(exercises.report("6.16"))
+    assert "^2P_C2 = l2 X2" in text and "Remark, the other reading of the data: ^2P_C2 = 0" in text
+    assert "so G = 0 and V = 0 (identically)" in text
 
 
 def test_6_3_structure_and_lagrange(sym):
@@ -380,3 +516,48 @@ def test_exercises_import_and_numeric_answers_without_sympy():
     assert res.returncode == 0, res.stderr
     assert "joint torques by Newton-Euler" in res.stdout and "by rne.link_kinematics" in res.stdout
     assert "ImportError: this answer is a closed form and needs sympy" in res.stdout
+
+
+# ------------------------------------------------------------------ the notebooks
+NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+
+
+def _cells(stem):
+    return json.loads((NOTEBOOKS / f"{stem}.ipynb").read_text())["cells"]
+
+
+def test_notebook_pointers_name_the_notebook_that_works_the_exercise():
+    """Every "... is/are (worked) in notebook NN" names the notebook `EXERCISES` gives for its exercises."""
+    ids = re.compile(r"(?<!Example )(?<!Fig\. )(?<!eq\. )(?<!sec\. )\b(6\.\d{1,2})\b(?!\d)")
+    pointers = 0
+    for path in sorted(NOTEBOOKS.glob("*.ipynb")):
+        for cell in _cells(path.stem):
+            if cell["cell_type"] != "markdown":
+                continue
+            for sentence in re.split(r"(?<=[.;!?])\s+", "".join(cell["source"])):
+                to = re.search(r"\b(?:is|are) (?:worked )?in notebook (\d\d)", sentence)
+                if to:
+                    named = ids.findall(sentence)
+                    pointers += 1
+                    assert named, (path.name, sentence)
+                    for key in named:
+                        assert exercises.EXERCISES[key].notebook.startswith(to.group(1)), (path.name, key, sentence)
+    assert pointers >= 2
+
+
+def test_6c_plots_label_the_joints_with_craigs_symbols(monkeypatch):
+    """MATLAB 6C's two plots, as notebook 06 draws them: legends theta_i [deg] and theta-dot_i [rad/s]."""
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cells = {c.get("id"): "".join(c["source"]) for c in _cells("06_matlab_6c")}
+    space = {}
+    for cell in ("06-01", "06-03", "06-04"):
+        exec(compile(cells[cell], f"06_matlab_6c[{cell}]", "exec"), space)
+    ax = space["ax"]
+    legends = [[t.get_text() for t in a.get_legend().get_texts()] for a in ax]
+    plt.close("all")
+    assert legends[0] == [rf"$\theta_{j}$ [deg]" for j in (1, 2, 3)]
+    assert legends[1] == [rf"$\dot\theta_{j}$ [rad/s]" for j in (1, 2, 3)]
+    assert [a.get_ylabel() for a in ax] == ["joint angle [deg]", "joint rate [rad/s]"]
