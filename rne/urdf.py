@@ -31,7 +31,8 @@ import numpy as np
 from . import inertia as _inertia
 from .model import Model, _pose
 
-__all__ = ["from_urdf", "from_pinocchio", "to_pinocchio", "pinocchio_configuration", "axis_rotation", "check_physical"]
+__all__ = ["from_urdf", "from_pinocchio", "to_pinocchio", "pinocchio_configuration", "axis_rotation", "check_physical",
+           "prescan", "MAX_DEPTH"]
 
 _EXTRA = "pip install rne[robots]"
 
@@ -147,10 +148,13 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
         cols["qlim"].append((-np.inf, np.inf) if continuous else (lower[iq], upper[iq]))
     idx_v = [pin_model.joints[j].idx_v for j in range(1, n + 1)]
     link_names, frames = [], {}
-    for j in range(1, n + 1):  # the URDF child link of each joint: the BODY frame after it
+    bodies = {}                # the first BODY frame after each frame: the URDF child link of a joint
+    for f in pin_model.frames:
+        if f.type == pin.FrameType.BODY:
+            bodies.setdefault(f.parentFrame, f.name)
+    for j in range(1, n + 1):
         jf = pin_model.getFrameId(pin_model.names[j], pin.FrameType.JOINT)
-        child = [f.name for f in pin_model.frames if f.type == pin.FrameType.BODY and f.parentFrame == jf]
-        link_names.append(child[0] if child else pin_model.names[j])
+        link_names.append(bodies.get(jf, pin_model.names[j]))
     for f in pin_model.frames:
         if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or f.name in link_names or f.name in frames:
             continue
@@ -205,20 +209,101 @@ def from_urdf(path, gravity=None, name=None, check_inertia="warn", warn=True):
     FileNotFoundError
         If ``path`` is not a file.
     ValueError
-        If the URDF does not parse or has a joint other than revolute,
-        continuous, prismatic or fixed.
+        If the URDF does not parse, has a joint other than revolute,
+        continuous, prismatic or fixed, a number that is not one (see
+        `prescan`) or a chain deeper than `MAX_DEPTH`.
     """
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"URDF file not found: {path!r}")
+    prescan(path)
     pin = _pin()
     try:
         pin_model = pin.buildModelFromUrdf(path)
     except (ValueError, RuntimeError) as err:
         raise ValueError(f"could not parse the URDF {path!r}: {err}") from None
     return from_pinocchio(pin_model, gravity=gravity, name=name, check_inertia=check_inertia, warn=warn)
+
+
+#: The deepest chain of links a URDF may have (Pinocchio's parser recurses once per
+#: link and overflows the C stack at a few thousand).
+MAX_DEPTH = 2000
+
+_NUMBERS = {"mass": ("value",), "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"), "origin": ("xyz", "rpy"),
+            "axis": ("xyz",), "limit": ("lower", "upper", "effort", "velocity"), "dynamics": ("damping", "friction")}
+
+
+def prescan(path):
+    """Check a URDF file before the parser reads it: its numbers are finite numbers, its chains not too deep.
+
+    Pinocchio's parser drops an inertial whose mass does not read as a number
+    (``"abc"``, ``"nan"``) with a line on stderr, and recurses once per link.
+    Here, without recursion: every numeric attribute of ``inertial``,
+    ``origin``, ``axis``, ``limit`` and ``dynamics`` elements parses as finite
+    numbers (a mass is also >= 0; limits may be infinite), and no chain of
+    joints is deeper than `MAX_DEPTH`.  The XML is read by the standard
+    library's expat parser, which does not fetch external entities.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+
+    Raises
+    ------
+    ValueError
+        Naming the link or joint, the attribute and the text found.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise ValueError(f"could not parse the URDF {os.fspath(path)!r}: {err}") from None
+    for kind in ("link", "joint"):
+        for element in root.iter(kind):
+            owner = f"{kind} {element.get('name')!r}"
+            for tag, attributes in _NUMBERS.items():
+                for child in element.iter(tag):
+                    for attribute in attributes:
+                        text = child.get(attribute)
+                        if text is not None:
+                            _numbers(text, f"{owner}: <{tag} {attribute}>", allow_inf=tag == "limit",
+                                     nonnegative=tag == "mass")
+    parent = {}
+    for joint in root.iter("joint"):
+        p, c = joint.find("parent"), joint.find("child")
+        if p is not None and c is not None:
+            parent[c.get("link")] = p.get("link")
+    depth = {}
+    for link in parent:
+        chain = []
+        while link in parent and link not in depth and len(chain) <= len(parent):
+            chain.append(link)
+            link = parent[link]
+        if len(chain) > len(parent):
+            raise ValueError(f"URDF {os.fspath(path)!r}: the joints form a loop through link {chain[-1]!r}")
+        d = depth.get(link, 0)
+        for name in reversed(chain):
+            d += 1
+            depth[name] = d
+    deepest = max(depth.values(), default=0)
+    if deepest > MAX_DEPTH:
+        raise ValueError(f"URDF {os.fspath(path)!r}: a chain of {deepest} links, deeper than the parser handles "
+                         f"(rne.urdf.MAX_DEPTH = {MAX_DEPTH})")
+
+
+def _numbers(text, where, allow_inf=False, nonnegative=False):
+    for word in text.split():
+        try:
+            x = float(word)
+        except ValueError:
+            raise ValueError(f"{where} = {text!r}: not a number") from None
+        if x != x or (not allow_inf and x in (float("inf"), float("-inf"))):
+            raise ValueError(f"{where} = {text!r}: not a finite number")
+        if nonnegative and x < 0:
+            raise ValueError(f"{where} = {text!r}: must be >= 0")
 
 
 def check_physical(model, rtol=1e-10, stacklevel=2):
@@ -242,15 +327,9 @@ def check_physical(model, rtol=1e-10, stacklevel=2):
     list of str
         The joint names reported (empty when ``M`` is regular).
     """
-    from .algorithms.crba import crba
-    from .algorithms.kinematics import joint_transforms
-    from .numbers import FLOATS
-
     lo, hi = np.clip(model.qlim[:, 0], -np.pi, np.pi), np.clip(model.qlim[:, 1], -np.pi, np.pi)
     q = lo + (hi - lo) * np.random.default_rng(0).random(model.n)
-    c = model.constants
-    d = np.array([row[i] for i, row in enumerate(crba(c, joint_transforms(c, q.tolist(), FLOATS)))], float)
-    d += model.armature_inertia
+    d = mass_matrix_diagonal(model, q) + model.armature_inertia
     scale = max(np.max(np.abs(d)), np.finfo(float).tiny)
     sub = model.mass.copy()
     for i in range(model.n - 1, -1, -1):
@@ -268,6 +347,64 @@ def check_physical(model, rtol=1e-10, stacklevel=2):
             stacklevel=stacklevel,
         )
     return bad
+
+
+def mass_matrix_diagonal(model, q):
+    """The diagonal of the mass matrix at ``q``, armature excluded, in O(n): each joint's subtree about its axis.
+
+    ``M_ii`` is the moment of inertia about joint ``i``'s axis of everything
+    the joint moves (revolute), or that subtree's mass (prismatic).  The
+    subtrees' masses, first moments and inertias about the base origin add up
+    from the leaves in base-frame axes; each is then moved to its joint's
+    axis.  (The composite-rigid-body algorithm gives the whole matrix in
+    O(n^2); a check of a 1,000-link chain needs only this.)
+
+    Parameters
+    ----------
+    model : Model
+    q : array_like, shape (n,)
+        Joint positions [rad or m].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        [kg m^2 or kg].
+    """
+    n, q = model.n, np.asarray(q, dtype=float)
+    T = np.empty((n, 4, 4))
+    for i in range(n):
+        motion = np.eye(4)
+        if model.prismatic[i]:
+            motion[2, 3] = q[i]
+        else:
+            c, s = np.cos(q[i]), np.sin(q[i])
+            motion[:2, :2] = [[c, -s], [s, c]]
+        p = model.parent[i]
+        T[i] = (T[p] if p >= 0 else np.eye(4)) @ model.placement[i] @ motion
+    R, origin = T[:, :3, :3], T[:, :3, 3]
+    com = origin + np.einsum("nij,nj->ni", R, model.com)                  # base frame
+    E = np.eye(3)
+    # per body, about the base origin: I_c (base axes) + m (|c|^2 E - c c^T)
+    inertia = np.einsum("nij,njk,nlk->nil", R, model.inertia, R) + model.mass[:, None, None] * (
+        np.einsum("ni,ni->n", com, com)[:, None, None] * E - np.einsum("ni,nj->nij", com, com))
+    mass, moment = model.mass.copy(), model.mass[:, None] * com
+    for i in range(n - 1, -1, -1):                                         # subtrees, leaves first
+        p = model.parent[i]
+        if p >= 0:
+            mass[p] += mass[i]
+            moment[p] += moment[i]
+            inertia[p] += inertia[i]
+    d = np.empty(n)
+    for i in range(n):
+        if model.prismatic[i]:
+            d[i] = mass[i]
+            continue
+        a, o = R[i][:, 2], origin[i]
+        # about the axis through o: I_o = I_origin - (o h^T + h o^T) + m (|o|^2 E - o o^T) + 2 (o . h) E ... as a quadratic form
+        h, m = moment[i], mass[i]
+        Io = inertia[i] - ((2 * o @ h) * E - np.outer(o, h) - np.outer(h, o)) + m * ((o @ o) * E - np.outer(o, o))
+        d[i] = a @ Io @ a
+    return d
 
 
 def pinocchio_configuration(pin_model, q):

@@ -624,3 +624,64 @@ def test_reduced_equals_full_model_with_locked_joints_at_rest():
     assert rel(rne.mass_matrix(red, q), rne.mass_matrix(full, Q)[np.ix_(kept, kept)]) < TOL
     for link in ("link2", "link5", "link6", 3):
         assert rel(rne.fkine(red, q, link), rne.fkine(full, Q, link if link != 3 else 4)) < TOL
+
+
+def _chain_urdf(n, mass="1.0", at=None):
+    """A chain of ``n`` revolute links (``mass`` on link ``at``, 1 kg elsewhere), joints turned about x by turns."""
+    out = ['<robot name="chain"><link name="l0"/>']
+    for i in range(1, n + 1):
+        m = mass if i == at else "1.0"
+        out.append(f'<link name="l{i}"><inertial><origin xyz="0.05 0.01 0"/><mass value="{m}"/>'
+                   '<inertia ixx="0.001" iyy="0.002" izz="0.002" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+        out.append(f'<joint name="j{i}" type="{"prismatic" if i % 7 == 3 else "revolute"}"><parent link="l{i - 1}"/>'
+                   f'<child link="l{i}"/><origin xyz="0.1 0 0" rpy="{0.3 * (i % 3)} 0 0"/><axis xyz="0 0 1"/>'
+                   '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>')
+    return "".join(out) + "</robot>"
+
+
+@pytest.mark.parametrize("value", ["abc", "nan", "inf", "-1", "1.0 2.0x"])
+def test_a_mass_that_is_not_a_number_is_refused(tmp_path, value):
+    path = tmp_path / "bad.urdf"
+    path.write_text(_chain_urdf(3, value, at=2))
+    with pytest.raises(ValueError, match=rf"link 'l2': <mass value> = '{value}'"):
+        rne.Model.from_urdf(path)
+
+
+def test_a_chain_deeper_than_the_parser_handles_is_refused_before_parsing(tmp_path):
+    from rne import urdf
+
+    path = tmp_path / "deep.urdf"
+    path.write_text(_chain_urdf(urdf.MAX_DEPTH + 1))
+    with pytest.raises(ValueError, match=rf"a chain of {urdf.MAX_DEPTH + 1} links, deeper than the parser handles"):
+        rne.Model.from_urdf(path)
+
+
+def test_joint_loops_are_refused(tmp_path):
+    path = tmp_path / "loop.urdf"
+    path.write_text(_chain_urdf(3).replace('<parent link="l0"/>', '<parent link="l3"/>'))
+    with pytest.raises(ValueError, match="loop"):
+        rne.urdf.prescan(path)
+
+
+def test_long_chains_load(tmp_path):
+    """A 1,000-link chain loads (the physical check is O(n): each joint's subtree about its axis)."""
+    path = tmp_path / "long.urdf"
+    path.write_text(_chain_urdf(1000))
+    model = rne.Model.from_urdf(path)
+    assert model.n == 1000 and model.link_names[-1] == "l1000"
+
+
+def test_the_mass_matrix_diagonal_in_linear_time(rng):
+    from conftest import random_links
+
+    from rne.urdf import mass_matrix_diagonal
+
+    models = [rne.Model.from_mdh(random_links(rng, 7)), rne.Model.from_dh(random_links(rng, 5))]
+    if "talos" in robots.available():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            models.append(rne.models.load("talos"))
+    for model in models:
+        q = rng.uniform(-2, 2, model.n)
+        M = rne.mass_matrix(model, q, kernel=False) - np.diag(model.armature_inertia)
+        np.testing.assert_allclose(mass_matrix_diagonal(model, q), np.diag(M), rtol=0, atol=1e-13 * np.abs(M).max())
