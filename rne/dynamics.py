@@ -38,6 +38,7 @@ __all__ = [
     "on_floats",
     "on_rows",
     "singular_error",
+    "overflow_error",
     "rnea",
     "bias_torques",
     "gravity_torques",
@@ -96,6 +97,8 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
                 out = run_compiled(comp, [b.states(name) for name in arrays] + ([np.array(g, b.dtype)] if mode == "arg"
                                                                                   else []), b.size, kern.size, b.dtype,
                                    kern.ops)
+                if not np.isfinite(out).all():
+                    raise overflow_error(kind, b, arrays, out.T)
                 return out.reshape(b.shape + shape)
             rows = [b[name] for name in arrays]
             out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
@@ -103,7 +106,26 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
             out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype, options)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
+    if not np.isfinite(out).all():
+        raise overflow_error(kind, b, arrays, out.reshape(shape + (b.size,)))
     return b.matrix(out.reshape(shape + (b.size,)))
+
+
+def overflow_error(kind, b, arrays, out):
+    """The error for a result that is not finite although every input is: the inputs overflow the dtype.
+
+    Names the batch state (where there are several) and the argument whose
+    largest magnitude is largest, the likeliest culprit (velocities enter
+    squared, so ``|qd| > 1e154`` overflows float64).
+    """
+    bad = np.flatnonzero(~np.isfinite(out.reshape(-1, b.size)).all(axis=0))[0]
+    sizes = {name: float(np.abs(b[name][..., bad]).max()) if np.size(b[name][..., bad]) else 0.0 for name in arrays}
+    culprit = max(sizes, key=sizes.get)
+    where = f" at state {int(bad)} of the batch" if b.size > 1 else ""
+    public = {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques", "gravity": "gravity_torques"}
+    return ValueError(f"{public.get(kind.split('_f_')[0], kind)}: the result overflows "
+                      f"{b.dtype.name}{where}: {culprit} has entries up to {sizes[culprit]:.3g}, too large for "
+                      "this model's dynamics (velocities enter squared)")
 
 
 def run_compiled(comp, states, N, size, dtype, ops):

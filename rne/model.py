@@ -183,10 +183,14 @@ def _vector(name, value, shape):
 _JOINTS = {"R": False, "P": True}
 
 
-def _readonly(arr):
-    arr = np.array(arr, dtype=float)
-    arr.flags.writeable = False
-    return arr
+def _readonly(arr, dtype=float):
+    """A read-only copy of ``arr`` for good: a view of immutable bytes, so ``flags.writeable = True`` raises.
+
+    A model's numbers are folded into its kernels; an array made writable
+    again would let the model change behind them.
+    """
+    arr = np.ascontiguousarray(arr, dtype=dtype)
+    return np.frombuffer(arr.tobytes(), dtype=arr.dtype).reshape(arr.shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,17 +309,14 @@ class Model:
         for i, p in enumerate(parent):
             if not -1 <= p < i:
                 raise ValueError(f"parent[{i}] = {p}: parents must precede their children")
-        parent = parent.astype(np.intp)
-        parent.flags.writeable = False
-        set_("parent", parent)
+        set_("parent", _readonly(parent, np.intp))
         prismatic = np.asarray(self.prismatic)
         if prismatic.dtype.kind not in "bi":
             raise TypeError(f"prismatic must be booleans, got {self.prismatic!r}")
         prismatic = prismatic.astype(bool).reshape(-1)
         if prismatic.shape != (n,):
             raise ValueError(f"prismatic must have shape ({n},)")
-        prismatic.flags.writeable = False
-        set_("prismatic", prismatic)
+        set_("prismatic", _readonly(prismatic, bool))
 
         def per_joint(key, default, shape=()):
             value = getattr(self, key)
@@ -355,6 +356,11 @@ class Model:
                     raise ValueError(f"link {i + 1}: {key} must be >= 0")
             if np.any(self.coulomb[i] < 0):
                 raise ValueError(f"link {i + 1}: coulomb magnitudes must be >= 0")
+            with np.errstate(over="ignore"):
+                reflected = self.gear_ratio[i] ** 2 * self.armature[i]
+            if not np.isfinite(reflected):
+                raise ValueError(f"link {i + 1}: armature {self.armature[i]:g} x gear_ratio**2 "
+                                 f"({self.gear_ratio[i]:g}**2) overflows float64")
             for key in ("placement", "frame"):
                 if not _is_rotation(getattr(self, key)[i, :3, :3]):
                     raise ValueError(f"{key}[{i}] does not hold a rotation matrix")

@@ -422,3 +422,18 @@ def test_readme_wrench_example():
     assert np.allclose(env["tau"], rne.gravity_torques(arm, q) + J.T @ env["push"], rtol=1e-12, atol=1e-12)
     assert env["loaded"].mass[-1] == arm.mass[-1] + 2.0
     assert np.allclose(rne.fkine(env["ceiling"], q)[2, 3], -rne.fkine(arm, q)[2, 3])
+
+
+def test_finite_inputs_that_overflow_are_named(backend):
+    """Velocities of 1e155 or torques of 1e308 overflow float64: a clear error naming the argument, not inf or NaN."""
+    arm = rne.models.planar3()
+    q = np.array([0.1, 0.2, 0.3])
+    tau = np.zeros((5, 3))
+    tau[4] = 1e308, 1e308, 0
+    for kernel in (None, True, False):
+        with pytest.raises(ValueError, match=r"rnea: the result overflows float64: qd has entries up to 1e\+155"):
+            rne.rnea(arm, q, [1e155, 0, 0], np.zeros(3), kernel=kernel)
+        with pytest.raises(ValueError, match=r"forward_dynamics: .* at state 4 of the batch: tau has entries up to"):
+            rne.forward_dynamics(arm, np.zeros((5, 3)), np.zeros((5, 3)), tau, kernel=kernel)
+        big = rne.forward_dynamics(arm, q, np.zeros(3), np.array([1e200, 0, 0]), kernel=kernel)
+        assert np.isfinite(big).all()                   # large but representable: no error

@@ -204,3 +204,20 @@ def test_an_unpickled_model_is_known_by_its_content_not_by_the_digest_it_carries
     again = pickle.loads(pickle.dumps(genuine))                                      # the registry is not poisoned
     assert np.array_equal(again.mass, genuine.mass)
     assert _restore(type(genuine), "0" * 64, fields).digest == genuine.digest
+
+
+def test_model_arrays_stay_read_only_for_good():
+    model = rne.models.puma560()
+    arrays = {name: value for name, value in vars(model).items() if isinstance(value, np.ndarray)}
+    assert {"mass", "com", "inertia", "parent", "prismatic", "gravity"} <= set(arrays)
+    for name, value in arrays.items():
+        with pytest.raises(ValueError):
+            value.flags.writeable = True
+        with pytest.raises(ValueError):
+            value.reshape(-1)[0] = 1
+
+
+def test_an_armature_that_overflows_is_refused():
+    link = dict(mass=1.0, com=(0.5, 0, 0), inertia=np.diag([0, 0.1, 0.1]))
+    with pytest.raises(ValueError, match=r"link 1: armature 1e\+300 x gear_ratio"):
+        rne.Model.from_mdh([rne.Link(**link, armature=1e300, gear_ratio=1e10), rne.Link(a=1.0, **link)])

@@ -224,10 +224,12 @@ def _one_state(fn, n, shape_out, promote):
                     return None
                 lists.append(x)
             try:
-                out = array(fn(*lists))
+                result = fn(*lists)
             except Singular:
                 return None
-            return out.reshape(shape_out)
+            if not isfinite(sum(result)):                # overflowed: the checked path says so
+                return None
+            return array(result).reshape(shape_out)
         if shape is None or len(shape) < 2 or shape[-1] != n or arrays[0].size > most:
             return None
         cols = []                                        # a few states, one by one on floats
@@ -242,6 +244,8 @@ def _one_state(fn, n, shape_out, promote):
             out = array([fn(*state) for state in zip(*cols)])
         except Singular:
             return None
+        if not isfinite(out.sum()):
+            return None
         return out.reshape(shape[:-1] + shape_out)
 
     return run
@@ -254,8 +258,8 @@ def _one_compiled(comp, shape_out, ops):
         run = entry.bind(comp.c_one.address, comp.sizes, shape_out, most)
         if run is not None:
             return run
-    one, few, empty, size, ndarray, f64 = (comp.one_checked, comp.few_checked, np.empty, int(np.prod(shape_out)),
-                                           np.ndarray, _F64)
+    one, few, empty, size, ndarray, f64, isfinite = (comp.one_checked, comp.few_checked, np.empty,
+                                                     int(np.prod(shape_out)), np.ndarray, _F64, math.isfinite)
     matrix = shape_out if len(shape_out) > 1 else None
 
     def run(*arrays):                                    # the compiled code checks sizes and finiteness
@@ -265,13 +269,13 @@ def _one_compiled(comp, shape_out, ops):
                 return None
         if ndim == 1:
             out = empty(size)
-            if not one(*arrays, out):
+            if not one(*arrays, out) or not isfinite(out.sum()):
                 return None
             return out if matrix is None else out.reshape(matrix)
         if ndim != 2 or arrays[0].shape[0] > most:
             return None
         out = empty((arrays[0].shape[0], size))
-        if not few(*arrays, out):
+        if not few(*arrays, out) or not isfinite(out.sum()):
             return None
         return out.reshape(arrays[0].shape[:1] + shape_out)
 

@@ -430,12 +430,22 @@ def rows_parallel({rows_args}, OUT):
     return -1
 {entry}'''
 
-#: float64 modules also give `one` a C entry, for `rne.codegen.entry`: 1 when ``out`` was written, else 0.
+#: float64 modules also give `one` a C entry, for `rne.codegen.entry`: 1 when ``out`` was written and is
+#: finite, else 0 (then the caller's checked path takes the call and names what went wrong).
 _ENTRY = '''
+
+@njit(boolean(A), cache={cache}, nogil=True)
+def finite(out):
+    for x in out:
+        if not np.isfinite(x):
+            return False
+    return True
+
 
 @cfunc(int32(CPointer(CPointer(float64)), CPointer(float64)), cache={cache})
 def c_one(inputs, out):
-    return 1 if one({carrays}, carray(out, ({size},))) else 0
+    result = carray(out, ({size},))
+    return 1 if one({carrays}, result) and finite(result) else 0
 '''
 
 
@@ -467,7 +477,8 @@ class Compiled:
         The same over the cores.
     c_one : numba CFunc or None
         ``int c_one(double **inputs, double *out)``: `one` for C callers,
-        its address ``c_one.address`` (float64 kernels; None for float32).
+        0 also for a result that overflowed (not finite); its address
+        ``c_one.address`` (float64 kernels; None for float32).
     sizes : tuple of int
         The number of scalars of each input.
     cached : bool
