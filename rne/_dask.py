@@ -4,9 +4,10 @@ The batched public functions carry the decorator `dask_blocks`.  A call with a
 dask array in one of its per-state arguments (`PER_STATE`: ``q``, ``qd``,
 ``qdd``, ``tau``, ``f_tool``, ``f_ext``) returns lazy dask arrays: the
 function itself runs on each block, on NumPy arrays, through the usual path
-(``dask.array.blockwise`` over the batch axes).  The result has the batch chunks of the inputs and its own trailing axes in one
-chunk (``(..., n)``, ``(..., n, n)``, ``(..., 4, 4)``, ...); a function that
-returns a tuple returns a tuple of dask arrays.
+(``dask.array.blockwise`` over the batch axes).  The result has the batch
+chunks of the inputs and its own trailing axes in one chunk (``(..., n)``,
+``(..., n, n)``, ``(..., 4, 4)``, ...); a function that returns a tuple
+returns a tuple of dask arrays.
 
 * The batch axes broadcast as in NumPy; NumPy arrays among the arguments are
   cut into the same blocks.  Arguments chunked differently along the batch
@@ -181,7 +182,7 @@ def _blocks(spec, arrays, fixed):
     # of one block, not concatenated: no copy); elementwise dask operations on the result fuse with it
     batch_ind = tuple(f"b{d}" for d in range(B))
     pairs = []
-    for (k, a), op in zip(arrays.items(), operands):
+    for k, op in zip(arrays, operands):
         pairs += [op, batch_ind[B - core[k]:] + tuple(f"{k}{i}" for i in range(spec.cores[k]))]
     kwargs = dict(fn=spec.public, names=tuple(arrays), fixed=fixed)
     name = spec.fn.__name__

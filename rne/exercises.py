@@ -75,7 +75,8 @@ def programming_exercise(dt=1e-3, every=0.1, method="euler", scale=1.0):
     out = {}
     for name, theta0, viscous, duration in CRAIG3_TESTS:
         model = models.craig3(viscous=viscous)
-        out[name] = simulate(model, np.radians(theta0), np.zeros(3), duration * scale, dt=dt, method=method, every=every)
+        out[name] = simulate(model, np.radians(theta0), np.zeros(3), duration * scale,
+                             dt=dt, method=method, every=every)
     return out
 
 
@@ -727,7 +728,7 @@ def check_6_14():
     sp, symbolic = _symbolic()
     dyn = closed_form("6.14")
     claim = claimed_6_14()
-    (t1, d2), (w1, u2), (a1, b2) = dyn.q, dyn.qd, dyn.qdd
+    (_, d2), (w1, u2), (a1, b2) = dyn.q, dyn.qd, dyn.qdd
     m1, m2, d1, l1 = sp.symbols("m1 m2 d1 l1", positive=True)
     g = symbolic.g
     M, L, T = sp.symbols("_M _L _T", positive=True)
@@ -903,7 +904,8 @@ def _report_6_2():
              _arm_line("6.2"), "(link inertia about the centre of mass: diag(m(w^2+h^2), m(l^2+h^2), m(l^2+w^2)) / 12)"]
             + _equations(ne)
             + [f"Lagrange's equations give the same: {'identical' if same else 'DIFFERENT'} term by term",
-               "With point masses at the distal ends (w = h = 0, centre of mass at l instead of l/2) this is eq. 6.60."])
+               "With point masses at the distal ends (w = h = 0, centre of mass at l instead of l/2) "
+               "this is eq. 6.60."])
 
 
 def _report_6_3():
@@ -953,7 +955,7 @@ def _cartesian_lines(name):
     sp, _ = _symbolic()
     frame, axes, what = _CARTESIAN[name]
     cart, dyn = cartesian_form(name), closed_form(_ARM_OF[name])
-    lines = [f"Cartesian form F = Mx(q) Ẍ + Vx(q, qd) + Gx(q)" + (" + Fx(qd)" if any(cart.Fx) else "")
+    lines = ["Cartesian form F = Mx(q) Ẍ + Vx(q, qd) + Gx(q)" + (" + Fx(qd)" if any(cart.Fx) else "")
              + f" (Craig 6.99-6.101) for the tip l2 X2, written in {what}; rows {', '.join(axes)}:",
              "  J = " + str(_book(dyn, cart.J).tolist())]
     lines += _entries(dyn, "Mx", cart.Mx, symmetric=True) + _entries(dyn, "Vx", cart.Vx) + _entries(dyn, "Gx", cart.Gx)
@@ -981,7 +983,8 @@ def _report_6_6():
 
 def _report_6_7():
     t = table_memory()
-    return ["6.7: tabulating a 3-joint arm with 16 levels for each q, qd, qdd (one location per number, a general arm):",
+    return ["6.7: tabulating a 3-joint arm with 16 levels for each q, qd, qdd "
+            "(one location per number, a general arm):",
             f"tau(q, qd, qdd) directly: 3 * 16^9 = {t['tau']:.3e} locations",
             f"M(q), B(q), C(q), G(q) over q only: 16^3 * {t['per_cell']} = {t['structured']} locations "
             "(M symmetric: 6, B: 9, C: 9, G: 3 numbers per cell)",
@@ -1116,7 +1119,8 @@ def _report_6_15():
     return (["6.15: Example 6.5's RP arm by the Newton-Euler procedure", _arm_line("6.15"),
              "Gravity enters as an upward acceleration of the base, ^0v̇0 = g Ŷ0."]
             + steps.pretty().splitlines()
-            + ["Example 6.5's Lagrangian result:"] + [f"  τ{i + 1} = {e}" for i, e in enumerate(_book(dyn, sp.Matrix(book)))]
+            + ["Example 6.5's Lagrangian result:"]
+            + [f"  τ{i + 1} = {e}" for i, e in enumerate(_book(dyn, sp.Matrix(book)))]
             + [f"The recursion's τ1, τ2 {'equal it term by term' if ok else 'DIFFER from it'}."])
 
 
@@ -1160,7 +1164,8 @@ def _report_6_18():
     opposes = bool(np.all(np.sign(F) == np.sign(qd)))
     dissipates = bool(np.all(np.sum(qd * F, axis=1) >= 0))
     return ["6.18: two properties of any reasonable friction model F(θ, θ̇):",
-            "  (1) it opposes the motion: each F_i has the sign of its own θ̇_i (or is zero), never pushing a joint along;",
+            "  (1) it opposes the motion: each F_i has the sign of its own θ̇_i (or is zero), "
+            "never pushing a joint along;",
             "  (2) it dissipates energy: θ̇ᵀ F ≥ 0, so an unforced arm's energy k + u can only fall "
             "(d(k + u)/dt = θ̇ᵀ(τ − F)).",
             "rne's viscous + asymmetric Coulomb model, F_i = v_i θ̇_i + c_i± sgn(θ̇_i), has both: on 10^4 random "
@@ -1250,17 +1255,22 @@ class Exercise:
 EXERCISES = {
     "6.1": Exercise("inertia tensor of a solid right circular cylinder", "01_inertia", _report_6_1),
     "6.2": Exercise("two-link arm with rectangular-solid links", "02_two_link_equations", _report_6_2, True),
-    "6.3": Exercise("three-link arm of Ex. 3.3 with rectangular-solid links", "02_two_link_equations", _report_6_3, True),
+    "6.3": Exercise("three-link arm of Ex. 3.3 with rectangular-solid links", "02_two_link_equations",
+                   _report_6_3, True),
     "6.4": Exercise("Newton-Euler with sliding joints", "08_prismatic_nonplanar", _report_6_4),
-    "6.5": Exercise("non-planar two-link arm, point masses, viscous friction", "08_prismatic_nonplanar", _report_6_5, True),
-    "6.6": Exercise("Cartesian dynamics of the two-link arm in the base frame", "07_cartesian_dynamics", _report_6_6, True),
+    "6.5": Exercise("non-planar two-link arm, point masses, viscous friction", "08_prismatic_nonplanar",
+                   _report_6_5, True),
+    "6.6": Exercise("Cartesian dynamics of the two-link arm in the base frame", "07_cartesian_dynamics",
+                   _report_6_6, True),
     "6.7": Exercise("memory for a table of a three-link arm's dynamics", "01_inertia", _report_6_7),
-    "6.8": Exercise("two-link arm, inertia tensor on link 1, point mass on link 2", "08_prismatic_nonplanar", _report_6_8, True),
+    "6.8": Exercise("two-link arm, inertia tensor on link 1, point mass on link 2", "08_prismatic_nonplanar",
+                   _report_6_8, True),
     "6.9": Exercise("RPR arm with one prismatic joint, viscous friction", "08_prismatic_nonplanar", _report_6_9, True),
     "6.10": Exercise("Cartesian dynamics of 6.8's arm in frame {2}", "07_cartesian_dynamics", _report_6_10, True),
     "6.11": Exercise("motor armature through a gear ratio of 100", "01_inertia", _report_6_11),
     "6.12": Exercise("one-link arm: angular and centre-of-mass accelerations", "08_prismatic_nonplanar", _report_6_12),
-    "6.13": Exercise("Cartesian dynamics of 6.5's arm in the tip frame {3}", "07_cartesian_dynamics", _report_6_13, True),
+    "6.13": Exercise("Cartesian dynamics of 6.5's arm in the tip frame {3}", "07_cartesian_dynamics",
+                    _report_6_13, True),
     "6.14": Exercise("the wrong terms of claimed RP-arm equations", "13_rp_arm", _report_6_14, True),
     "6.15": Exercise("the RP arm of Example 6.5 by Newton-Euler, step by step", "13_rp_arm", _report_6_15, True),
     "6.16": Exercise("PR arm with gravity", "08_prismatic_nonplanar", _report_6_16, True),

@@ -159,7 +159,7 @@ def tool_jacobians(model, q, qd, link, tool, frame):
         Rows ``(v, w)``; ``Jd`` is None when ``qd`` is None.
     """
     check_frame(model, frame)
-    c, (n, N), dtype = model.constants, q.shape, q.dtype
+    c, (_, N), dtype = model.constants, q.shape, q.dtype
     body, pose = target(model, link, tool)
     frames = world_frames(c, joint_transforms(c, q, ROWS))
     rates = None if qd is None else frame_velocities(c, frames, qd)

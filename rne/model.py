@@ -115,9 +115,9 @@ class Link:
         return super().__new__(cls)
 
 
-def _pose(R=np.eye(3), p=(0.0, 0.0, 0.0)):
+def _pose(R=None, p=(0.0, 0.0, 0.0)):
     T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
+    T[:3, :3], T[:3, 3] = np.eye(3) if R is None else R, p
     return T
 
 

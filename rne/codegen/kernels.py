@@ -22,7 +22,7 @@ from .. import _checks
 from ..algorithms import INPUTS, KINDS
 from ..numbers import Singular
 from .._vec import Vec
-from .emit import PYTHON, ROWS, TARGETS, emit, live_ops
+from .emit import TARGETS, emit, live_ops
 from .trace import Graph
 
 __all__ = ["Kernel", "trace", "namespace", "LOOP"]
@@ -33,7 +33,11 @@ __all__ = ["Kernel", "trace", "namespace", "LOOP"]
 LOOP = 24
 
 
-def trace(constants, kind, gravity="model", eps=np.finfo(np.float64).eps, options=()):
+#: float64 machine epsilon, the pivot tolerance of float64 kernels.
+_EPS = float(np.finfo(np.float64).eps)
+
+
+def trace(constants, kind, gravity="model", eps=_EPS, options=()):
     """Trace one kind on a model's constants.
 
     Parameters
@@ -124,7 +128,7 @@ class Kernel:
         The same on NumPy rows -> tuple of rows (or floats for constant outputs).
     """
 
-    def __init__(self, constants, kind, gravity="model", eps=np.finfo(np.float64).eps, options=()):
+    def __init__(self, constants, kind, gravity="model", eps=_EPS, options=()):
         self.kind = kind
         self.graph, self.outputs, self.signature = trace(constants, kind, gravity, eps, options)
         self.size = len(self.outputs)

@@ -341,7 +341,6 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
     if method not in _METHODS:
         raise ValueError(f"method must be 'newton_euler' or 'lagrange', got {method!r}")
     c, q, qd, qdd, gravity = _arm(links, convention, gravity)
-    n = c.n
     X = joint_transforms(c, q, SYMPY)
     if method == "newton_euler":
         rigid = newton_euler(c, X, qd, qdd, gravity)
