@@ -46,6 +46,34 @@ def result_dtype(*arrays):
     return np.dtype(np.float64)
 
 
+def one_state_again(run, *arrays):
+    """A one-state runner's second try, after it declined: the arrays converted once, or None.
+
+    The runners of `rne.codegen.cache.ModelKernels.one_state` take contiguous
+    float64 arrays only.  Lists, tuples, integer or float32 arrays and
+    strided or Fortran-order views of a state get one conversion
+    (``np.ascontiguousarray(x, float64)``) and a second try, instead of the
+    checked path's tens of microseconds; a float32 call (every float input
+    float32) returns float32, as the checked path would.  None when a
+    conversion does not apply or the runner declines again (the checked path
+    then takes the call and raises the clear errors).
+    """
+    converted = []
+    for x in arrays:
+        try:
+            a = np.asarray(x)
+        except (ValueError, TypeError):
+            return None
+        if a.dtype.kind not in "iuf":
+            return None
+        converted.append(a)
+    dtype = result_dtype(*converted)
+    out = run(*(np.ascontiguousarray(a, np.float64) for a in converted))
+    if out is None or dtype == np.float64:
+        return out
+    return out.astype(dtype)
+
+
 class Batch:
     """Joint arrays of one call, checked, broadcast and laid out as ``(n, N)``.
 

@@ -20,6 +20,7 @@ derivatives folded away) where it pays, else the reference path.
 
 from __future__ import annotations
 
+from ._checks import one_state_again
 from ._dask import dask_blocks
 from .dynamics import _evaluate, _one_state
 
@@ -65,7 +66,10 @@ def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     (6, 6)
     """
     if gravity is None and kernel is None:                                          # the one-state fast path
-        out = _one_state(model, "rnea_derivatives")(q, qd, qdd)
+        run = _one_state(model, "rnea_derivatives")
+        out = run(q, qd, qdd)
+        if out is None:
+            out = one_state_again(run, q, qd, qdd)
         if out is not None:
             return _split(out)
     return _rnea_derivatives(model, q, qd, qdd, gravity, kernel)
@@ -111,7 +115,10 @@ def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
         If ``M`` is singular at some state (as `rne.forward_dynamics`).
     """
     if gravity is None and kernel is None:                                          # the one-state fast path
-        out = _one_state(model, "fd_derivatives")(q, qd, tau)
+        run = _one_state(model, "fd_derivatives")
+        out = run(q, qd, tau)
+        if out is None:
+            out = one_state_again(run, q, qd, tau)
         if out is not None:
             return _split(out)
     return _forward_dynamics_derivatives(model, q, qd, tau, gravity, kernel)

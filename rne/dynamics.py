@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import Batch, chunked, gravity as _gravity, stack, tool_pose
+from ._checks import Batch, chunked, gravity as _gravity, one_state_again, stack, tool_pose
 from ._dask import dask_blocks
 from ._vec import Vec
 from .algorithms import KINDS, SHAPES
@@ -303,7 +303,10 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
     tool point to the last link frame's origin.
     """
     if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
-        out = (_FAST_RNEA.get(id(model)) or _one_state(model, "rnea"))(q, qd, qdd)
+        run = _FAST_RNEA.get(id(model)) or _one_state(model, "rnea")
+        out = run(q, qd, qdd)
+        if out is None:
+            out = one_state_again(run, q, qd, qdd)
         if out is not None:
             return out
     return _rnea(model, q, qd, qdd, gravity, kernel, f_tool=f_tool, tool=tool, f_ext=f_ext)
@@ -334,6 +337,8 @@ def bias_torques(model, q, qd, gravity=None, kernel=None):
     if gravity is None and kernel is None:                                          # the one-state fast path
         run = _FAST["bias"].get(id(model)) or _one_state(model, "bias")
         out = run(q, qd)
+        if out is None:
+            out = one_state_again(run, q, qd)
         if out is not None:
             return out
     return _bias_torques(model, q, qd, gravity, kernel)
@@ -381,6 +386,8 @@ def gravity_torques(model, q, gravity=None, kernel=None):
     if gravity is None and kernel is None:                                          # the one-state fast path
         run = _FAST["gravity"].get(id(model)) or _one_state(model, "gravity")
         out = run(q)
+        if out is None:
+            out = one_state_again(run, q)
         if out is not None:
             return out
     return _gravity_torques(model, q, gravity, kernel)
@@ -412,6 +419,8 @@ def mass_matrix(model, q, kernel=None):
     if kernel is None:                                          # the one-state fast path
         run = _FAST["mass"].get(id(model)) or _one_state(model, "mass")
         out = run(q)
+        if out is None:
+            out = one_state_again(run, q)
         if out is not None:
             return out
     return _mass_matrix(model, q, kernel)
@@ -455,7 +464,10 @@ def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=Non
         inertia about a joint axis); the message gives the joint positions.
     """
     if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
-        out = (_FAST_FD.get(id(model)) or _one_state(model, "fd"))(q, qd, tau)
+        run = _FAST_FD.get(id(model)) or _one_state(model, "fd")
+        out = run(q, qd, tau)
+        if out is None:
+            out = one_state_again(run, q, qd, tau)
         if out is not None:
             return out
     return _forward_dynamics(model, q, qd, tau, gravity, kernel, f_tool=f_tool, tool=tool, f_ext=f_ext)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import Batch, tool_pose
+from ._checks import Batch, one_state_again, tool_pose
 from ._dask import dask_blocks
 from ._vec import IDENTITY, ZERO, Vec
 from .algorithms.kinematics import frame_velocities, jacobian_columns, joint_transforms, world_frames
@@ -192,7 +192,10 @@ def fkine(model, q, link=None, tool=None, kernel=None):
         Homogeneous transform ``^0_iT`` (times the tool pose).
     """
     if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
-        out = _fast(model, "fkine", link, "base")(q)
+        run = _fast(model, "fkine", link, "base")
+        out = run(q)
+        if out is None:
+            out = one_state_again(run, q)
         if out is not None:
             return out
     return _fkine(model, q, link, tool, kernel)
@@ -231,7 +234,10 @@ def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
         that do not move the link are zero.
     """
     if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
-        out = _fast(model, "jacobian", link, frame)(q)
+        run = _fast(model, "jacobian", link, frame)
+        out = run(q)
+        if out is None:
+            out = one_state_again(run, q)
         if out is not None:
             return out
     return _jacobian(model, q, link, frame, tool, kernel)

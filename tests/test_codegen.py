@@ -196,11 +196,16 @@ def test_models_pickle_without_derived_data():
     m = rne.models.puma560().replace(name="puma560 for the pickle test")     # a content of its own
     q = np.zeros(6)
     before = rne.forward_dynamics(m, q, q, q)
-    m.constants
+    _ = m.constants                                          # build the derived data first
     data = pickle.dumps(m)
     assert pickle.loads(data) is m and len(data) < 8000        # one model per content in a process
-    m2 = rne.model._restore(rne.Model, "0" * 64, m._fields())  # what another process builds from the bytes
-    assert m2 is not m and m2._constants is None
+    saved = dict(rne.model._MODELS)
+    rne.model._MODELS.clear()                                   # what another process builds from the bytes
+    try:
+        m2 = pickle.loads(data)
+    finally:
+        rne.model._MODELS.update(saved)
+    assert m2 is not m and m2._constants is None and m2.digest == m.digest
     np.testing.assert_array_equal(rne.forward_dynamics(m2, q, q, q), before)
 
 
@@ -251,7 +256,8 @@ def test_tracer_folds_and_shares():
     g = Graph()
     x, y = g.input("q", 2)
     assert 0.0 * x == 0.0 and 1.0 * x is x and (x + 0.0) is x
-    assert (-x).sign == -1 and (-(-x)).sign == 1 and ((-1.0) * x).index == x.index
+    neg = -x
+    assert neg.sign == -1 and (-neg).sign == 1 and ((-1.0) * x).index == x.index   # -(-x) is +x
     a, b = x * y, y * x
     assert a.index == b.index                                   # commutative operands sorted: shared
     d = x - y

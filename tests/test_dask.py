@@ -3,6 +3,7 @@
 On dask's local scheduler; the cluster tests are in test_distributed.py.
 """
 
+import contextlib
 import inspect
 import pickle
 import subprocess
@@ -147,7 +148,7 @@ def test_rne_does_not_import_dask_unless_given_a_dask_array():
 # --------------------------------------------------------------------------- models travel
 def test_a_model_pickles_small_and_unpickles_to_one_object_per_content():
     m = rne.models.puma560().replace(name="puma560, pickled")       # a content no other test registered
-    m.constants
+    _ = m.constants
     data = pickle.dumps(m)
     assert len(data) < 8000 and b"Constants" not in data            # derived data does not travel
     assert pickle.loads(data) is m                                   # the process's model of that content
@@ -166,13 +167,26 @@ def test_a_model_pickles_small_and_unpickles_to_one_object_per_content():
     assert eval(tau) == rne.rnea(m, np.zeros(6), np.zeros(6), np.zeros(6)).tolist()
 
 
+@contextlib.contextmanager
+def _registry_cleared():
+    """The process's model registry emptied for a while (as in a process that has not met the models)."""
+    saved = dict(rne.model._MODELS)
+    rne.model._MODELS.clear()
+    try:
+        yield
+    finally:
+        rne.model._MODELS.update(saved)
+
+
 def test_unpickled_models_are_checked_and_read_only():
     m = rne.models.craig3()
     state = m._fields()
     state["mass"] = np.array([1.0, -1.0, 1.0])
-    fake = pickle.dumps(m).replace(m.digest.encode(), b"0" * 64)       # an unknown digest: built from its fields
-    restored = pickle.loads(fake)
-    assert restored is not m and not restored.mass.flags.writeable
+    fake = pickle.dumps(m).replace(m.digest.encode(), b"0" * 64)       # a wrong digest: not trusted
+    assert pickle.loads(fake) is m                                      # known by its content
+    with _registry_cleared():                                           # a process that has not seen m
+        restored = pickle.loads(fake)
+    assert restored is not m and restored.digest == m.digest and not restored.mass.flags.writeable
     with pytest.raises(ValueError, match="mass must be >= 0"):
         rne.model._restore(rne.Model, "1" * 64, state)
 

@@ -168,7 +168,8 @@ def test_friction_opposes_motion(rng):
         assert np.all(qd * F >= 0)
     F = rne.friction_torques(m, np.array([1e-9, -1e-9, 0, 0, 0, 0]))
     G1 = 62.6111
-    np.testing.assert_allclose(F[:2], [G1 * 0.395 + 1.48e-3 * G1**2 * 1e-9, -(107.815 * 0.071 + 0.817e-3 * 107.815**2 * 1e-9)])
+    np.testing.assert_allclose(F[:2], [G1 * 0.395 + 1.48e-3 * G1**2 * 1e-9,
+                                       -(107.815 * 0.071 + 0.817e-3 * 107.815**2 * 1e-9)])
     assert F[2] == 0
 
 
@@ -223,7 +224,8 @@ def test_inputs_are_not_modified():
     (lambda m: rne.rnea(m, [0, 0, 0], [0, np.nan, 0], [0, 0, 0]), ValueError, "qd contains NaN"),
     (lambda m: rne.rnea(m, [0, 0, 0], [0, 0, 0], ["a", "b", "c"]), TypeError, "qdd must be a real"),
     (lambda m: rne.rnea(m, np.zeros((2, 3)), np.zeros((4, 3)), [0, 0, 0]), ValueError, "broadcast"),
-    (lambda m: rne.rnea(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], gravity=(0, 9.8)), ValueError, "gravity must be a 3-vector"),
+    (lambda m: rne.rnea(m, [0, 0, 0], [0, 0, 0], [0, 0, 0], gravity=(0, 9.8)), ValueError,
+     "gravity must be a 3-vector"),
     (lambda m: rne.mass_matrix(m, 0.0), ValueError, "q must have shape"),
     (lambda m: rne.forward_dynamics(m, [0, 0, 0], [0, 0, 0], [0, 0, np.inf]), ValueError, "tau contains"),
     (lambda m: rne.rnea("craig3", [0, 0, 0], [0, 0, 0], [0, 0, 0]), TypeError, "rne.Model"),
@@ -297,7 +299,8 @@ def test_wrenches_are_jacobian_transposes(rng, kernel):
 def test_forward_dynamics_inverts_inverse_dynamics_with_wrenches(rng):
     for m in wrench_models(rng):
         q, qd, qdd = rng.normal(size=(3, 20, m.n))
-        w = dict(f_tool=10 * rng.normal(size=(20, 6)), tool=rng.normal(size=3), f_ext=10 * rng.normal(size=(20, m.n, 6)))
+        w = dict(f_tool=10 * rng.normal(size=(20, 6)), tool=rng.normal(size=3),
+                 f_ext=10 * rng.normal(size=(20, m.n, 6)))
         for kernel in (None, False):
             for keys in (("f_tool", "tool"), ("f_ext",), ("f_tool", "tool", "f_ext")):
                 kw = {k: w[k] for k in keys}
@@ -437,3 +440,26 @@ def test_finite_inputs_that_overflow_are_named(backend):
             rne.forward_dynamics(arm, np.zeros((5, 3)), np.zeros((5, 3)), tau, kernel=kernel)
         big = rne.forward_dynamics(arm, q, np.zeros(3), np.array([1e200, 0, 0]), kernel=kernel)
         assert np.isfinite(big).all()                   # large but representable: no error
+
+
+def test_one_state_in_any_layout_takes_the_fast_path(backend, monkeypatch):
+    """Lists, tuples, float32 and strided or Fortran-order views of one state never reach the checked path."""
+    from rne import dynamics
+
+    arm = rne.models.planar3()
+    q = np.array([0.1, 0.2, 0.3])
+    want = {name: getattr(rne, name)(arm, *([q] * k)) for name, k in
+            (("rnea", 3), ("forward_dynamics", 3), ("mass_matrix", 1), ("gravity_torques", 1), ("bias_torques", 2))}
+    wide = np.tile(q, (4, 1)).T                                # (3, 4): its column 0 is a strided view of q
+    layouts = {"list": q.tolist(), "tuple": tuple(q), "strided": wide[:, 0], "fortran": np.asfortranarray(wide)[:, 0]}
+    for private in ("_rnea", "_forward_dynamics", "_mass_matrix", "_gravity_torques", "_bias_torques"):
+        monkeypatch.setattr(dynamics, private, lambda *a, **k: pytest.fail("the checked path was taken"))
+    for name, expected in want.items():
+        k = {"rnea": 3, "forward_dynamics": 3, "bias_torques": 2}.get(name, 1)
+        for layout, x in layouts.items():
+            got = getattr(rne, name)(arm, *([x] * k))
+            assert got.dtype == np.float64, (name, layout)
+            np.testing.assert_array_equal(got, expected, err_msg=f"{name} {layout}")
+        got = getattr(rne, name)(arm, *([q.astype(np.float32)] * k))
+        assert got.dtype == np.float32
+        np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
