@@ -297,7 +297,8 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
             vals[k] = buffers[-1]
         elif op == "result":
             buf = vals[args[0].index]
-            vals[k] = builder.load(builder.gep(buf, [ir.Constant(ir.IntType(32), 0), ir.Constant(ir.IntType(32), args[1])]))
+            vals[k] = builder.load(builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
+                                                     ir.Constant(ir.IntType(32), args[1])]))
         else:  # pragma: no cover - every traced operation is listed above
             raise ValueError(f"cannot emit operation {op!r}")
     for j, v in enumerate(outputs):
@@ -488,14 +489,11 @@ class Compiled:
     def __init__(self, module, cached, sizes):
         self.module, self.cached, self.sizes = module, cached, tuple(sizes)
         self.c_one = getattr(module, "c_one", None)
-        module.one.disable_compile()                      # other argument types raise TypeError
-        module.few.disable_compile()
         self.one = module.one
         # the machine code behind the dispatchers, without their type resolution: only for callers that
         # have checked the arguments themselves (float64 arrays of the right dimension)
-        self.one_checked = module.one.overloads[module.one.signatures[0]].entry_point
-        self.few_checked = module.few.overloads[module.few.signatures[0]].entry_point
-        self.rows = module.rows.overloads[module.rows.signatures[0]].entry_point
+        self.one_checked, self.few_checked, self.rows = (machine_code(module.one), machine_code(module.few),
+                                                         machine_code(module.rows))
         self.key = module.__name__.removeprefix("rne_kernel_")
 
     def rows_parallel(self, *arrays):
@@ -505,6 +503,39 @@ class Compiled:
         if fresh:
             seal(self.key)
         return result
+
+
+def machine_code(dispatcher):
+    """A numba dispatcher's compiled function without its type dispatch (0.15 us less per call), else itself.
+
+    Reads numba internals (``overloads[signature].entry_point``; ``disable_compile``, after which other
+    argument types raise TypeError); where a numba release has renamed them, the dispatcher itself serves,
+    with one `rne.codegen.entry.InternalsWarning`.
+    """
+    try:
+        dispatcher.disable_compile()
+        return _internal_entry_point(dispatcher)
+    except (AttributeError, KeyError, IndexError, TypeError) as err:
+        _warn_internals(f"numba's dispatcher internals are not as expected ({err!r}); compiled calls go "
+                        "through numba's public dispatch")
+        return dispatcher
+
+
+def _internal_entry_point(dispatcher):
+    return dispatcher.overloads[dispatcher.signatures[0]].entry_point
+
+
+_WARNED_INTERNALS = []
+
+
+def _warn_internals(message):
+    if not _WARNED_INTERNALS:
+        import warnings
+
+        from .entry import InternalsWarning
+
+        _WARNED_INTERNALS.append(message)
+        warnings.warn(message, InternalsWarning, stacklevel=3)
 
 
 def compile_kernel(kernel, key, per_state, sizes, dtype, label):

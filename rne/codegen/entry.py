@@ -29,7 +29,9 @@ dispatch if anything differs (another Python build, say).
 from __future__ import annotations
 
 import ctypes
+import os
 import threading
+import warnings
 
 import numpy as np
 
@@ -47,6 +49,15 @@ _API_TYPE, _API_NEW = 2, 93
 _ADDRESS, _ARITY, _MOST, _OUT_NDIM, _OUT_SIZE, _OUT_DIMS = 0, 1, 2, 3, 4, 5
 _IN_SIZES = _OUT_DIMS + MAX_OUTPUT_DIMS
 _FIELDS = _IN_SIZES + MAX_INPUTS
+
+#: ``RNE_ENTRY=0`` (or ``false``, ``no``, ``off``) turns the entry point off alone: one-state calls then go
+#: through numba's dispatch (a few tenths of a microsecond slower), the rest of the compiled tier as before.
+ENABLED = os.environ.get("RNE_ENTRY", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+class InternalsWarning(RuntimeWarning):
+    """An internal of NumPy or numba the compiled tier reads is not as expected: a slower public path serves."""
+
 
 _LOCK = threading.Lock()
 _BUILT = []                                              # [make] once built, [None] where it cannot be
@@ -108,10 +119,20 @@ def _entry():
     if not _BUILT:
         with _LOCK:
             if not _BUILT:
-                try:
-                    _BUILT.append(_build() if _layout_holds() else None)
-                except Exception:                        # noqa: BLE001 - no entry point: numba's dispatch serves
+                if not ENABLED:
                     _BUILT.append(None)
+                    return None
+                try:
+                    holds = _layout_holds()
+                    _BUILT.append(_build() if holds else None)
+                    why = "NumPy's array layout is not the one it reads" if not holds else ""
+                except Exception as err:                 # noqa: BLE001 - no entry point: numba's dispatch serves
+                    _BUILT.append(None)
+                    why = f"it could not be built ({err!r})"
+                if why:
+                    warnings.warn(f"rne's one-state entry point is off: {why}; one-state calls go through "
+                                  "numba's dispatch (set RNE_ENTRY=0 to silence this)", InternalsWarning,
+                                  stacklevel=2)
     return _BUILT[0]
 
 
