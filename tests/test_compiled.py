@@ -23,7 +23,7 @@ pytest.importorskip("numba")
 
 import rne  # noqa: E402
 from conftest import CALLS, random_links, rel_err as rel  # noqa: E402
-from rne.codegen import cache, compiled, entry  # noqa: E402
+from rne.codegen import cache, entry  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
@@ -97,7 +97,8 @@ def rng_angles():
 
 def test_every_kind_compiled_equals_the_reference(arms, rng):
     """rne.compile() builds every kind; derivatives, regressor, wrenches and kinematics equal the reference path."""
-    for m in (arms[2], arms[5]):                          # the Puma 560 with friction, the random tree
+    tree = rne.Model.from_mdh(random_links(rng, 4, friction=True)).replace(parent=np.array([-1, 0, 0, 2]))
+    for m in (arms[4], tree):                             # a chain with Coulomb friction, a tree: small, to compile
         assert set(rne.compile(m)) == set(rne.algorithms.KINDS)
         n = m.n
         for shape in ((), (40,)):

@@ -84,6 +84,7 @@ def test_numba_cache_dir_is_never_used_for_rne_code(tmp_path):
     assert again["rnea"] == first["rnea"] and again["q"] == first["q"]
 
 
+@pytest.mark.slow
 def test_planted_index_of_a_second_user(tmp_path):
     """Another user's planted index in a shared ``NUMBA_CACHE_DIR`` never runs (as root: a real second uid)."""
     if not hasattr(os, "getuid") or os.getuid() != 0:

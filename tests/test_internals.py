@@ -19,6 +19,7 @@ import pytest
 pytest.importorskip("numba")
 
 ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow                               # two processes that compile: the slow tier
 
 _CODE = """
 import json, warnings
