@@ -60,6 +60,8 @@ def one_state_again(run, *arrays):
     """
     converted = []
     for x in arrays:
+        if not isinstance(x, (list, tuple, np.ndarray)):   # dask arrays and the like: their own path
+            return None
         try:
             a = np.asarray(x)
         except (ValueError, TypeError):

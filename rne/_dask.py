@@ -41,6 +41,7 @@ from __future__ import annotations
 import functools
 import inspect
 import operator
+import re
 import sys
 
 import numpy as np
@@ -155,7 +156,8 @@ def _blocks(spec, arrays, fixed):
     probe = dict(fixed)
     if probe.get("kernel", False) is None:
         probe["kernel"] = False                     # the reference path: no kernel generated for the probe
-    sample = spec.public(**probe, **{k: np.zeros(a.shape[core[k]:], a.dtype) for k, a in arrays.items()})
+    sample = _probe(spec, probe, {k: a.shape[core[k]:] for k, a in arrays.items()},
+                    {k: a.dtype for k, a in arrays.items()})
     shapes = {k: a.shape[:core[k]] for k, a in arrays.items()}
     try:
         batch = np.broadcast_shapes(*shapes.values())
@@ -184,7 +186,11 @@ def _blocks(spec, arrays, fixed):
     pairs = []
     for k, op in zip(arrays, operands):
         pairs += [op, batch_ind[B - core[k]:] + tuple(f"{k}{i}" for i in range(spec.cores[k]))]
-    kwargs = dict(fn=spec.public, names=tuple(arrays), fixed=fixed)
+    # the states' indices in the whole batch, blocked like the states: an error in a block names the state's
+    # index in the batch, not in its block
+    if B:
+        pairs += [da.arange(int(np.prod(batch)), chunks=-1).reshape(batch).rechunk(tuple(chunks)), batch_ind]
+    kwargs = dict(fn=spec.public, names=tuple(arrays), fixed=fixed, indexed=B > 0)
     name = spec.fn.__name__
     if not isinstance(sample, tuple):
         out_ind = tuple(f"out{i}" for i in range(sample.ndim))
@@ -198,11 +204,48 @@ def _blocks(spec, arrays, fixed):
                  for j, o in enumerate(sample))
 
 
-def _block(*blocks, fn, names, fixed):
-    """One block: the public function on NumPy arrays (an argument's own axes come as nested one-block lists)."""
+def _block(*blocks, fn, names, fixed, indexed):
+    """One block: the public function on NumPy arrays (an argument's own axes come as nested one-block lists).
+
+    The last block (``indexed``) holds the states' indices in the whole batch: an error
+    that names a state of the block is raised again with its index in the
+    batch.
+    """
     arrays = {}
+    blocks, index = (blocks[:-1], blocks[-1]) if indexed else (blocks, np.zeros(1, np.int64))
     for name, b in zip(names, blocks):
         while isinstance(b, list):
             (b,) = b
         arrays[name] = b
-    return fn(**fixed, **arrays)
+    try:
+        return fn(**fixed, **arrays)
+    except ValueError as err:
+        text = str(err)
+        found = _STATE.search(text)
+        if found is None:                              # a block of one state names none
+            if np.size(index) != 1:
+                raise
+            raise ValueError(f"{text} (state {int(np.asarray(index).reshape(-1)[0])} of the batch)") from None
+        k = int(found.group(1))
+        flat = np.asarray(index).reshape(-1)
+        whole = int(flat[k]) if k < flat.size else k
+        raise ValueError(text[:found.start(1)] + str(whole) + text[found.end(1):]) from None
+
+
+#: How the functions name a state of a batch in their errors.
+_STATE = re.compile(r"state (\d+) of the batch")
+
+
+def _probe(spec, fixed, shapes, dtypes):
+    """The result of one state (its shape and dtype, and the arguments' check), computed now on the client.
+
+    The state is zeros; a model singular there (a mass matrix singular at
+    ``q = 0``) is probed at a second, generic state instead, so that a batch
+    of regular states is never refused for the probe's sake.
+    """
+    for value in (0.0, 0.318309886):
+        try:
+            return spec.public(**fixed, **{k: np.full(shapes[k], value, dtypes[k]) for k in shapes})
+        except ValueError as err:
+            if "singular" not in str(err) or value:
+                raise

@@ -196,3 +196,20 @@ def test_dask_names_a_model_by_its_content():
 
     assert tokenize(rne.models.craig3()) == tokenize(rne.models.craig3())
     assert tokenize(rne.models.craig3()) != tokenize(rne.models.craig3(viscous=1.0))
+
+
+def test_errors_name_the_state_in_the_whole_batch_and_the_probe_never_refuses_a_batch():
+    """A model singular at q = 0 takes a batch of regular states; a bad state is named by its index in the batch."""
+    link = dict(inertia=np.zeros((3, 3)))
+    arm = rne.Model.from_mdh([rne.Link(mass=0.0, **link), rne.Link(a=1.0, mass=1.0, com=(1.0, 0, 0), **link)],
+                             check_inertia=False)
+    with pytest.raises(ValueError, match=r"singular .* at q = \[0.0, 0.0\]"):
+        rne.forward_dynamics(arm, np.zeros(2), np.zeros(2), np.zeros(2))
+    Q = np.random.default_rng(0).uniform(-1, 1, (6000, 2))
+    lazy = da.from_array(Q, chunks=(1000, 2))
+    np.testing.assert_array_equal(rne.forward_dynamics(arm, lazy, lazy, lazy).compute(),
+                                  rne.forward_dynamics(arm, Q, Q, Q))
+    bad = Q.copy()
+    bad[5432] = 0.3, np.pi                              # the mass on joint 1's axis
+    with pytest.raises(ValueError, match=r"at state 5432 of the batch, q = \[0.3, 3.141593\]"):
+        rne.forward_dynamics(arm, da.from_array(bad, chunks=(1000, 2)), lazy, lazy).compute()
