@@ -21,7 +21,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -326,7 +325,8 @@ def plot(curve, sizes, pts, out_dir):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", "--quick", dest="quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless (checks the figures are finite)")
+    parser.add_argument("--check", "--quick", dest="quick", action="store_true",
+                        help="tiny sizes: a smoke test, numbers meaningless (checks the figures are finite)")
     parser.add_argument("--out", default=str(RESULTS), help="results folder (default benchmarks/results)")
     args = parser.parse_args(argv)
     quick = args.quick
@@ -344,8 +344,9 @@ def main(argv=None):
             "## Time per state [us]", "",
             table(["robot", "n", "algorithm", *cols, "best Pinocchio / rne (1 thread)"], rows), ""]
     rtb = corke(N, repeat)
-    out += (["## Corke's toolbox [us per state]", "", table(["call", "rne pure", "rne compiled", "roboticstoolbox"], rtb),
-             ""] if rtb else ["Corke's toolbox: roboticstoolbox-python is not installed here, so it is not compared.", ""])
+    out += (["## Corke's toolbox [us per state]", "",
+             table(["call", "rne pure", "rne compiled", "roboticstoolbox"], rtb), ""] if rtb
+            else ["Corke's toolbox: roboticstoolbox-python is not installed here, so it is not compared.", ""])
     rows, curve = size_sweep(sizes, repeat)
     out += ["## UR5: time per state [us] against batch size (compiled: all cores)", "",
             table(["N", *curve], rows), ""]

@@ -130,7 +130,8 @@ def met(ok):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="seconds-long smoke test (checks the figures are finite)")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="seconds-long smoke test (checks the figures are finite)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"), help="output directory")
     args = ap.parse_args(argv)
     repeat, N = (3, 200) if args.quick else (40, 10_000)

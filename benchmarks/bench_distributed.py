@@ -212,7 +212,8 @@ def ensemble_job(client, N, duration, chunks, repeat):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", "--quick", dest="quick", action="store_true", help="small sizes (smoke test) (checks the figures are finite)")
+    parser.add_argument("--check", "--quick", dest="quick", action="store_true",
+                        help="small sizes (smoke test) (checks the figures are finite)")
     parser.add_argument("--out", default=None, help="results directory (default benchmarks/results)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)

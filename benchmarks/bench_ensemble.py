@@ -107,7 +107,8 @@ def best(fn, repeat):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="a smoke run: 8 runs of 0.1 s (checks the figures are finite)")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="a smoke run: 8 runs of 0.1 s (checks the figures are finite)")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
     N, duration, h = (8, 0.1, 1e-3) if args.quick else (256, 4.0, 1e-3)
@@ -141,7 +142,8 @@ def main(argv=None):
     lines = ["# Ensembles: rne against MuJoCo's rollout", "", *(f"- {line}" for line in machine()),
              f"- {N} runs of MATLAB 6C (planar3, no gravity, tau = (20, 5, 1) N m, q0 = (-60, 90, 30) deg plus "
              f"N(0, 0.01 rad) per run), {duration:g} s of RK4 with dt = {h * 1e3:g} ms, every step recorded; "
-             f"rne compiled spreads the runs over {CORES} threads", "", "Reproduce: `python benchmarks/bench_ensemble.py`.", ""]
+             f"rne compiled spreads the runs over {CORES} threads", "",
+             "Reproduce: `python benchmarks/bench_ensemble.py`.", ""]
     rows = []
     base = res.get("MuJoCo rollout, %d threads" % CORES if CORES > 1 else "MuJoCo rollout, 1 thread")
     for label, (t, q) in res.items():

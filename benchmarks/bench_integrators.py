@@ -65,7 +65,8 @@ def reference(scene):
     coulomb = bool(np.any(m.coulomb))
     method, tol = ("stick_slip", 1e-12) if coulomb else ("DOP853", 1e-13)
     tr = rne.simulate(m, q0, np.zeros(m.n), T, torque=scene["tau"], dt=T, method=method, rtol=tol, atol=tol)
-    how = ("event-driven stick-slip (`method='stick_slip'`, DOP853 between events)" if coulomb else "DOP853") + f", rtol = atol = {tol:g}"
+    how = ("event-driven stick-slip (`method='stick_slip'`, DOP853 between events)" if coulomb else "DOP853")
+    how += f", rtol = atol = {tol:g}"
     return tr.q[-1], f"{how}: {tr.nfev} evaluations, {time.perf_counter() - t0:.2f} s"
 
 
@@ -88,7 +89,8 @@ def run(scene, method, budget, **kw):
             tr = rne.simulate(m, scene["q0"], np.zeros(m.n), T, torque=torque, method=method,
                               every=T if method in METHODS else None, **kw)
         except OutOfBudget:
-            return np.nan, time.perf_counter() - t0, None, f"stopped after {budget:g} s at t = {reached[0]:.3g} s of {T:g}"
+            return (np.nan, time.perf_counter() - t0, None,
+                    f"stopped after {budget:g} s at t = {reached[0]:.3g} s of {T:g}")
         except FloatingPointError:
             return np.nan, time.perf_counter() - t0, None, "blew up"
     wall = time.perf_counter() - t0
@@ -110,7 +112,8 @@ def work_precision(scene, quick):
             rows.append((method, f"dt = {dt:g}", *run(scene, method, budget, dt=min(dt, scene["T"]))))
     for method in ADAPTIVE + (EVENT_DRIVEN if coulomb else ()):
         for tol in tols[:1] if coulomb and method in ADAPTIVE else tols:
-            rows.append((method, f"rtol = {tol:g}", *run(scene, method, budget, dt=scene["T"], rtol=tol, atol=tol * 1e-3)))
+            rows.append((method, f"rtol = {tol:g}",
+                         *run(scene, method, budget, dt=scene["T"], rtol=tol, atol=tol * 1e-3)))
     return rows
 
 
@@ -142,7 +145,8 @@ def jacobian_scenes(quick):
         "craig3 (b)": (rne.models.craig3(), B0, None, 2.0 * s),
         "craig3, viscous 50 N m s/rad (stiff)": (rne.models.craig3(50.0), B0, None, 2.0 * s),
         "Puma 560, stiff PD servo (callback)": (puma, qn + 0.2, servo, 1.0 * s),
-        "craig3, viscous 50, batch of 16": (rne.models.craig3(50.0), B0 + np.linspace(0, 1, 16)[:, None], None, 2.0 * s),
+        "craig3, viscous 50, batch of 16": (rne.models.craig3(50.0), B0 + np.linspace(0, 1, 16)[:, None], None,
+                                            2.0 * s),
     }
 
 
@@ -239,7 +243,8 @@ def corke_note():
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="seconds-long smoke test (checks the figures are finite)")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="seconds-long smoke test (checks the figures are finite)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"), help="output directory")
     args = ap.parse_args(argv)
     with backend("numpy"):           # one path for every method: the compiled loops are timed in bench_latency
@@ -277,7 +282,8 @@ def report(args):
             text = (f"{best[0]} ({best[1]}): {best[3]:.3f} s, error {best[2]:.1e} deg" if best
                     else "none of the runs")
             summary.append(f"| {name} | {target:g} | {text} |")
-    md += ["## Fastest method for a given accuracy", "", "| scene | error <= [deg] | fastest run |", "|---|---|---|", *summary, ""]
+    md += ["## Fastest method for a given accuracy", "",
+           "| scene | error <= [deg] | fastest run |", "|---|---|---|", *summary, ""]
     T, drift = energy_drift(args.quick)
     md += [f"## Energy drift of craig3 (b) over {T:g} s (no friction: the exact motion keeps E)", "",
            "| method | setting | E0 [J] | E(T) - E0 [J] | max abs(E - E0) / abs(E0) | wall [s] | evaluations |",

@@ -25,7 +25,6 @@ import argparse
 import os
 import sys
 import time
-import timeit
 
 import numpy as np
 
@@ -88,7 +87,8 @@ def one_call(quick):
         m, fast = pure_model(model), compiled(model, frame)
         axes = "base" if frame is None else "tool"
         fk, jac = Pure(lambda: rne.fkine(m, q, frame)), Pure(lambda: rne.jacobian(m, q, frame, axes))
-        fk_ref, jac_ref = (lambda: rne.fkine(m, q, frame, kernel=False)), (lambda: rne.jacobian(m, q, frame, axes, kernel=False))
+        fk_ref, jac_ref = ((lambda: rne.fkine(m, q, frame, kernel=False)),
+                           (lambda: rne.jacobian(m, q, frame, axes, kernel=False)))
         fk_fast, jac_fast = (lambda: rne.fkine(fast, q)), (lambda: rne.jacobian(fast, q))
         pins = _pin_calls(pm, frame) if pm is not None else (None, None, None)
         for algo, ours, ref, quick_, p, check in (("fkine", fk, fk_ref, fk_fast, pins[0], pins[0]),
@@ -166,7 +166,8 @@ def markdown(info, single, batch):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="smoke run in seconds (checks the figures are finite)")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="smoke run in seconds (checks the figures are finite)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
     args = ap.parse_args(argv)
     t0 = time.perf_counter()

@@ -196,7 +196,8 @@ qd, qdd = np.random.default_rng(0).normal(size=(2, 6))
 def T(f, n):
     return min(timeit.repeat(f, number=n, repeat=REPEAT)) / n
 print(json.dumps({"version": rtb.__version__,
-                  "rnea": T(lambda: r.rne(q, qd, qdd), NUMBER), "forward_dynamics": T(lambda: r.accel(q, qd, qdd), NUMBER),
+                  "rnea": T(lambda: r.rne(q, qd, qdd), NUMBER),
+                  "forward_dynamics": T(lambda: r.accel(q, qd, qdd), NUMBER),
                   "mass_matrix": T(lambda: r.inertia(q), NUMBER), "gravity": T(lambda: r.gravload(q), NUMBER)}))
 """
 
@@ -225,7 +226,8 @@ def corke_table(python, quick):
     q = rne.models.puma560.qn + 0.1
     qd, qdd = np.random.default_rng(0).normal(size=(2, 6))
     pure, (comp, _) = pure_model(m), compiled_model(m, KINDS)
-    ours = {"rnea": lambda m: rne.rnea(m, q, qd, qdd), "forward_dynamics": lambda m: rne.forward_dynamics(m, q, qd, qdd),
+    ours = {"rnea": lambda m: rne.rnea(m, q, qd, qdd),
+            "forward_dynamics": lambda m: rne.forward_dynamics(m, q, qd, qdd),
             "mass_matrix": lambda m: rne.mass_matrix(m, q), "gravity": lambda m: rne.gravity_torques(m, q)}
     rows = []
     for algo, fn in ours.items():
@@ -344,7 +346,8 @@ def plot(path, lat):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", "--quick", dest="quick", action="store_true", help="smoke run in a few seconds (checks the figures are finite)")
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="smoke run in a few seconds (checks the figures are finite)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
     ap.add_argument("--rtb-python", default=os.environ.get("RNE_RTB_PYTHON"),
                     help="a Python interpreter with roboticstoolbox-python installed (if not this one)")

@@ -41,7 +41,8 @@ def parse_axes(axes, n):
     """
     if axes is None:
         if n < 6:
-            raise ValueError(f"axes must be given for a {n}-joint arm, e.g. 'xy' or 'xyrz' (at most {n} of x, y, z, rx, ry, rz)")
+            raise ValueError(f"axes must be given for a {n}-joint arm, e.g. 'xy' or 'xyrz' "
+                             f"(at most {n} of x, y, z, rx, ry, rz)")
         return list(range(6))
     if isinstance(axes, str):
         tokens = re.findall(r"r?[xyz]", axes.lower()) if re.fullmatch(r"(r?[xyz])+", axes.lower()) else None

@@ -400,7 +400,8 @@ def mass_matrix_diagonal(model, q):
             d[i] = mass[i]
             continue
         a, o = R[i][:, 2], origin[i]
-        # about the axis through o: I_o = I_origin - (o h^T + h o^T) + m (|o|^2 E - o o^T) + 2 (o . h) E ... as a quadratic form
+        # about the axis through o: I_o = I_origin - (o h^T + h o^T) + m (|o|^2 E - o o^T) + 2 (o . h) E ...
+        # as a quadratic form
         h, m = moment[i], mass[i]
         Io = inertia[i] - ((2 * o @ h) * E - np.outer(o, h) - np.outer(h, o)) + m * ((o @ o) * E - np.outer(o, o))
         d[i] = a @ Io @ a

@@ -25,7 +25,7 @@ def random_inertia(rng, scale=1.0):
 def random_links(rng, n, prismatic=True, friction=False):
     """Random DH rows with random dynamic data; some joints prismatic."""
     links = []
-    for i in range(n):
+    for _ in range(n):
         joint = "P" if prismatic and rng.random() < 0.35 else "R"
         links.append(rne.Link(
             a=rng.uniform(-0.6, 0.6), alpha=rng.uniform(-np.pi, np.pi),

@@ -92,7 +92,8 @@ def test_bench_identification(tmp_path):
     out = run("bench_identification.py", tmp_path)
     assert "computeJointTorqueRegressor" in out
     text = (tmp_path / "identification.md").read_text()
-    for heading in ("## The joint torque regressor", "## A parameter sweep", "## Identification", "## External wrenches"):
+    for heading in ("## The joint torque regressor", "## A parameter sweep", "## Identification",
+                    "## External wrenches"):
         assert heading in text
     assert "| Puma 560 |" in text and "| UR5 |" in text and "CPU:" in text
 

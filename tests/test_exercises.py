@@ -343,7 +343,7 @@ def test_6_3_structure_and_lagrange(sym):
 def test_programming_exercise_part_1(sym):
     """The three-link planar arm = sec. 6.7's arm with m2 -> m2 + m3, plus link 3's Izz3 turning at phi3'."""
     dyn = exercises.closed_form("PE")
-    (t1, t2, t3), (w1, w2, w3) = dyn.q, dyn.qd
+    (t1, t2, _), (w1, w2, _) = dyn.q, dyn.qd
     l1, l2, m1, m2, m3, Izz3 = S("l1 l2 m1 m2 m3 Izz3")
     g, mu = sym.g, m2 + m3
     c1, c2, s2, c12 = sp.cos(t1), sp.cos(t2), sp.sin(t2), sp.cos(t1 + t2)
@@ -371,7 +371,7 @@ def test_6_20_lagrange_is_eq_6_60(sym):
 def test_6_19_lagrange_equals_newton_euler_and_hand(sym):
     lg, ne = exercises.closed_form("6.5", method="lagrange"), exercises.closed_form("6.5")
     assert sym.is_zero(lg.tau - ne.tau)
-    (t1, t2), (w1, w2), (a1, a2) = ne.q, ne.qd, ne.qdd
+    (_, t2), (w1, w2), (a1, a2) = ne.q, ne.qd, ne.qdd
     l1, l2, m1, m2, v1, v2 = S("l1 l2 m1 m2 v1 v2")
     r = l1 + l2 * sp.cos(t2)                       # horizontal distance of m2 from joint 1's axis
     s2 = sp.sin(t2)
@@ -390,7 +390,6 @@ def test_6_6_base_frame(sym, rng):
     subs = {**dict(zip(S("l1 l2 m1 m2"), (l1, l2, m1, m2))), sym.g: g}
     args = [*dyn.q, *dyn.qd]
     fV = sp.lambdify(args, cart.Vx.xreplace(subs))
-    arm = rne.models.two_link(l1=l1, l2=l2, m1=m1, m2=m2, g=g)
     for _ in range(10):
         q, qd = rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2)
         q[1] = rng.uniform(0.3, 2.8)
@@ -402,7 +401,8 @@ def test_6_6_base_frame(sym, rng):
         c2, s2 = np.cos(q[1]), np.sin(q[1])
         M = np.array([[l2**2 * m2 + 2 * l1 * l2 * m2 * c2 + l1**2 * (m1 + m2), l2**2 * m2 + l1 * l2 * m2 * c2],
                       [l2**2 * m2 + l1 * l2 * m2 * c2, l2**2 * m2]])
-        V = np.array([-m2 * l1 * l2 * s2 * qd[1] ** 2 - 2 * m2 * l1 * l2 * s2 * qd[0] * qd[1], m2 * l1 * l2 * s2 * qd[0] ** 2])
+        V = np.array([-m2 * l1 * l2 * s2 * qd[1] ** 2 - 2 * m2 * l1 * l2 * s2 * qd[0] * qd[1],
+                      m2 * l1 * l2 * s2 * qd[0] ** 2])
         Ji = np.linalg.inv(J)
         assert rel(np.ravel(fV(*q, *qd)), Ji.T @ (V - M @ Ji @ Jd @ qd)) < 1e-11
 
@@ -470,7 +470,7 @@ def test_6_17_skew(sym):
         assert res["skew"] and res["matches"] and res["CqdV"]
     # a C with C qd = V whose Mdot - 2C is NOT skew (sec. 6.7's arm), though qd^T (Mdot - 2C) qd = 0
     dyn = exercises.closed_form("6.20")
-    (t1, t2), (w1, w2) = dyn.q, dyn.qd
+    (_, t2), (w1, w2) = dyn.q, dyn.qd
     l1, l2, m2 = S("l1 l2 m2")
     h = m2 * l1 * l2 * sp.sin(t2)
     C_other = sp.Matrix([[0, -h * (2 * w1 + w2)], [h * w1, 0]])
@@ -510,7 +510,8 @@ def test_exercises_import_and_numeric_answers_without_sympy():
     code = ("import sys; sys.modules['sympy'] = None\n"
             "from rne import exercises\n"
             "assert 'sympy' not in [m for m in sys.modules if sys.modules[m] is not None]\n"
-            "print(exercises.report('6B')[2]); print(exercises.report('6.12')[-1][:60]); print(exercises.report('6.4')[0])\n"
+            "print(exercises.report('6B')[2]); print(exercises.report('6.12')[-1][:60]); "
+            "print(exercises.report('6.4')[0])\n"
             "try:\n    exercises.report('PE')\nexcept ImportError as exc:\n    print('ImportError:', exc)\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

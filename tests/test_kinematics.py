@@ -106,7 +106,8 @@ def test_link_kinematics_matches_jacobians(rng):
         h = 1e-6
         fd = (rne.jacobian(m, q + h * qd, link=link) - rne.jacobian(m, q - h * qd, link=link)) / (2 * h)
         np.testing.assert_allclose(Jd, fd, atol=1e-8)
-        fdt = (rne.jacobian(m, q + h * qd, link=link, frame="tool") - rne.jacobian(m, q - h * qd, link=link, frame="tool")) / (2 * h)
+        fdt = (rne.jacobian(m, q + h * qd, link=link, frame="tool")
+               - rne.jacobian(m, q - h * qd, link=link, frame="tool")) / (2 * h)
         np.testing.assert_allclose(rne.jacobian_dot(m, q, qd, link=link, frame="tool"), fdt, atol=1e-8)
 
 
@@ -154,7 +155,8 @@ def test_kinematic_kernels_equal_the_reference_path(rng):
         cases = [(link, None, "base") for link in links]
         frames = ["base", "tool", 0, m.n, *m.frames]
         for _ in range(6):
-            cases.append((links[rng.integers(len(links))], [None, rng.normal(size=3), random_pose(rng)][rng.integers(3)],
+            cases.append((links[rng.integers(len(links))],
+                          [None, rng.normal(size=3), random_pose(rng)][rng.integers(3)],
                           frames[rng.integers(len(frames))]))
         for link, tool, frame in cases:
             for shape in ((), (2, 3), (LOOP + 5,)):

@@ -210,7 +210,7 @@ def test_model_arrays_stay_read_only_for_good():
     model = rne.models.puma560()
     arrays = {name: value for name, value in vars(model).items() if isinstance(value, np.ndarray)}
     assert {"mass", "com", "inertia", "parent", "prismatic", "gravity"} <= set(arrays)
-    for name, value in arrays.items():
+    for value in arrays.values():
         with pytest.raises(ValueError):
             value.flags.writeable = True
         with pytest.raises(ValueError):

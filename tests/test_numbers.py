@@ -35,7 +35,8 @@ def test_dual_numbers_differentiate_exactly():
     x, y = 0.7, -1.3
     X, Y = Dual(x, (1.0, 0.0)), Dual(y, (0.0, 1.0))
     f = num.sin(X) * Y / (2.0 + num.cos(X * Y)) - 3.0 * X + Y
-    fx = (math.cos(x) * y * (2 + math.cos(x * y)) + math.sin(x) * y * math.sin(x * y) * y) / (2 + math.cos(x * y)) ** 2 - 3
+    fx = ((math.cos(x) * y * (2 + math.cos(x * y)) + math.sin(x) * y * math.sin(x * y) * y)
+          / (2 + math.cos(x * y)) ** 2 - 3)
     fy = (math.sin(x) * (2 + math.cos(x * y)) + math.sin(x) * y * math.sin(x * y) * x) / (2 + math.cos(x * y)) ** 2 + 1
     assert math.isclose(f.value, math.sin(x) * y / (2 + math.cos(x * y)) - 3 * x + y, rel_tol=1e-15)
     assert math.isclose(f.tangent[0], fx, rel_tol=1e-14) and math.isclose(f.tangent[1], fy, rel_tol=1e-14)

@@ -158,7 +158,8 @@ def test_bad_inputs_raise_value_or_type_errors(bad, slot):
 def test_bad_update_arguments(bad, error):
     args = dict(period=0.01, dt=0.005, method="euler") | bad
     with pytest.raises(error):
-        rne.update(rne.models.craig3(), [0, 0, 0], args["period"], [0, 0, 0], [0, 0, 0], dt=args["dt"], method=args["method"])
+        rne.update(rne.models.craig3(), [0, 0, 0], args["period"], [0, 0, 0], [0, 0, 0],
+                   dt=args["dt"], method=args["method"])
 
 
 @pytest.mark.parametrize("field, value", [

@@ -47,7 +47,8 @@ def push(t, q, qd):
     return np.array([3.0 * np.sin(2 * t), 2.0 * np.cos(3 * t), 0.5])
 
 
-@pytest.mark.parametrize("method, dt, tol", [("rk4", 2e-3, 1e-9), ("DOP853", 0.1, 1e-8), ("implicit_damping", 1e-3, 2e-2)])
+@pytest.mark.parametrize("method, dt, tol",
+                         [("rk4", 2e-3, 1e-9), ("DOP853", 0.1, 1e-8), ("implicit_damping", 1e-3, 2e-2)])
 def test_work_balance_closes(method, dt, tol):
     """E(t) - E(0) = W_tau - W_friction, to the integrator's error (relative to the work done)."""
     model = rne.models.craig3(viscous=5.0)
@@ -126,7 +127,8 @@ def test_puma560_with_friction_is_fast_and_never_gains_energy():
     assert np.all(np.diff(E) <= 0)
     assert abs(tr.energy_error()[-1]) < 1e-3 * tr.work_friction[-1]
     # joints 1, 4, 6 feel no gravity at qn, and joint 5's gravity load is within its Coulomb limit
-    np.testing.assert_array_equal(tr.q[:, [0, 3, 4, 5]], np.broadcast_to(rne.models.puma560.qn[[0, 3, 4, 5]], (len(tr), 4)))
+    np.testing.assert_array_equal(tr.q[:, [0, 3, 4, 5]],
+                                  np.broadcast_to(rne.models.puma560.qn[[0, 3, 4, 5]], (len(tr), 4)))
 
 
 def test_stiff_damping_guard_fires_and_names_a_stable_method():
@@ -186,7 +188,8 @@ def test_implicit_damping_converges_to_the_event_driven_solution():
     to the event-driven one (mode switching + DOP853) of the same friction law."""
     puma, qn = rne.models.puma560(), rne.models.puma560.qn
     ref = rne.simulate(puma, qn, np.zeros(6), 0.3, dt=0.3, method="stick_slip", rtol=1e-10, atol=1e-10)
-    err = [np.max(np.abs(rne.update(puma, np.zeros(6), 0.3, qn, np.zeros(6), dt=dt, method="implicit_damping")[0] - ref.q[-1]))
+    err = [np.max(np.abs(rne.update(puma, np.zeros(6), 0.3, qn, np.zeros(6), dt=dt, method="implicit_damping")[0]
+                         - ref.q[-1]))
            for dt in (4e-3, 2e-3, 1e-3)]
     assert err[-1] < np.radians(0.05), np.degrees(err)
     np.testing.assert_allclose(np.log2(np.divide(err[:-1], err[1:])), 1.0, atol=0.15)
@@ -251,7 +254,8 @@ def energy_drift(method, dt, duration=0.5):
     return abs(E[-1] - E[0])
 
 
-@pytest.mark.parametrize("method, dt", [("euler", 4e-3), ("semi_implicit_euler", 4e-3), ("midpoint", 1e-2), ("rk4", 2e-2)])
+@pytest.mark.parametrize("method, dt",
+                         [("euler", 4e-3), ("semi_implicit_euler", 4e-3), ("midpoint", 1e-2), ("rk4", 2e-2)])
 def test_craig3_b_energy_error_has_the_method_order(method, dt):
     """Test (b): no friction, so the energy error is the integrator's; halving dt divides it by 2^order."""
     e1, e2 = energy_drift(method, dt), energy_drift(method, dt / 2)
@@ -336,7 +340,8 @@ def test_batched_simulation():
     (lambda m: rne.update(m, [0, 0, 0], 0.1, B0, [0, 0, 0], dt=-1e-3), ValueError, "dt must be"),
     (lambda m: rne.update(m, [0, 0], 0.1, B0, [0, 0, 0]), ValueError, r"tau must have shape \(3,\)"),
     (lambda m: rne.update(m, [0, 0, 0], 0.1, B0, [0, 0, 0], method="leapfrog"), ValueError, "method must be one of"),
-    (lambda m: rne.simulate(m, B0, [0, 0, 0], 0.1, torque=lambda t, q, qd: [0, 0]), ValueError, "torque callback must return shape"),
+    (lambda m: rne.simulate(m, B0, [0, 0, 0], 0.1, torque=lambda t, q, qd: [0, 0]), ValueError,
+     "torque callback must return shape"),
     (lambda m: rne.simulate(m, B0, [0, 0, 0], 0.1, torque=lambda t, q, qd: [0, np.nan, 0]), ValueError, "NaN"),
     (lambda m: rne.simulate(m, B0, [0, 0, 0], 0.1, every=0.0015), ValueError, "every must be a multiple"),
     (lambda m: rne.simulate(m, B0, [0, 0, 0], "1s"), TypeError, "duration must be a real number"),
@@ -639,8 +644,8 @@ def test_the_step_taken_is_reported():
     tr = rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.3)
     assert tr.dt == 0.25 and np.allclose(tr.t, [0, 0.25, 0.5, 0.75, 1.0])
     assert rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.003, every=1.0).dt == pytest.approx(1 / 334)
-    with pytest.raises(ValueError, match=r"multiple of the step taken, 0.00299401 s \(duration / ceil\(duration / dt\), "
-                                         r"for dt = 0.003 s\)"):
+    with pytest.raises(ValueError, match=r"multiple of the step taken, 0.00299401 s "
+                                         r"\(duration / ceil\(duration / dt\), for dt = 0.003 s\)"):
         rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.003, every=0.01)
     assert rne.simulate(m, B0, np.zeros(3), 1.0, dt=0.5, method="RK45").dt == 0.5
 

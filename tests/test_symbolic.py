@@ -168,7 +168,7 @@ def test_nonplanar_2r_closed_form():
     """Ex. 6.5: the non-planar arm's equations in a few lines, and their shape."""
     links, grav = ARMS["2R-nonplanar"]
     dyn = symbolic.derive(links, gravity=grav)
-    (t1, t2), (d1, d2), (a1, a2) = dyn.q, dyn.qd, dyn.qdd
+    (_, t2), (d1, d2), (a1, a2) = dyn.q, dyn.qd, dyn.qdd
     c2, s2 = sp.cos(t2), sp.sin(t2)
     tau = sp.Matrix([(m1 * l1**2 + m2 * (l1 + l2 * c2) ** 2) * a1 - 2 * m2 * l2 * s2 * (l1 + l2 * c2) * d1 * d2
                      + v1 * d1,
@@ -291,7 +291,7 @@ def test_compare_accepts_the_book(craig660):
 
 
 def test_compare_finds_planted_errors(craig660):
-    (t1, t2), (d1, d2), (a1, a2) = craig660.q, craig660.qd, craig660.qdd
+    (t1, t2), (_, d2), (a1, _) = craig660.q, craig660.qd, craig660.qdd
     good = eq660(craig660)
     bad = sp.Matrix([
         good[0] + 2 * m2 * l1 * l2 * sp.sin(t2) * d2**2       # wrong sign of the centrifugal term

@@ -12,9 +12,9 @@ from rne.models import robots  # noqa: E402
 from rne.urdf import axis_rotation, check_physical  # noqa: E402
 
 try:
-    from pinocchio_ref import frame_id, frame_jacobian, mass_matrix, pin_q, reference, rel
+    from pinocchio_ref import frame_id, frame_jacobian, pin_q, reference, rel
 except ImportError:  # tests/ imported as a package
-    from tests.pinocchio_ref import frame_id, frame_jacobian, mass_matrix, pin_q, reference, rel
+    from tests.pinocchio_ref import frame_id, frame_jacobian, pin_q, reference, rel
 
 TOL = 1e-12
 
@@ -341,9 +341,9 @@ def _rot(axis, a):
     return R
 
 
-def _pose(R=np.eye(3), p=(0, 0, 0)):
+def _pose(R=None, p=(0, 0, 0)):
     T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
+    T[:3, :3], T[:3, 3] = np.eye(3) if R is None else R, p
     return T
 
 
@@ -375,7 +375,8 @@ def test_urdf_of_an_mdh_arm_imports_to_from_mdh(tmp_path):
     for i, link in enumerate(links):
         kind = "prismatic" if link.joint == "P" else "revolute"
         lim = f'<limit lower="{float(link.qlim[0])!r}" upper="{float(link.qlim[1])!r}" effort="1" velocity="1"/>'
-        dyn = f'<dynamics damping="{float(link.viscous)!r}" friction="{float(link.coulomb)!r}"/>' if link.viscous else ""
+        dyn = (f'<dynamics damping="{float(link.viscous)!r}" friction="{float(link.coulomb)!r}"/>'
+               if link.viscous else "")
         xml.append(_joint(f"j{i + 1}", kind, parent, link.name, mdh.placement[i], extra=lim + dyn))
         body = _inertial(link.mass, link.com, link.inertia) if link.mass else ""
         xml.append(f'<link name="{link.name}">{body}</link>')

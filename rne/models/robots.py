@@ -88,7 +88,8 @@ def _candidates():
         p = Path(entry or ".")
         yield p / "cmeel.prefix" / _SHARE
         yield p.parents[2] / _SHARE if len(p.parents) > 2 else p / _SHARE
-    for prefix in (sys.prefix, os.environ.get("CONDA_PREFIX"), *os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+    for prefix in (sys.prefix, os.environ.get("CONDA_PREFIX"),
+                   *os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
         if prefix:
             yield Path(prefix) / _SHARE
 
