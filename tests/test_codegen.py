@@ -307,3 +307,34 @@ def test_live_ops_counts_only_what_the_outputs_need():
     assert emit.live_ops(g, out) == 1
     src = emit.emit(g, out, ["q"], emit.PYTHON)
     assert "*" not in src
+
+
+def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypatch):
+    """A dropped model's compiled modules leave sys.modules unless a live model of the same numbers uses them;
+    beyond MAX_MODULES the default policy compiles nothing more (one warning), rne.compile still does."""
+    pytest.importorskip("numba")
+    import sys
+
+    from rne.codegen import compiled
+
+    monkeypatch.setattr(policy, "BACKEND", "numba")          # the policy would compile at once
+    monkeypatch.setattr(cache, "TIER", True)
+    a = rne.models.planar3().replace(gravity=(0.0, -9.7531, 0.0))
+    twin = a.replace(name="same numbers")
+    name = cache.of(a).compiled("rnea", force=True).module.__name__
+    assert cache.of(twin).compiled("rnea", force=True).module.__name__ == name
+    del a
+    gc.collect()
+    assert name in sys.modules                              # the twin still uses it
+    del twin
+    gc.collect()
+    assert name not in sys.modules
+    monkeypatch.setattr(compiled, "MAX_MODULES", compiled._LOADED[0])
+    monkeypatch.setattr(compiled, "_LOADED", [compiled._LOADED[0], False])
+    b = rne.models.planar3().replace(gravity=(0.0, -9.7532, 0.0))
+    with pytest.warns(compiled.CacheWarning, match="RNE_MAX_MODULES"):
+        assert cache.of(b).compiled("rnea") is None
+    np.testing.assert_allclose(rne.rnea(b, np.ones(3), np.ones(3), np.ones(3)),
+                               rne.rnea(b, np.ones(3), np.ones(3), np.ones(3), kernel=False), rtol=1e-13)
+    assert rne.compile(b, ["rnea"])["rnea"]["cached"] in (True, False)      # explicit compiles are not bounded
+    assert cache.of(b).compiled("rnea") is not None

@@ -10,6 +10,7 @@ model build each kernel once and never see a half-built one.
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import weakref
 
@@ -111,7 +112,7 @@ class ModelKernels:
                 plan = self._plans[key] = [0.0, digest, compiled.on_disk(digest)]
             plan[0] += work
             kern = self.get(kind, dtype, gravity, options)
-            if force or policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]):
+            if force or (policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]) and compiled.room()):
                 per_state = [g != "g" for g in kern.signature]
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
                 comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, f"{kind} of {self.label}")
@@ -122,6 +123,16 @@ class ModelKernels:
                     if not options:
                         fast(kind).pop(self.id, None)
         return comp
+
+    def modules(self):
+        """The generated modules this model's compiled kernels and simulation steps use."""
+        found = [comp.module for comp in list(self._compiled.values())]
+        for value in list(self._memo.values()):
+            for item in (value.values() if isinstance(value, dict) else (value,)):
+                module = sys.modules.get(getattr(getattr(item, "py_func", None), "__module__", None) or "")
+                if module is not None and module.__name__.startswith("rne_kernel_"):
+                    found.append(module)
+        return found
 
     def is_compiled(self, kind, dtype=_F64):
         """Whether a compiled kernel of ``kind`` for ``dtype`` is in use (compiled or loaded, any options)."""
@@ -310,6 +321,10 @@ def fast(kind):
 
 
 def _forget(key):
-    _STORE.pop(key, None)
+    store = _STORE.pop(key, None)
     for table in _FAST.values():
         table.pop(key, None)
+    if store is not None:
+        modules = {m.__name__ for m in store.modules()}
+        del store
+        compiled.release(modules)

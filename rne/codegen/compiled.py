@@ -378,6 +378,57 @@ def intrinsic(key, ninputs):
     return numba_intrinsic(ns["k"])
 
 
+def _max_modules():
+    try:
+        return max(1, int(os.environ.get("RNE_MAX_MODULES", "256")))
+    except ValueError:
+        return 256
+
+
+#: The most generated modules the default policy loads into one process (``RNE_MAX_MODULES``).  numba
+#: keeps a module's machine code for the life of the process (about 7 MiB a kernel, also after its model
+#: is dropped), so beyond this the policy compiles nothing more and the pure path serves, with one
+#: `CacheWarning`; `rne.compile`, ``RNE_BACKEND=numba`` and the simulations' loops are not bounded.
+MAX_MODULES = _max_modules()
+
+
+def room():
+    """Whether the default policy may load another generated module into this process (`MAX_MODULES`)."""
+    if _LOADED[0] < MAX_MODULES:
+        return True
+    if not _LOADED[1]:
+        import warnings
+
+        _LOADED[1] = True
+        warnings.warn(f"rne has loaded {MAX_MODULES} compiled modules in this process (RNE_MAX_MODULES); "
+                      "further kernels take the pure path unless compiled explicitly (rne.compile)",
+                      CacheWarning, stacklevel=4)
+    return False
+
+
+_LOADED = [0, False]                                     # modules loaded by compile_kernel, warned
+
+
+def release(names):
+    """Drop generated modules no live model uses from ``sys.modules`` (their graphs too).
+
+    Called when a model is dropped with the names of the modules its kernels
+    used; a module another live model still uses (the same numbers) stays.
+    The disk cache keeps them: a later model of the same numbers loads them
+    again in milliseconds.
+    """
+    import gc
+
+    from . import cache
+
+    gc.collect()                                         # other stores of dropped models go first
+    in_use = {m.__name__ for store in list(cache._STORE.values()) for m in store.modules()}
+    with _LOCK:
+        for name in set(names) - in_use:
+            sys.modules.pop(name, None)
+            _GRAPHS.pop(name.removeprefix("rne_kernel_"), None)
+
+
 def register(key, build):
     """Register the graph builder of a generated module: ``build() -> (graph, outputs, signature, callees)``."""
     _GRAPHS[key] = build
@@ -581,8 +632,10 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         f"carray(inputs[{k}], ({m},))" for k, m in enumerate(sizes))) if ty == "float64" else ""
     with _LOCK:
         _GRAPHS[key] = lambda: (kernel.graph, kernel.outputs, kernel.signature, None)
+        fresh = f"rne_kernel_{key}" not in sys.modules
         module, cached = load_module(key, lambda cache: _MODULE.format(cache=cache, entry=entry.format(cache=cache),
                                                                        **fields))
+        _LOADED[0] += fresh
         compiled = Compiled(module, cached, sizes)
         compiled.label = label
         return compiled
