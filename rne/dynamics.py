@@ -23,12 +23,13 @@ import numpy as np
 from ._checks import Batch, chunked, gravity as _gravity, one_state_again, stack, tool_pose
 from ._dask import dask_blocks
 from ._vec import Vec
-from .algorithms import KINDS, SHAPES
+from .algorithms import KINDS, SHAPES, dense
 from .algorithms.coriolis import coriolis
 from .algorithms.energy import energy as _energy
 from .algorithms.kinematics import joint_transforms, world_frames
 from .algorithms.rnea import friction
 from .codegen import cache, compiled, policy
+from .codegen.kernels import LOOP
 from .model import Model
 from .numbers import FLOATS, ROWS, Singular
 
@@ -102,6 +103,9 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
                 return out.reshape(b.shape + shape)
             rows = [b[name] for name in arrays]
             out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+        elif kind in ("mass", "fd") and b.size <= LOOP and b.dtype == np.float64 and \
+                cache.of(model).pairs > policy.MAX_PAIRS:
+            out = large(kind, model, g, [b[name] for name in arrays])
         else:
             out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype, options)
     except Singular as err:
@@ -126,6 +130,32 @@ def overflow_error(kind, b, arrays, out):
     return ValueError(f"{public.get(kind.split('_f_')[0], kind)}: the result overflows "
                       f"{b.dtype.name}{where}: {culprit} has entries up to {sizes[culprit]:.3g}, too large for "
                       "this model's dynamics (velocities enter squared)")
+
+
+def large(kind, model, g, rows):
+    """``mass`` or ``fd`` for a few states of a large model: `rne.algorithms.dense` (NumPy over the joints).
+
+    The bias of ``fd`` is the Newton-Euler algorithm on Python floats (O(n));
+    the mass matrix and its solve are dense NumPy and LAPACK, where the
+    reference path's composite-body and factorization steps are O(n depth)
+    and O(n depth^2) Python operations (a 1,000-link chain: minutes).
+
+    Returns
+    -------
+    ndarray, shape (size, N)
+    """
+    c = model.constants
+    gravity = Vec(*g) if g is not None else c.gravity
+    columns = []
+    for state in zip(*(r.T for r in rows)):
+        q = state[0]
+        M = dense.mass_matrix(c, q) + np.diag(model.armature_inertia)
+        if kind == "mass":
+            columns.append(M.reshape(-1))
+            continue
+        bias = KINDS["rnea"].fn(c, FLOATS, gravity, q.tolist(), state[1].tolist(), [0.0] * c.n)
+        columns.append(dense.solve(M, state[2] - np.array(bias, dtype=float)))
+    return np.array(columns).T
 
 
 def run_compiled(comp, states, N, size, dtype, ops):

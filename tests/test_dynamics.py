@@ -463,3 +463,37 @@ def test_one_state_in_any_layout_takes_the_fast_path(backend, monkeypatch):
         got = getattr(rne, name)(arm, *([q.astype(np.float32)] * k))
         assert got.dtype == np.float32
         np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+
+
+def test_large_models_take_the_dense_path_for_a_few_states(rng):
+    """Beyond MAX_PAIRS, one state's mass matrix and forward dynamics are dense NumPy: equal to the reference path."""
+    from rne.algorithms import dense
+    from rne.codegen import cache, policy
+    from rne.dynamics import reference
+
+    chain = rne.Model.from_mdh(random_links(rng, 40, friction=True))              # 820 pairs
+    tree = chain.replace(parent=np.array([-1] + [max(i - 2, -1) for i in range(1, 40)]))
+    assert cache.of(chain).pairs > policy.MAX_PAIRS and cache.of(tree).pairs > policy.MAX_PAIRS
+    for model in (chain, tree):
+        q, qd, tau = rng.uniform(-1, 1, (3, model.n))
+        rows = [x[:, None] for x in (q, qd, tau)]
+        M = reference("mass", model.constants, None, rows[:1], np.float64)[:, 0].reshape(model.n, model.n)
+        np.testing.assert_allclose(dense.mass_matrix(model.constants, q) + np.diag(model.armature_inertia), M,
+                                   rtol=0, atol=1e-13 * np.abs(M).max())
+        want = reference("fd", model.constants, None, rows, np.float64)[:, 0]
+        np.testing.assert_allclose(rne.forward_dynamics(model, q, qd, tau), want, rtol=0,
+                                   atol=1e-11 * np.abs(want).max())
+
+
+def test_a_thousand_link_chain_in_one_state():
+    from rne.algorithms import dense
+
+    links = [rne.Link(a=0.1, alpha=0.3 * (i % 3), mass=1.0, com=(0.05, 0.01, 0), inertia=np.diag([1e-3, 2e-3, 2e-3]))
+             for i in range(1000)]
+    chain = rne.Model.from_mdh(links)
+    q = np.random.default_rng(0).uniform(-1, 1, chain.n)
+    qdd = rne.forward_dynamics(chain, q, q, q)
+    M = dense.mass_matrix(chain.constants, q)
+    bias = rne.rnea(chain, q, q, np.zeros(chain.n))
+    assert np.isfinite(qdd).all()
+    assert np.abs(M @ qdd - (q - bias)).max() <= 1e-10 * np.abs(M).max() * np.abs(qdd).max()

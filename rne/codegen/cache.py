@@ -55,7 +55,10 @@ class ModelKernels:
         self.id = id(model)
         self.constants = model.constants
         self.n = model.n
-        self.pairs = sum(len(model.ancestors(i)) for i in range(model.n))
+        depth = []                                         # bodies from the root to i, i included
+        for p in model.parent.tolist():
+            depth.append(1 + (depth[p] if p >= 0 else 0))
+        self.pairs = sum(depth)
         self.gravity = tuple(float(x) for x in model.gravity)
         self.label = f"{model.name or 'model'}, n = {model.n}"
         self.calls = {}
