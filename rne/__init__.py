@@ -15,10 +15,11 @@ from .dynamics import (
 )
 from .derivatives import forward_dynamics_derivatives, rnea_derivatives
 from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
-from .simulation import CoulombWarning, StabilityWarning, Trajectory, simulate, update
+from .simulation import CoulombWarning, LimitError, StabilityWarning, Trajectory, simulate, update
 from .simulation.linearize import linearize
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
+from .jit import jit
 from ._version import __version__
 
 #: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
@@ -59,6 +60,8 @@ __all__ = [
     "simulate",
     "Trajectory",
     "StabilityWarning",
+    "LimitError",
+    "jit",
     "parameters",
     "parameter_names",
     "regressor",

@@ -68,6 +68,14 @@ def _client(client):
                          "Client('scheduler:8786') for a cluster) or pass client=") from None
 
 
+def _progress(show, futures):
+    """dask.distributed's progress bar of ``futures`` when ``show`` (it returns once they are done)."""
+    if show:
+        from distributed import progress
+
+        progress(futures)
+
+
 def _parts(N, chunk, threads, one_by_one):
     """Slices of the flattened batch, one per task."""
     if N <= 1:
@@ -129,7 +137,7 @@ def _join(parts, stack=False, add=False):
 
 
 def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, *,
-             client=None, chunk=None, **options):
+             client=None, chunk=None, progress=False, **options):
     """`rne.simulate` of a batch of trajectories across a dask.distributed cluster.
 
     Parameters
@@ -149,6 +157,10 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         remainder joining the last part).  Adaptive methods and
         ``stick_slip``: trajectories per task, default about four tasks per
         worker thread.
+    progress : bool
+        Show dask.distributed's progress bar of the tasks (``distributed.progress``:
+        a text bar here, a widget in a notebook) while they run.  The workers'
+        own runs show nothing.
     **options
         Further keywords of `rne.simulate` (``rtol``, ``atol``, ...).
 
@@ -190,12 +202,14 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
     one_by_one = method not in simulation.METHODS
     if shape == ():                                   # one arm: one task, as given
         per_state = {k: v[0] for k, v in per_state.items()}
-        out = client.submit(_run, model, duration, fixed, per_state, False, pure=False).result()
-        return simulation.Trajectory(model=model, **out)
+        future = client.submit(_run, model, duration, fixed, per_state, False, pure=False)
+        _progress(progress, [future])
+        return simulation.Trajectory(model=model, **future.result())
     parts = _parts(N, chunk, sum(client.nthreads().values()) or 1, one_by_one)
     run = f"rne.simulate-{uuid.uuid4().hex}"              # every call runs (no result of an earlier call reused)
     futures = [client.submit(_run, model, duration, fixed, {k: v[s] for k, v in per_state.items()}, one_by_one,
                              key=f"{run}-{i}") for i, s in enumerate(parts)]
+    _progress(progress, futures)
     joined = _join(client.gather(futures), add=one_by_one)
     for name, value in joined.items():               # (T, N, ...) -> (T, ..., ...)
         if isinstance(value, np.ndarray) and value.ndim >= 2 and name != "t":

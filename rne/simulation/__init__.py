@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import time
 
 import numpy as np
 
@@ -74,11 +75,12 @@ from .guards import CoulombWarning, StabilityWarning, check_stability, closed_lo
 from .implicit import implicit_step, solve_stick_slip
 from ..codegen import cache
 from ..codegen.compiled import loaded as compiled_loaded
-from ..codegen.policy import PURE_PER_OP, pays
+from ..codegen.policy import PURE_PER_OP, compile_cost, pays
 from ..numbers import Singular
-from .compiled import (LOOP_COMPILE, is_numba, loop_module, loop_ready, record_count, run_each, step_function,
-                       step_ready, torque_function)
-from .loop import BLOWUP, OK, SINGULAR, fixed_steps
+from .compiled import (CALLBACK_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module, loop_ready, record_count,
+                       run_each, step_function, step_ready, torque_function, torque_ready)
+from .loop import BLOWUP, OK, SINGULAR, fixed_span
+from .progress import LimitError, Pace, Progress, notice, report
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
 from .trajectory import Trajectory
@@ -86,7 +88,7 @@ from .trajectory import Trajectory
 __all__ = [
     "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
     "CoulombWarning", "update", "simulate", "Trajectory", "damping_rate", "closed_loop_rates", "solve_stick_slip",
-    "method_name",
+    "method_name", "LimitError",
 ]
 
 #: Adaptive and event-driven: exact Coulomb stick-slip (see `simulate`).
@@ -150,12 +152,13 @@ def _implicit_loop_step(system):
     return step
 
 
-def _fixed(system, method, q, qd, steps, h, stride):
-    """Run a fixed-step method through the one loop, `fixed_steps`.
+def _fixed(system, method, q, qd, steps, h, stride, pace=None):
+    """Run a fixed-step method through the one loop, `fixed_span`.
 
     The compiled loop (`rne.simulation.compiled`) where the compiled tier
     has it or it pays; else the same loop on Python floats (one float64 arm)
-    or NumPy rows (a batch).
+    or NumPy rows (a batch).  ``pace`` (`rne.simulation.progress.Pace`) cuts
+    a watched run into spans of steps, the same arithmetic and records.
 
     Returns
     -------
@@ -168,13 +171,17 @@ def _fixed(system, method, q, qd, steps, h, stride):
         The final state.
     nfev : int
         Dynamics evaluations of the steps.
+    reached : int
+        The steps taken: ``steps``, or fewer when ``pace`` stopped the run
+        at its wall-time cap.
     """
     n = system.n
     m = 2 * n + 2
+    pace = pace if pace is not None else Pace(steps, h, Progress("", 1.0, False))
     stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
     run = _compiled_run(system, method, steps, stages)
     if run is not None:
-        T, X, S, x, status, at, which = run(q, qd, h, steps, stride)
+        T, X, S, x, status, at, which = run(q, qd, h, steps, stride, pace)
     else:
         x = system.state_array(q, qd)
         step = _implicit_loop_step(system) if method == "implicit_damping" else system.loop_step(method)
@@ -191,17 +198,22 @@ def _fixed(system, method, q, qd, steps, h, stride):
                 pivot[0] = err.index or 0
                 return False
 
+        records, status, at, work = 0, OK, 0, np.empty((m + 2 * n,) + x.shape[1:], x.dtype)
         with np.errstate(over="ignore", invalid="ignore"):
-            records, status, at = fixed_steps(guarded, x, u, torque, h, steps, stride, T, X, S,
-                                              np.empty((m + 2 * n,) + x.shape[1:], x.dtype))
+            for first, last in pace:
+                records, status, at = fixed_span(guarded, x, u, torque, h, first, last, steps, stride, T, X, S,
+                                                 work, records)
+                if status != OK:
+                    break
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
         x, which = system.records(x[None])[0], pivot[0]
+    pace.progress.close()
     if status == SINGULAR:
         q = np.asarray(x)[..., :n].reshape(-1, n)[which]
         raise system.singular(at * h, q, last=q)
     if status == BLOWUP:
         raise system.blowup(at * h)
-    return T, X, S, x, at * stages
+    return T, X, S, x, at * stages, at
 
 
 def _compiled_run(system, method, steps, stages):
@@ -212,7 +224,10 @@ def _compiled_run(system, method, steps, stages):
     torque or a numba callback.  The step is compiled once the pure path's
     time on this model and method reaches its compile time, at once with
     ``RNE_BACKEND=numba``, and loaded at once when it and the loop are in the
-    disk cache (`rne.codegen.policy.pays`).
+    disk cache (`rne.codegen.policy.pays`).  A numba callback (``@numba.njit``)
+    is the user's choice of the compiled loop: it is compiled at once.  A
+    compile expected to take more than a second is announced on the ``"rne"``
+    logger, and the time it took reported (`rne.simulation.progress`).
     """
     if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
         return None
@@ -226,38 +241,63 @@ def _compiled_run(system, method, steps, stages):
         loop = 0.0 if loop_ready() else LOOP_COMPILE
         if "on_disk" not in plan:                        # looked up once: a warm cache compiles nothing
             plan["on_disk"] = step_ready(store, method, mode)
-        if not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
+        if not system.callback and not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
             return None
+        what = f"the {method} simulation step" + (" and loop" if loop else "")
+        notice(what, store.label, 0.0 if plan["on_disk"] else loop + STEP_COMPILE + compile_cost(fd.ops, True))
+        began = time.perf_counter()
         plan["step"] = step_function(store, method, mode)
+        report(what, store.label, time.perf_counter() - began)
     step, loop, n = plan["step"], loop_module(), system.n
-    torque = torque_function(system._user) if system.callback else None
+    torque = None
+    if system.callback:
+        fresh = not torque_ready(system._user)
+        if fresh:
+            notice(f"the torque callback {_name(system._user)}", store.label, CALLBACK_COMPILE)
+        began = time.perf_counter()
+        torque = torque_function(system._user)
+        if fresh:
+            report(f"the torque callback {_name(system._user)}", store.label, time.perf_counter() - began)
 
-    def run(q, qd, h, steps, stride):
+    def run(q, qd, h, steps, stride, pace):
         """``(T, X, S, x, status, at, arm)``: records, final state, how the run ended and which arm ended it."""
         R = record_count(steps, stride)
         if system.shape == ():
             x = system.state_array(q, qd)
             u = np.zeros(n) if system.callback else np.array(system.array(system._constant))
             X, S = np.empty((1, R, x.shape[0])), np.empty((1, R, 2 * n))
-            T, status = run_each(step, loop, x[None], u[None], torque, h, steps, stride, n, X, S)
+            T, status = None, None
+            for first, last in pace:
+                T, status = run_each(step, loop, x[None], u[None], torque, h, steps, stride, n, X, S, T, status,
+                                     first, last)
+                if status[0, 1] != OK:
+                    break
             records, code, at = map(int, status[0])
             return T[:records], X[0, :records], S[0, :records], x, code, at, 0
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
         U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
         N = X0.shape[0]
         Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # arm j writes [j], in order
-        parts = _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
-                                                Ss[a:b]), N)
-        status = np.concatenate([s for _, s in parts])
-        T = parts[0][0][:status[0, 0]]
+        status, times = np.zeros((N, 3), np.int64), {}
+        for first, last in pace:
+            _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
+                                            Ss[a:b], times.setdefault(a, np.empty(R)), status[a:b], first, last), N)
+            if (status[:, 1] != OK).any():
+                break
+        T = times[0][:status[0, 0]]
         X = system.records(Xs[:, :len(T)].transpose(1, 2, 0))              # (R, m, N): views, not copies
         S = system.records(Ss[:, :len(T)].transpose(1, 2, 0))
         x = X0.reshape(system.shape + (X0.shape[1],))
         bad = np.flatnonzero(status[:, 1] != OK)
         if bad.size:
             return (T, X, S, x, *map(int, status[bad[0], 1:]), int(bad[0]))
-        return T, X, S, x, OK, steps, 0
+        return T, X, S, x, OK, int(status[0, 2]), 0
     return run
+
+
+def _name(fn):
+    """A callback's name for the messages."""
+    return getattr(fn, "__qualname__", None) or getattr(fn, "__name__", None) or type(fn).__name__
 
 
 def _parallel(fn, N):
@@ -320,12 +360,12 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     h = period / steps
     warn_coulomb(model, method)
     check_stability(system, method, q, qd, h)
-    _, _, _, x, _ = _fixed(system, method, q, qd, steps, h, 0)
+    x = _fixed(system, method, q, qd, steps, h, 0)[3]
     return x[..., :model.n].copy(), x[..., model.n:2 * model.n].copy()
 
 
 def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12, *,
-             f_tool=None, f_ext=None, tool=None):
+             f_tool=None, f_ext=None, tool=None, progress=False, max_steps=None, max_seconds=None):
     """Simulate the arm from ``(q0, qd0)`` for ``duration`` seconds.
 
     Parameters
@@ -382,6 +422,20 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         ``f_ext(t, q, qd)``.
     tool : array_like, shape (3,) or (4, 4), optional
         Where ``f_tool`` acts, in the last link's frame (default its origin).
+    progress : bool
+        Show the run's progress in simulated time on stderr: a tqdm bar when
+        tqdm is installed, else a plain line at every tenth of the run.  A
+        compiled fixed-step loop is then run in spans of about 0.2 s of wall
+        time (the same arithmetic and records), reporting between them.
+    max_steps : int, optional
+        At most this many steps: an adaptive or event-driven run that needs
+        more ends with `LimitError` naming the time it reached (the sign of a
+        stiff problem, or of a tolerance too tight); a fixed-step run of
+        more steps (``ceil(duration / dt)``) raises it before starting.
+    max_seconds : float, optional
+        A wall-time cap [s]: the run ends with `LimitError`, naming the time
+        reached, at the first step (adaptive) or span of steps (fixed-step)
+        that ends past it.
 
     Returns
     -------
@@ -410,10 +464,19 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         The integration blew up; the message says what would work (a smaller
         ``dt`` with its value, or a method that treats the stiffness
         implicitly), never the method that failed.
+    LimitError
+        ``max_steps`` or ``max_seconds`` reached before ``duration``: a
+        RuntimeError with the time reached (``.t``), the cap (``.limit``) and
+        the trajectory so far (``.trajectory``, None for a fixed-step run
+        refused before it started).
     """
     check_model(model)
     duration, dt = positive("duration", duration), positive("dt", dt)
     method = method_name(method)
+    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer))
+                                  or max_steps < 1):
+        raise ValueError(f"max_steps must be a positive whole number of steps, got {max_steps!r}")
+    max_seconds = None if max_seconds is None else positive("max_seconds", max_seconds)
     q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
     system = System(model, torque, shape, dtype, method, f_tool=f_tool, f_ext=f_ext, tool=tool)
     steps = _steps(duration, dt)
@@ -426,13 +489,25 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
             taken = "" if h == dt else f" (duration / ceil(duration / dt), for dt = {dt:g} s)"
             raise ValueError(f"every must be a multiple of the step taken, {h:g} s{taken}; got {every!r}")
     warn_coulomb(model, method)
+    label = f"simulate {method} ({model.name or 'model'})"
     if method in ADAPTIVE or method in EVENT_DRIVEN:
         rtol, atol = positive("rtol", rtol), positive("atol", atol)
+        limits = dict(progress=Progress(label, duration, progress), max_steps=max_steps, max_seconds=max_seconds)
         if method == "stick_slip":
-            return simulate_events(system, q, qd, shape, steps, h, stride, rtol, atol)
-        return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol)
+            return simulate_events(system, q, qd, shape, steps, h, stride, rtol, atol, **limits)
+        return simulate_adaptive(system, q, qd, shape, steps, h, stride, method, rtol, atol, **limits)
+    if max_steps is not None and steps > max_steps:
+        raise LimitError(f"{method}: duration {duration:g} s takes {steps} steps of {h:g} s, more than max_steps = "
+                         f"{max_steps}; it would reach t = {max_steps * h:g} s: raise max_steps or dt, or shorten "
+                         "the duration", max_steps * h, "max_steps")
     check_stability(system, method, q, qd, h)
-    T, X, S, _, nfev = _fixed(system, method, q, qd, steps, h, stride)
+    pace = Pace(steps, h, Progress(label, duration, progress), max_seconds)
+    T, X, S, _, nfev, reached = _fixed(system, method, q, qd, steps, h, stride, pace)
     n = model.n
-    return Trajectory(t=T, q=X[..., :n], qd=X[..., n:2 * n], qdd=S[..., :n], tau=S[..., n:], model=model,
-                      method=method, work_tau=X[..., 2 * n], work_friction=X[..., 2 * n + 1], nfev=nfev, dt=h)
+    tr = Trajectory(t=T, q=X[..., :n], qd=X[..., n:2 * n], qdd=S[..., :n], tau=S[..., n:], model=model,
+                    method=method, work_tau=X[..., 2 * n], work_friction=X[..., 2 * n + 1], nfev=nfev, dt=h)
+    if reached < steps:
+        raise LimitError(f"{method} stopped at t = {reached * h:g} s of {duration:g} s after max_seconds = "
+                         f"{max_seconds:g} s of wall time ({reached} of {steps} steps); raise max_seconds, or use a "
+                         "larger dt", reached * h, "max_seconds", tr)
+    return tr

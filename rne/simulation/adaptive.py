@@ -11,6 +11,7 @@ import numpy as np
 
 from ..derivatives import forward_dynamics_derivatives
 from ..dynamics import friction_torques
+from .progress import Progress, Watch, limit_error
 from .trajectory import Trajectory
 
 __all__ = ["ADAPTIVE", "IMPLICIT", "simulate_adaptive", "state_jacobian"]
@@ -64,18 +65,27 @@ def state_jacobian(dyn, t, y):
     return J
 
 
-def simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol, jacobian=True):
+def simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol, jacobian=True, progress=None,
+                      max_steps=None, max_seconds=None):
     """Integrate a `rne.simulation.system.System` with `scipy.integrate.solve_ivp`.
 
     The work integrals ride along as two more state components; samples are
     taken at multiples of ``stride * h`` and at the end.  ``jacobian``: pass
     the implicit methods (`IMPLICIT`) the exact Jacobian (`state_jacobian`;
     block diagonal, sparse, for a batch); False leaves it to scipy's finite
-    differences.
+    differences.  ``progress`` (`rne.simulation.progress.Progress`),
+    ``max_steps`` and ``max_seconds`` watch the run through a terminal event
+    (`rne.simulation.progress.Watch`), which leaves the steps as they are.
 
     Returns
     -------
     Trajectory
+
+    Raises
+    ------
+    rne.simulation.progress.LimitError
+        ``max_steps`` steps or ``max_seconds`` seconds before the end; with
+        the trajectory up to the time reached.
     """
     from scipy.integrate import solve_ivp
 
@@ -100,21 +110,31 @@ def simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol, j
     if t_eval[-1] != steps * h:
         t_eval = np.append(t_eval, steps * h)
     y0 = np.concatenate([q, qd, np.zeros(shape + (2,))], axis=-1).astype(float).ravel()
-    with np.errstate(over="ignore", invalid="ignore"):
-        sol = solve_ivp(rhs, (0.0, steps * h), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
+    watch = None
+    if (progress is not None and progress.enabled) or max_steps is not None or max_seconds is not None:
+        watch = options["events"] = Watch(progress or Progress("", 1.0, False), max_steps, max_seconds)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(rhs, (0.0, steps * h), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
+    finally:
+        if progress is not None:
+            progress.close(watch.stop if watch is not None and watch.stop is not None else None)
     if not sol.success:
         raise RuntimeError(f"{method} failed: {sol.message}")
     nfev = dyn.nfev
     y = sol.y.T.reshape((len(sol.t),) + shape + (2 * n + 2,))
     qs, qds, w = y[..., :n], y[..., n:2 * n], y[..., 2 * n:]
     starts = [dyn.arrays(t, qi, qdi)[:2] for t, qi, qdi in zip(sol.t, qs, qds)]
-    return Trajectory(
+    tr = Trajectory(
         t=sol.t, q=qs, qd=qds,
         qdd=np.array([a for a, _ in starts]),
         tau=np.array([np.broadcast_to(tau, shape + (n,)) for _, tau in starts]),
         model=dyn.model, method=method, work_tau=w[..., 0], work_friction=w[..., 1], nfev=nfev, dt=h,
         njev=sol.njev if method in IMPLICIT else None,
     )
+    if watch is not None and watch.stop is not None and watch.stop < steps * h:
+        raise limit_error(method, watch, steps * h, tr)
+    return tr
 
 
 def _block_diagonal(blocks, sparse):

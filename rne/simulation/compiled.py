@@ -4,11 +4,11 @@ Two generated modules, cached on disk like the kernels
 (`rne.codegen.compiled`):
 
 * the *loop module*, one per installation: the source of
-  `rne.simulation.loop` itself, compiled -- `fixed_steps` and
-  `fixed_steps_each` (one arm, or an ensemble's share of arms), releasing
-  the GIL -- with the step and the torque callback as first-class function
-  arguments (typing those makes it the slowest module to compile, about 6 s,
-  once);
+  `rne.simulation.loop` itself, compiled -- `fixed_span` and
+  `fixed_span_each` (a span of steps of one arm, or of an ensemble's share
+  of arms; an unwatched run is one span), releasing the GIL -- with the
+  step and the torque callback as first-class function arguments (typing
+  those makes it the slowest module to compile, about 6 s, once);
 * a *step module* per model, method and torque mode: the traced step
   (`rne.simulation.steps`) emitted for numba, calling the compiled
   forward-dynamics kernel.
@@ -36,7 +36,8 @@ from ..codegen.emit import literal
 from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
-__all__ = ["loop_module", "step_function", "torque_function", "is_numba"]
+__all__ = ["loop_module", "step_function", "torque_function", "torque_ready", "is_numba", "LOOP_COMPILE",
+           "STEP_COMPILE", "CALLBACK_COMPILE"]
 
 _LOOP_TAIL = '''
 
@@ -47,13 +48,14 @@ T_SIG = types.float64[:](types.float64, types.float64[:], types.float64[:])
 TORQUE = types.FunctionType(T_SIG)
 STEP_SIG = types.boolean(types.float64, types.float64, types.float64[:], types.float64[:], TORQUE, types.float64[:])
 STEP = types.FunctionType(STEP_SIG)
-fixed_steps = njit(types.UniTuple(types.int64, 3)(
-    STEP, types.float64[:], types.float64[:], TORQUE, types.float64, types.int64, types.int64,
-    types.float64[:], types.float64[:, :], types.float64[:, :], types.float64[:]), cache={cache}, nogil=True)(fixed_steps)
-fixed_steps_each = njit(types.void(
-    STEP, types.float64[:, :], types.float64[:, :], TORQUE, types.float64, types.int64, types.int64,
-    types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.float64[:], types.int64[:, :]),
-    cache={cache}, nogil=True)(fixed_steps_each)
+fixed_span = njit(types.UniTuple(types.int64, 3)(
+    STEP, types.float64[:], types.float64[:], TORQUE, types.float64, types.int64, types.int64, types.int64,
+    types.int64, types.float64[:], types.float64[:, :], types.float64[:, :], types.float64[:], types.int64),
+    cache={cache}, nogil=True)(fixed_span)
+fixed_span_each = njit(types.void(
+    STEP, types.float64[:, :], types.float64[:, :], TORQUE, types.float64, types.int64, types.int64, types.int64,
+    types.int64, types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.float64[:],
+    types.int64[:, :]), cache={cache}, nogil=True)(fixed_span_each)
 
 
 @njit(T_SIG, cache={cache})
@@ -91,6 +93,10 @@ step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
 
 #: Estimated time to compile the loop module the first time [s] (measured: 6 s).
 LOOP_COMPILE = 6.0
+#: Estimated time to compile a model's step module, its forward dynamics aside [s] (measured: about 1 s).
+STEP_COMPILE = 1.0
+#: Estimated time to compile a numba torque callback for the loop [s].
+CALLBACK_COMPILE = 0.5
 
 
 @functools.cache
@@ -142,7 +148,7 @@ def loop_module():
 def loop_ready():
     """The loop module is loaded or in the disk cache (compiling it no longer costs `LOOP_COMPILE`)."""
     _, key = _loop_key()
-    return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_steps_each")
+    return f"rne_kernel_{key}" in sys.modules or _compiled.on_disk(key, "fixed_span_each")
 
 
 def _step_key(store, method, mode):
@@ -248,20 +254,34 @@ def torque_function(torque):
 _TORQUES = weakref.WeakKeyDictionary()
 
 
+def torque_ready(torque):
+    """The numba callback ``torque`` is compiled for the loop already (`torque_function` costs nothing)."""
+    try:
+        return torque in _TORQUES
+    except TypeError:
+        return False
+
+
 def record_count(steps, stride):
     """The number of records a fixed-step run of ``steps`` steps keeps at most (every ``stride``-th step)."""
     return (steps // stride + 2) if stride else 0
 
 
-def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S):
-    """Arms ``X0`` ``(k, m)`` one after another in one compiled call (`rne.simulation.loop.fixed_steps_each`).
+def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S, T=None, status=None, first=0, last=None):
+    """Arms ``X0`` ``(k, m)`` one after another in one compiled call (`rne.simulation.loop.fixed_span_each`).
 
     One arm is ``k = 1``.
 
     Their records go to ``X`` ``(k, R, m)`` and ``S`` ``(k, R, 2 n)``; returns
-    the record times ``(R,)`` and the ``(k, 3)`` statuses.
+    the record times ``(R,)`` and the ``(k, 3)`` statuses.  ``first`` and
+    ``last`` (default ``steps``) give a span of the run: ``T`` and ``status``
+    then carry the records and statuses from the span before (None: new).
     """
-    T, status = np.empty(record_count(steps, stride)), np.empty((X0.shape[0], 3), np.int64)
-    loop.fixed_steps_each(step, X0, U, torque if torque is not None else loop.no_torque, h, steps, stride, T, X, S,
-                          np.empty(X0.shape[1] + 2 * n), status)
+    if T is None:
+        T = np.empty(record_count(steps, stride))
+    if status is None:
+        status = np.zeros((X0.shape[0], 3), np.int64)
+    loop.fixed_span_each(step, X0, U, torque if torque is not None else loop.no_torque, h, first,
+                         steps if last is None else last, steps, stride, T, X, S, np.empty(X0.shape[1] + 2 * n),
+                         status)
     return T, status

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..dynamics import mass_matrix
 from .implicit import solve_stick_slip
+from .progress import Progress, Watch, limit_error
 from .trajectory import Trajectory
 
 __all__ = ["simulate_events"]
@@ -56,8 +57,14 @@ class _Modes:
         return np.where(self.coulomb, np.where(moving, way, np.sign(a)), 1.0)
 
 
-def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=100_000):
-    """``method='stick_slip'``: DOP853 between the events of exact Coulomb stick-slip."""
+def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=100_000, progress=None,
+                    max_steps=None, max_seconds=None):
+    """``method='stick_slip'``: DOP853 between the events of exact Coulomb stick-slip.
+
+    ``progress``, ``max_steps`` and ``max_seconds`` as in
+    `rne.simulation.adaptive.simulate_adaptive`, the steps counted over all
+    the DOP853 runs between events.
+    """
     from scipy.integrate import solve_ivp
 
     if shape != ():
@@ -67,6 +74,9 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
     t_eval = np.append(np.arange(0, steps, stride) * h, T)
     t, y = 0.0, np.concatenate([q, qd, np.zeros(2)]).astype(float)
     ts, ys, samples, events, push, stalled = [], [], [], 0, None, 0
+    watch = None
+    if (progress is not None and progress.enabled) or max_steps is not None or max_seconds is not None:
+        watch = Watch(progress or Progress("", 1.0, False), max_steps, max_seconds)
     while True:
         mode = arm.mode(t, y[:n], y[n:2 * n], push)
         stuck = mode == 0
@@ -88,25 +98,27 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
             ev.terminal, ev.direction = True, -1
             return ev
 
-        watch = np.flatnonzero(arm.coulomb)
+        watch_joints = np.flatnonzero(arm.coulomb)
         te = t_eval[(t_eval >= t) if t == 0 else (t_eval > t)]
+        if watch is not None:
+            watch.begin()
         sol = solve_ivp(rhs, (t, T), y, method="DOP853", rtol=rtol, atol=atol, t_eval=te,
-                        events=[event(i) for i in watch] or None)
+                        events=[event(i) for i in watch_joints] + ([watch] if watch is not None else []) or None)
         if sol.status < 0:
             raise RuntimeError(f"stick_slip failed at t = {t:g} s: {sol.message}")
         if len(sol.t):
             ts.append(sol.t)
             ys.append(np.asarray(sol.y).T)
             samples += [(ti, mode) for ti in sol.t]
-        hits = [(tk[0], k) for k, tk in enumerate(sol.t_events or []) if len(tk)]
-        if not hits:
+        hits = [(tk[0], k) for k, tk in enumerate((sol.t_events or [])[:len(watch_joints)]) if len(tk)]
+        if not hits or (watch is not None and watch.stop is not None):
             break
         t_hit, k = min(hits)
         stalled = stalled + 1 if t_hit == t else 0
         if stalled > 4 * n:
             raise RuntimeError(f"stick_slip: the stick-slip modes switch without time advancing at t = {t:g} s; "
                                "use method='implicit_damping'")
-        t, y, i = float(t_hit), sol.y_events[k][0].copy(), watch[k]
+        t, y, i = float(t_hit), sol.y_events[k][0].copy(), watch_joints[k]
         push = np.zeros(n)
         if stuck[i]:                       # it breaks free towards the limit it reached
             lam = arm.accel(t, y[:n], y[n:2 * n], mode)[1][i]
@@ -116,11 +128,16 @@ def simulate_events(dyn, q, qd, shape, steps, h, stride, rtol, atol, max_events=
         events += 1
         if events > max_events:
             raise RuntimeError(f"stick_slip: more than {max_events} stick-slip events before t = {t:g} s")
+    if progress is not None:
+        progress.close(watch.stop if watch is not None else None)
     nfev = dyn.nfev
     t_all, y_all = np.concatenate(ts), np.concatenate(ys)
     rec = [arm.accel(ti, yi[:n], yi[n:2 * n], m) for (ti, m), yi in zip(samples, y_all)]
-    return Trajectory(
+    tr = Trajectory(
         t=t_all, q=y_all[:, :n], qd=y_all[:, n:2 * n], qdd=np.array([r[0] for r in rec]),
         tau=np.array([np.broadcast_to(r[2], (n,)) for r in rec]), model=dyn.model, method="stick_slip",
         work_tau=y_all[:, 2 * n], work_friction=y_all[:, 2 * n + 1], nfev=nfev, dt=h,
     )
+    if watch is not None and watch.stop is not None and watch.stop < T:
+        raise limit_error("stick_slip", watch, T, tr)
+    return tr

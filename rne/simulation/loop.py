@@ -4,15 +4,17 @@ It is written in the subset of Python that numba compiles, on NumPy arrays:
 the pure path runs it as it is (with a step function on Python floats or on
 NumPy rows), and the compiled tier runs the very same function compiled, with
 a compiled step: one compiled call per simulation, which releases the GIL.
-An ensemble of arms runs `fixed_steps_each` on a share of the arms per core,
-from a pool of threads: one compiled call per core.
+An ensemble of arms runs `fixed_span_each` on a share of the arms per core,
+from a pool of threads: one compiled call per core.  A run that is watched (a
+progress display, a wall-time cap) is cut into spans of steps
+(`fixed_span`), one call each, with the same arithmetic and records.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["fixed_steps", "fixed_steps_each", "OK", "SINGULAR", "BLOWUP"]
+__all__ = ["fixed_steps", "fixed_span", "fixed_steps_each", "fixed_span_each", "OK", "SINGULAR", "BLOWUP"]
 
 #: Status of a run: finished, a singular mass matrix, a non-finite state.
 OK, SINGULAR, BLOWUP = 0, 1, 2
@@ -53,9 +55,32 @@ def fixed_steps(step, x, u, torque, h, steps, stride, T, X, S, out):
     at : int
         The step where the run stopped (``steps`` when it finished).
     """
+    return fixed_span(step, x, u, torque, h, 0, steps, steps, stride, T, X, S, out, 0)
+
+
+def fixed_span(step, x, u, torque, h, first, last, steps, stride, T, X, S, out, r):
+    """Steps ``first .. last - 1`` of a run of ``steps`` steps (`fixed_steps` in spans).
+
+    A run cut into spans, each a call, is the run in one call: the same
+    arithmetic, the same records (a run that is watched -- a progress
+    display, a wall-time cap -- reports between two spans).
+
+    Parameters
+    ----------
+    step, x, u, torque, h, steps, stride, T, X, S, out
+        As in `fixed_steps`.
+    first, last : int
+        The span of steps; the last sample is taken when ``last == steps``.
+    r : int
+        Records written by the spans before this one.
+
+    Returns
+    -------
+    records, status, at
+        As in `fixed_steps` (``at = last`` when the span finished).
+    """
     m = x.shape[0]
-    r = 0
-    for k in range(steps):
+    for k in range(first, last):
         t = k * h
         if not step(t, h, x, u, torque, out):
             return r, SINGULAR, k
@@ -67,14 +92,14 @@ def fixed_steps(step, x, u, torque, h, steps, stride, T, X, S, out):
             S[r] = out[m:]
             r += 1
         x[:] = out[:m]
-    if stride > 0:
+    if stride > 0 and last == steps:
         if not step(steps * h, 0.0, x, u, torque, out):
             return r, SINGULAR, steps
         T[r] = steps * h
         X[r] = x
         S[r] = out[m:]
         r += 1
-    return r, OK, steps
+    return r, OK, last
 
 
 def fixed_steps_each(step, X0, U, torque, h, steps, stride, T, X, S, out, status):
@@ -95,8 +120,21 @@ def fixed_steps_each(step, X0, U, torque, h, steps, stride, T, X, S, out, status
     status : ndarray of int64, shape (N, 3)
         Per arm, what `fixed_steps` returns: records, status, the step it stopped at.
     """
+    status[:, :] = 0
+    fixed_span_each(step, X0, U, torque, h, 0, steps, steps, stride, T, X, S, out, status)
+
+
+def fixed_span_each(step, X0, U, torque, h, first, last, steps, stride, T, X, S, out, status):
+    """`fixed_span` for each arm of an ensemble in turn (`fixed_steps_each` in spans).
+
+    ``status`` (N, 3) carries each arm's records, status and step from span
+    to span (zeros before the first); an arm that stopped is not advanced.
+    """
     for j in range(X0.shape[0]):
-        records, code, at = fixed_steps(step, X0[j], U[j], torque, h, steps, stride, T, X[j], S[j], out)
+        if status[j, 1] != OK:
+            continue
+        records, code, at = fixed_span(step, X0[j], U[j], torque, h, first, last, steps, stride, T, X[j], S[j], out,
+                                       status[j, 0])
         status[j, 0] = records
         status[j, 1] = code
         status[j, 2] = at
