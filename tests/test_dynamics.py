@@ -472,7 +472,8 @@ def test_large_models_take_the_dense_path_for_a_few_states(rng):
     from rne.dynamics import reference
 
     chain = rne.Model.from_mdh(random_links(rng, 40, friction=True))              # 820 pairs
-    tree = chain.replace(parent=np.array([-1] + [max(i - 2, -1) for i in range(1, 40)]))
+    parent = np.array([-1] + [i - 2 for i in range(1, 60)]).clip(-1)                # two branches
+    tree = rne.Model.from_mdh(random_links(rng, 60)).replace(parent=parent)
     assert cache.of(chain).pairs > policy.MAX_PAIRS and cache.of(tree).pairs > policy.MAX_PAIRS
     for model in (chain, tree):
         q, qd, tau = rng.uniform(-1, 1, (3, model.n))

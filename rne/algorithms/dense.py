@@ -102,7 +102,7 @@ def mass_matrix(c, q):
     return M + M.T - np.diag(np.diag(M))
 
 
-def solve(M, b, eps=float(np.finfo(float).eps)):
+def solve(M, b, eps=2.220446049250313e-16):
     """``M^-1 b`` by Cholesky; `rne.numbers.Singular` for a pivot below ``n eps max_i |M_ii|``.
 
     The tolerance is the sparse factorization's (`rne.algorithms.ltdl`): the
