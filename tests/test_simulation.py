@@ -669,3 +669,10 @@ def test_method_names_in_any_case_and_close_matches():
         rne.simulate(m, B0, np.zeros(3), 0.01, method="stick-slip")
     with pytest.raises(ValueError, match=r"got 'RK45'; did you mean"):      # update takes fixed-step methods only
         rne.update(m, np.zeros(3), 0.01, B0, np.zeros(3), method="RK45")
+
+
+def test_a_huge_torque_is_a_blow_up_not_a_singular_arm(backend):
+    """A torque of 1e200 overflows the first step's stages: a FloatingPointError, not "the mass matrix is singular"."""
+    arm = rne.models.puma560()
+    with pytest.raises(FloatingPointError, match="overflowed at t = 0 s: a torque of up to 1e.200 N m"):
+        rne.simulate(arm, np.zeros(6), np.zeros(6), 0.01, torque=np.full(6, 1e200), dt=1e-3)

@@ -308,17 +308,26 @@ class System:
         A blow-up (FloatingPointError) when the run got there by diverging:
         ``t > 0`` and the positions beyond `BLOWN_UP`, or the mass matrix at
         ``last``, the last state the run accepted (n,), well conditioned, so
-        that only a step's stage left the physical region.  Else the arm's own
-        singularity (ValueError from `rne.dynamics.singular_error`).
+        that only a step's stage left the physical region; an overflow when a
+        constant torque divided by the smallest eigenvalue of ``M`` there
+        exceeds ``BLOWN_UP**2`` (a torque of 1e200 is no singular arm).  Else
+        the arm's own singularity (ValueError from
+        `rne.dynamics.singular_error`).
         """
         q = np.asarray(q, float)
         big = float(np.max(np.abs(q)))
         if t > 0 and big > BLOWN_UP:                            # M lost its definiteness in a blow-up
             return self.blow_up(t, f"joint positions up to {big:.3g} and a singular mass matrix")
-        if t > 0 and last is not None:
+        if last is not None and np.isfinite(last).all():
             M = np.asarray(on_floats("mass", self.model)(tuple(np.asarray(last, float).tolist())), float)
             eig = np.linalg.eigvalsh(M.reshape(self.n, self.n))
-            if eig[0] > 1e-9 * eig[-1]:
+            constant = None if self.callback else getattr(self, "_constant", None)
+            torque = 0.0 if constant is None else float(np.max(np.abs(np.asarray(constant, float)), initial=0.0))
+            if eig[0] > 1e-9 * eig[-1] and torque / eig[0] > BLOWN_UP ** 2:       # a stage overflowed
+                return FloatingPointError(
+                    f"the {self.method!r} integration overflowed at t = {float(t):.4g} s: a torque of up to "
+                    f"{torque:.3g} N m gives accelerations beyond {BLOWN_UP ** 2:.0e}; check the torque's units")
+            if t > 0 and eig[0] > 1e-9 * eig[-1]:
                 return self.blow_up(t, "a singular mass matrix inside a step from a regular state")
         return singular_error(self.model, q)
 
