@@ -21,6 +21,7 @@ LAYERS = [
     ("codegen", ["rne.codegen"]),
     ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian", "rne.derivatives", "rne.identification"]),
     ("simulation", ["rne.simulation"]),
+    ("runtime", ["rne.runtime", "rne.jit"]),
     ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne.distributed", "rne"]),
 ]
 

@@ -330,4 +330,5 @@ def _forget(key):
     if store is not None:
         modules = {m.__name__ for m in store.modules()}
         del store
-        compiled.release(modules)
+        in_use = {m.__name__ for other in list(_STORE.values()) for m in other.modules()}
+        compiled.release(modules - in_use)

@@ -410,21 +410,14 @@ _LOADED = [0, False]                                     # modules loaded by com
 
 
 def release(names):
-    """Drop generated modules no live model uses from ``sys.modules`` (their graphs too).
+    """Drop generated modules from ``sys.modules`` (their graphs too): no live model uses them any more.
 
-    Called when a model is dropped with the names of the modules its kernels
-    used; a module another live model still uses (the same numbers) stays.
     The disk cache keeps them: a later model of the same numbers loads them
-    again in milliseconds.
+    again in milliseconds.  (`rne.codegen.cache` calls it when a model is
+    dropped, with the modules no other live model uses.)
     """
-    import gc
-
-    from . import cache
-
-    gc.collect()                                         # other stores of dropped models go first
-    in_use = {m.__name__ for store in list(cache._STORE.values()) for m in store.modules()}
     with _LOCK:
-        for name in set(names) - in_use:
+        for name in names:
             sys.modules.pop(name, None)
             _GRAPHS.pop(name.removeprefix("rne_kernel_"), None)
 
