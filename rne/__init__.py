@@ -3,7 +3,6 @@
 from . import inertia, models
 from .cartesian import cartesian_dynamics
 from .dynamics import (
-    compile_kernels as compile,
     bias_torques,
     coriolis_matrix,
     energy,
@@ -17,6 +16,8 @@ from .derivatives import forward_dynamics_derivatives, rnea_derivatives
 from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
 from .simulation import CoulombWarning, LimitError, StabilityWarning, Trajectory, simulate, update
 from .simulation.linearize import linearize
+from . import runtime
+from .runtime import compile
 from .kinematics import fkine, jacobian, jacobian_dot, link_kinematics
 from .model import Link, Model
 from .jit import jit
