@@ -170,6 +170,23 @@ def choice(name, value, options):
 CHUNK = 2048
 
 
+def named_tool(model, tool):
+    """A tool given by a frame name (``'panda_hand_tcp'``) -> its pose ``(4, 4)`` in the last link's frame.
+
+    ``tool=`` of `rne.rnea`, `rne.forward_dynamics` and `rne.simulate`
+    locates the wrench ``f_tool`` on the last link; a named frame must be
+    attached to that body (a link merged into it by a fixed joint, a tool
+    frame).  Anything but a str is returned as given.
+    """
+    if not isinstance(tool, str):
+        return tool
+    body, F = model.link_frame(tool)
+    if body != model.n - 1:
+        raise ValueError(f"tool: frame {tool!r} is on body {body}, not on the last link (body {model.n - 1}) "
+                         "where f_tool acts; give f_ext for a wrench on another body")
+    return np.linalg.inv(model.frame[model.n - 1]) @ np.asarray(F, float)
+
+
 def tool_pose(tool, dtype=float):
     """A tool given as None, a point ``(3,)`` or a pose ``(4, 4)`` -> ``(4, 4)``."""
     if tool is None:

@@ -78,9 +78,10 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
         ``'xyrz'`` for a planar 3R; default all six.
     link : None, int or str
         The link carrying the tool (default the last).
-    tool : array_like, shape (3,) or (4, 4), optional
+    tool : array_like, shape (3,) or (4, 4), or str, optional
         The tool point (or pose) in that link's frame [m], e.g. ``(l2, 0, 0)``
-        for the tip of Craig's two-link arm; default the link frame's origin.
+        for the tip of Craig's two-link arm; default the link frame's origin;
+        or the name of a frame (``'panda_hand_tcp'``: the link and the tool at once).
     damping : float, optional
         Damped least squares: ``Mx = (J M^-1 J^T + damping^2 I)^-1``, finite
         at and near singular configurations.
@@ -107,6 +108,10 @@ def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=No
     q, qd = b["q"], b["qd"]
     n, N = q.shape
     rows = parse_axes(axes, n)
+    if isinstance(tool, str):                            # a named frame: it is the link and the tool
+        if link is not None:
+            raise ValueError(f"tool {tool!r} names a frame: give it as link= or tool=, not with link={link!r}")
+        link, tool = tool, None
     body = model.link_frame(link)[0]
     if body < 0:
         raise ValueError("link must be a moving link (1..n), not the base frame")

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import Batch, chunked, gravity as _gravity, one_state_again, stack, tool_pose
+from ._checks import Batch, chunked, gravity as _gravity, named_tool, one_state_again, stack, tool_pose
 from ._dask import dask_blocks
 from ._vec import Vec
 from .algorithms import KINDS, SHAPES, dense
@@ -256,6 +256,7 @@ def _wrenched(base, model, gravity, kernel, arrays, f_tool, f_ext, tool):
         raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
     wrenches = {k: v for k, v in (("f_tool", f_tool), ("f_ext", f_ext)) if v is not None}
     arrays.update(wrenches)
+    tool = named_tool(model, tool) if type(model) is Model else tool
     options = () if f_tool is None or tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
     return _evaluate("_".join((base, *wrenches)), model, gravity, kernel, arrays, options)
 

@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 
@@ -121,3 +123,30 @@ def test_singular_mass_matrix_is_a_clear_error():
     massless = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
     with pytest.raises(ValueError, match="mass matrix is singular"):
         rne.cartesian_dynamics(massless, [0.1, 0.5], [0, 0], axes="xy", tool=(0.5, 0, 0))
+
+
+def test_tools_by_name_in_rnea_simulate_and_cartesian_dynamics():
+    """tool= takes a frame name wherever a tool is taken; the name means the frame's pose in the last link."""
+    from rne.models import robots
+
+    if "panda" not in robots.available():
+        pytest.skip("example-robot-data's panda is not installed")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        panda = rne.models.load("panda").reduced(lock=["panda_finger_joint1", "panda_finger_joint2"])
+    rng = np.random.default_rng(7)
+    q, qd, qdd = rng.uniform(-1, 1, (3, panda.n))
+    f = rng.normal(size=6)
+    pose = np.linalg.inv(rne.fkine(panda, q)) @ rne.fkine(panda, q, link="panda_hand_tcp")   # in the last link
+    np.testing.assert_allclose(rne.rnea(panda, q, qd, qdd, f_tool=f, tool="panda_hand_tcp"),
+                               rne.rnea(panda, q, qd, qdd, f_tool=f, tool=pose), rtol=1e-12, atol=1e-12)
+    a = rne.simulate(panda, q, qd, 0.01, dt=0.005, f_tool=f, tool="panda_hand_tcp")
+    b = rne.simulate(panda, q, qd, 0.01, dt=0.005, f_tool=f, tool=pose)
+    np.testing.assert_allclose(a.q, b.q, rtol=1e-12, atol=1e-12)
+    by_name = rne.cartesian_dynamics(panda, q, qd, tool="panda_hand_tcp")
+    by_link = rne.cartesian_dynamics(panda, q, qd, link="panda_hand_tcp")
+    for x, y in zip(by_name, by_link):
+        np.testing.assert_array_equal(x, y)
+    full = rne.models.load("panda")                      # fingers free: the hand is not the last body
+    with pytest.raises(ValueError, match="tool: frame 'panda_hand_tcp' is on body 6, not on the last link"):
+        rne.rnea(full, np.zeros(full.n), np.zeros(full.n), np.zeros(full.n), f_tool=f, tool="panda_hand_tcp")

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .._checks import tool_pose
+from .._checks import named_tool, tool_pose
 from ..algorithms.rnea import friction
 from ..codegen import cache
 from ..codegen.kernels import namespace
@@ -90,6 +90,7 @@ class System:
             self._wrenches = [(key, value if callable(value) else self._wrench_scalars(key, value, tail), tail)
                               for key, value, tail in self._wrenches]
             kind = "_".join(["wrench"] + [key for key, _, _ in self._wrenches])
+            tool = named_tool(model, tool)
             options = () if tool is None or f_tool is None else (("tool", tuple(tool_pose(tool)[:3, 3].tolist())),)
             self._wrench = (on_floats(kind, model, options=options) if self.floats
                             else on_rows(kind, model, self.size, self.dtype, options=options))
