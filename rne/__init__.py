@@ -40,6 +40,7 @@ __all__ = [
     "Model",
     "inertia",
     "models",
+    "runtime",
     "rnea",
     "compile",
     "mass_matrix",
