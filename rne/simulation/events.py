@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import mass_matrix
 from .implicit import solve_stick_slip
 from .progress import Progress, Watch, limit_error
 from .trajectory import Trajectory

@@ -82,8 +82,8 @@ class System:
             tau = np.zeros(shape + (n,), self.dtype) if torque is None else self.checked_torque(torque, name)
             self._constant = self._scalars(tau)
         self._fd = on_floats("fd", model) if self.floats else on_rows("fd", model, self.size, self.dtype)
-        self._wrenches = [(key, value, tail) for key, value, tail in (("f_tool", f_tool, (6,)), ("f_ext", f_ext, (n, 6)))
-                          if value is not None]
+        given = (("f_tool", f_tool, (6,)), ("f_ext", f_ext, (n, 6)))
+        self._wrenches = [(key, value, tail) for key, value, tail in given if value is not None]
         if tool is not None and f_tool is None:
             raise ValueError("tool locates f_tool, the wrench at the tool: pass f_tool too (or no tool)")
         if self._wrenches:
@@ -139,7 +139,8 @@ class System:
         """``M`` and ``C qd + g`` at n scalars each, as arrays ``(N, n, n)`` and ``(N, n)`` (``N = 1`` for one arm)."""
         terms = self.store.memo(("rigid terms", self.floats, self.size, self.dtype.char), lambda: (
             (on_floats("mass", self.model), on_floats("rigid_bias", self.model)) if self.floats else
-            (on_rows("mass", self.model, self.size, self.dtype), on_rows("rigid_bias", self.model, self.size, self.dtype))))
+            (on_rows("mass", self.model, self.size, self.dtype),
+             on_rows("rigid_bias", self.model, self.size, self.dtype))))
         n = self.n
         try:
             M, rigid = terms[0](q), terms[1](q, qd)
