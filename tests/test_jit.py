@@ -347,3 +347,24 @@ def test_a_numba_controller_calling_k_rnea_runs_the_compiled_loop_at_once(monkey
     e0, ed0, t = -q0, np.ones(3), fast.t[:, None]
     exact = (e0 + (ed0 + 10.0 * e0) * t) * np.exp(-10.0 * t)
     np.testing.assert_allclose(np.sin(fast.t)[:, None] - fast.q, exact, atol=1e-8)
+
+
+@pytest.mark.slow
+def test_bench_controllers_check(tmp_path):
+    """benchmarks/bench_controllers.py --check: seconds of work, the report written, its figures finite."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("pinocchio")
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    res = subprocess.run([sys.executable, str(root / "benchmarks" / "bench_controllers.py"), "--check", "--out",
+                          str(tmp_path)], env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    text = (tmp_path / "controllers.md").read_text()
+    assert "CPU:" in text and "numba" in text
+    rows = ("numba controller on rne.jit", "Python controller on rne's public functions", "Python loop on Pinocchio")
+    for row in rows:
+        assert text.count(row) == 2, row

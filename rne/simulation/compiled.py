@@ -95,8 +95,9 @@ step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
 LOOP_COMPILE = 6.0
 #: Estimated time to compile a model's step module, its forward dynamics aside [s] (measured: about 1 s).
 STEP_COMPILE = 1.0
-#: Estimated time to compile a numba torque callback for the loop [s].
-CALLBACK_COMPILE = 0.5
+#: Estimated time to compile a numba torque callback for the loop [s] (measured: 0.6 s for a PD law, 1-2 s
+#: for computed torque on rne.jit, 5-8 s for an operational-space law with np.linalg on two busy cores).
+CALLBACK_COMPILE = 1.0
 
 
 @functools.cache

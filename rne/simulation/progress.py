@@ -38,27 +38,30 @@ logger = logging.getLogger("rne")
 NOTICE_SECONDS = 1.0
 
 
-def _where():
+def _where(cached):
+    if not cached:
+        return "kept in memory for this process"
     from ..codegen.diskcache import cache_dir
 
     path = cache_dir()
     return f"cached in {path}" if path is not None else "compiled in memory (the disk cache is not usable)"
 
 
-def notice(what, label, estimate):
+def notice(what, label, estimate, cached=True):
     """Say once, before it starts, that compiling ``what`` for the model ``label`` takes about ``estimate`` s.
 
     Only compiles expected to take at least `NOTICE_SECONDS` are announced
-    (at INFO on the ``"rne"`` logger), with where the machine code is kept.
+    (at INFO on the ``"rne"`` logger), with where the machine code is kept:
+    the disk cache, or (``cached`` False: a user's callback) this process.
     """
     if estimate >= NOTICE_SECONDS:
-        logger.info("rne: compiling %s for %s: about %.1f s, once; %s", what, label, estimate, _where())
+        logger.info("rne: compiling %s for %s: about %.1f s, once; %s", what, label, estimate, _where(cached))
 
 
-def report(what, label, seconds):
+def report(what, label, seconds, cached=True):
     """Log the time compiling (or loading) ``what`` took: INFO from `NOTICE_SECONDS` on, else DEBUG."""
     logger.log(logging.INFO if seconds >= NOTICE_SECONDS else logging.DEBUG,
-               "rne: %s for %s ready in %.2f s; %s", what, label, seconds, _where())
+               "rne: %s for %s ready in %.2f s; %s", what, label, seconds, _where(cached))
 
 
 class LimitError(RuntimeError):
