@@ -253,11 +253,12 @@ def _compiled_run(system, method, steps, stages):
     if system.callback:
         fresh = not torque_ready(system._user)
         if fresh:
-            notice(f"the torque callback {_name(system._user)}", store.label, CALLBACK_COMPILE)
+            notice(f"the torque callback {_name(system._user)}", store.label, CALLBACK_COMPILE, cached=False)
         began = time.perf_counter()
         torque = torque_function(system._user)
         if fresh:
-            report(f"the torque callback {_name(system._user)}", store.label, time.perf_counter() - began)
+            report(f"the torque callback {_name(system._user)}", store.label, time.perf_counter() - began,
+                   cached=False)
 
     def run(q, qd, h, steps, stride, pace):
         """``(T, X, S, x, status, at, arm)``: records, final state, how the run ended and which arm ended it."""
