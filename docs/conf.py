@@ -23,6 +23,7 @@ installed (no network is needed to read the pages), from its CDN otherwise.
 from __future__ import annotations
 
 import importlib
+import inspect
 import os
 import re
 import shutil
@@ -66,7 +67,7 @@ intersphinx_mapping: dict = {}
 
 # -- autodoc, autosummary, numpydoc ------------------------------------------------------------------
 
-autosummary_generate = True
+# autosummary_generate: the generated API pages, set at the end of this file
 autosummary_imported_members = False
 autodoc_default_options = {"member-order": "bysource"}
 autodoc_typehints = "none"  # the docstrings state the types (NumPy convention)
@@ -183,6 +184,8 @@ def _resolve_short_names(app, env, node, contnode):
 
 
 def setup(app):
+    if LOCAL_MATHJAX:  # every page: the navigation shows titles with math (notebook titles) on pages without any
+        app.set_html_assets_policy("always")
     app.connect("build-finished", _copy_mathjax)
     app.connect("missing-reference", _resolve_short_names)
 
@@ -218,7 +221,8 @@ RNE_GROUPS = [
       "Identified", "excitation", "Excitation", "pseudo_inertia"]),
     ("Warnings and errors", "", ["StabilityWarning", "CoulombWarning", "ConditioningWarning", "LimitError"]),
 ]
-RNE_MODULE_NAMES = {"inertia", "models", "__version__"}  # documented on their own pages / not objects
+# modules of rne.__all__ get a page of their own (below); the version string is no object to document
+RNE_MODULE_NAMES = {n for n in rne.__all__ if inspect.ismodule(getattr(rne, n, None))} | {"__version__"}
 
 # the public namespaces beside `rne` itself: module, title, names (None: the module's __all__)
 SUBPACKAGES = [
@@ -237,13 +241,15 @@ SUBPACKAGES = [
     ("rne.codegen.compiled", "The compiled tier (numba)", ["available", "loaded", "on_disk", "cache_dir",
                                                            "CacheWarning", "parallel_ok"]),
 ]
+# any other module that rne.__all__ exports gets its page too, titled by its docstring's first line
+SUBPACKAGES += [(f"rne.{n}", (getattr(rne, n).__doc__ or n).strip().splitlines()[0].rstrip("."), None)
+                for n in sorted(RNE_MODULE_NAMES - {"__version__"})
+                if f"rne.{n}" not in {module for module, _, _ in SUBPACKAGES}]
 # names that exist but whose docstrings cannot be rendered: (module, name) -> reason
 EXCLUDED: dict[tuple[str, str], str] = {}
 
 
 def _kind(obj) -> str:
-    import inspect
-
     if inspect.isclass(obj):
         return "class"
     if callable(obj):
@@ -285,13 +291,14 @@ def _top_level(obj) -> str | None:
     return None
 
 
-def _generate_api() -> None:
+def _generate_api() -> list[str]:
     api = DOCS / "api"
     # the top level: rne.__all__ by topic
     public = [n for n in rne.__all__ if n not in RNE_MODULE_NAMES and (("rne", n) not in EXCLUDED)]
     text = [GENERATED_NOTE, "rne\n===\n\n", ".. automodule:: rne\n   :no-members:\n\n",
             "Every name of ``rne.__all__``, by topic.  ``rne.__version__`` is the version string "
-            f"(``{rne.__version__}`` here).\n\n"]
+            f"(``{rne.__version__}`` here).  The modules it exports have pages of their own: "
+            + ", ".join(f":doc:`rne.{n}`" for n in sorted(RNE_MODULE_NAMES - {"__version__"})) + ".\n\n"]
     seen = set()
     for title, intro, names in RNE_GROUPS:
         names = [n for n in names if n in public]
@@ -341,6 +348,7 @@ def _generate_api() -> None:
     for stub in (api / "generated").glob("*.rst"):  # pages of names no longer public
         if stub.name not in _STUBS:
             stub.unlink()
+    return [f"api/{page}.rst" for page in pages]
 
 
 def _generate_notebooks() -> None:
@@ -379,9 +387,12 @@ def _measured(path: Path, text: str) -> tuple[str, str]:
     date = re.search(r"^- date: (\S+)", text, re.M)
     if date:
         return machine, date.group(1)
+    # else the date of the commit that last changed the file, if the file is as committed
     try:
-        out = subprocess.run(["git", "log", "-1", "--format=%cs", "--", str(path)], cwd=ROOT,
-                             capture_output=True, text=True, timeout=30).stdout.strip()
+        def git(*args):
+            return subprocess.run(["git", *args, "--", str(path)], cwd=ROOT, capture_output=True, text=True,
+                                  timeout=30).stdout.strip()
+        out = "" if git("status", "--porcelain") else git("log", "-1", "--format=%cs")
     except (OSError, subprocess.SubprocessError):
         out = ""
     return machine, (f"{out} (the date the results were committed; the file records none)" if out
@@ -424,11 +435,13 @@ def _generate_benchmarks() -> None:
              "| results | machine | date |\n|---|---|---|\n")
     for res in results:
         machine, date = _measured(res, res.read_text(encoding="utf-8"))
-        index += f"| [{res.stem}]({res.stem}.md) | {machine} | {date.split(' ')[0]} |\n"
+        index += f"| [{res.stem}]({res.stem}.md) | {machine} | {date.split(' (')[0]} |\n"
     index += "\n```{toctree}\n:maxdepth: 1\n:hidden:\n\n" + "".join(f"{r.stem}\n" for r in results) + "```\n"
     _write(dst / "index.md", index)
 
 
-_generate_api()
+# the pages whose autosummary tables get stub pages: named here, so that a page new since the last build gets
+# them in an incremental build too (autosummary would otherwise scan only the documents it already knew)
+autosummary_generate = _generate_api()
 _generate_notebooks()
 _generate_benchmarks()

@@ -59,11 +59,14 @@ def test_build_has_every_page(built):
                  "benchmarks/index.html", "benchmarks/latency.html", "api/index.html", "api/rne.html",
                  "api/rne.models.html", "search.html"]:
         assert (built / page).is_file(), page
-    # one API page for every public name of rne (the modules and the version string aside)
+    # one API page for every public name of rne: a module's page of its own, one page per other object
+    import inspect
+
     for name in rne.__all__:
-        if name in {"inertia", "models", "__version__"}:
+        if name == "__version__":
             continue
-        assert (built / "api" / "generated" / f"rne.{name}.html").is_file(), name
+        page = f"rne.{name}.html" if inspect.ismodule(getattr(rne, name)) else f"generated/rne.{name}.html"
+        assert (built / "api" / page).is_file(), name
     # the notebooks keep their stored outputs (figures), not re-run
     assert "<img" in (built / "notebooks" / "06_matlab_6c.html").read_text(encoding="utf-8")
     # every benchmark page states the machine and the date it was measured on
