@@ -54,6 +54,14 @@ take it as ``coulomb * sign(qd)`` and let stuck joints creep, and the adaptive
 ones, which crawl at its jumps) warns with a `CoulombWarning` naming
 ``stick_slip`` and ``implicit_damping``.
 
+Long runs (`progress`): ``simulate(..., progress=True)`` shows the run in
+simulated time (tqdm, or a plain line on stderr); ``max_steps`` and
+``max_seconds`` cap a run, which then ends with `LimitError` naming the time
+it reached and holding the trajectory so far.  A numba torque callback
+(``@numba.njit``, e.g. calling the kernels of `rne.jit`) runs inside the
+compiled loop, compiled at once; compiles that take long are announced on
+the ``"rne"`` logger.
+
 Steps: a fixed-step run covers ``duration`` with ``ceil(duration / dt)``
 equal steps ``h = duration / steps`` -- ``dt`` is the largest step, and is
 taken exactly when it divides the duration (``duration = 1``, ``dt = 0.3``:
