@@ -37,14 +37,16 @@ from __future__ import annotations
 
 import dataclasses
 import uuid
+import warnings
 
 import numpy as np
 
 from . import simulation
 from ._checks import Batch, check_model, choice, positive
+from .codegen import cache
 from .codegen.kernels import LOOP
 
-__all__ = ["simulate", "MIN_PART"]
+__all__ = ["simulate", "MIN_PART", "TierWarning"]
 
 #: The smallest part of a batch of more than `rne.codegen.kernels.LOOP` states:
 #: a part takes the path the whole batch takes (NumPy rows, not Python floats).
@@ -100,13 +102,38 @@ def _parts(N, chunk, threads, one_by_one):
 
 
 def _run(model, duration, fixed, per_state, one_by_one):
-    """A task: `rne.simulate` on one part (or on each of its states alone); the Trajectory's fields."""
+    """A task: `rne.simulate` on one part (or on each of its states alone); the Trajectory's fields.
+
+    With them, ``"tier"``: the path the part took on its worker, ``"compiled"``
+    (the compiled loop) or ``"pure"``.
+    """
     if not one_by_one:
-        return _fields(simulation.simulate(model, duration=duration, **fixed, **per_state))
-    size = len(per_state["q0"])
-    return _join([_fields(simulation.simulate(model, duration=duration, **fixed,
-                                              **{k: v[i] for k, v in per_state.items()}))
-                  for i in range(size)], stack=True, add=True)
+        out = _fields(simulation.simulate(model, duration=duration, **fixed, **per_state))
+    else:
+        size = len(per_state["q0"])
+        out = _join([_fields(simulation.simulate(model, duration=duration, **fixed,
+                                                 **{k: v[i] for k, v in per_state.items()}))
+                     for i in range(size)], stack=True, add=True)
+    mode = "callback" if callable(fixed.get("torque")) else "constant"
+    plan = cache.of(model).memo(("simulate", fixed.get("method", "rk4"), mode), dict)
+    out["tier"] = "compiled" if plan.get("step") is not None else "pure"
+    return out
+
+
+class TierWarning(RuntimeWarning):
+    """The parts of a distributed run took different paths on their workers (equal to rounding, not to the bit)."""
+
+
+def _tiers(parts):
+    """Take the ``"tier"`` of each part out; warn when they differ."""
+    tiers = [p.pop("tier") for p in parts]
+    if len(set(tiers)) > 1:
+        counts = ", ".join(f"{t}: {tiers.count(t)}" for t in sorted(set(tiers)))
+        warnings.warn(f"the parts of this run took different paths on their workers ({counts} parts): the "
+                      "results agree to about 1e-15, not to the bit. Compile ahead on every worker "
+                      "(client.run(rne.compile, model, ['simulate'])) or set RNE_BACKEND alike", TierWarning,
+                      stacklevel=3)
+    return parts
 
 
 def _fields(tr):
@@ -204,13 +231,13 @@ def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every
         per_state = {k: v[0] for k, v in per_state.items()}
         future = client.submit(_run, model, duration, fixed, per_state, False, pure=False)
         _progress(progress, [future])
-        return simulation.Trajectory(model=model, **future.result())
+        return simulation.Trajectory(model=model, **_tiers([future.result()])[0])
     parts = _parts(N, chunk, sum(client.nthreads().values()) or 1, one_by_one)
     run = f"rne.simulate-{uuid.uuid4().hex}"              # every call runs (no result of an earlier call reused)
     futures = [client.submit(_run, model, duration, fixed, {k: v[s] for k, v in per_state.items()}, one_by_one,
                              key=f"{run}-{i}") for i, s in enumerate(parts)]
     _progress(progress, futures)
-    joined = _join(client.gather(futures), add=one_by_one)
+    joined = _join(_tiers(client.gather(futures)), add=one_by_one)
     for name, value in joined.items():               # (T, N, ...) -> (T, ..., ...)
         if isinstance(value, np.ndarray) and value.ndim >= 2 and name != "t":
             joined[name] = value.reshape(value.shape[:1] + shape + value.shape[2:])

@@ -228,3 +228,22 @@ def test_a_worker_killed_mid_computation_is_retried(client, rng, tmp_path):
     assert set(client.run(os.getpid).values()) != before      # ... and was replaced by its nanny
     torque_after = KillOnce(str(tmp_path / "killed"), at=0.1)  # the flag exists: the same torque, no kill
     assert_identical(tr, rne.simulate(arm, q0, np.zeros(3), 0.2, torque=torque_after, dt=0.01))
+
+
+def test_parts_on_different_tiers_are_stated():
+    """Each part reports the path it took on its worker; parts that differ (no longer bit for bit) warn."""
+    from rne.distributed import TierWarning, _tiers
+
+    same = [{"q": 1, "tier": "compiled"}, {"q": 2, "tier": "compiled"}]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TierWarning)
+        assert _tiers(same) == [{"q": 1}, {"q": 2}]
+    with pytest.warns(TierWarning, match=r"different paths on their workers \(compiled: 1, pure: 2 parts\)"):
+        _tiers([{"tier": "pure"}, {"tier": "compiled"}, {"tier": "pure"}])
+
+
+def test_a_run_on_the_cluster_states_no_tier_field(client):
+    arm = rne.models.planar3()
+    q0 = np.zeros((4, 3))
+    tr = rne.distributed.simulate(arm, q0, q0, 0.02, torque=np.ones(3), dt=0.01, client=client)
+    assert not hasattr(tr, "tier") and tr.q.shape[1:] == (4, 3)
