@@ -676,3 +676,26 @@ def test_a_huge_torque_is_a_blow_up_not_a_singular_arm(backend):
     arm = rne.models.puma560()
     with pytest.raises(FloatingPointError, match="overflowed at t = 0 s: a torque of up to 1e.200 N m"):
         rne.simulate(arm, np.zeros(6), np.zeros(6), 0.01, torque=np.full(6, 1e200), dt=1e-3)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "midpoint"])
+@pytest.mark.parametrize("gains", [(1e6, 1e3), (1e5, 5e3), (1e4, 10.0)])
+def test_the_advised_step_of_a_blow_up_works(method, gains):
+    """A stiff PD loop blows up at dt = 10 ms; the step the error advises (at most twice) runs it through."""
+    arm = rne.models.planar3().replace(gravity=(0, 0, 0))
+    kp, kd = gains
+
+    def pd(t, q, qd):
+        return -kp * q - kd * qd
+
+    dt, ran = 1e-2, False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StabilityWarning)
+        for _ in range(3):
+            try:
+                rne.simulate(arm, np.array([0.1, 0.2, 0.3]), np.zeros(3), 0.5, torque=pd, dt=dt, method=method)
+                ran = True
+                break
+            except FloatingPointError as err:
+                dt = float(re.search(r"dt(?: <=|, e\.g\.) ([0-9.e-]+) s", str(err)).group(1))
+    assert ran, f"the advised dt {dt} s still blows up"

@@ -142,6 +142,11 @@ def closed_loop_rates(system, q, qd, t=0.0):
     return _rate(M, K, D - B), _rate(M, K, D)
 
 
+#: The advised step is the estimated stability limit divided by this: the limit holds at the start state,
+#: and the closed loop's rates change along the motion.
+ADVICE_MARGIN = 2.0
+
+
 def check_stability(system, method, q, qd, h):
     """Estimate the largest stable step of a fixed-step method; warn when ``h`` exceeds it.
 
@@ -169,7 +174,8 @@ def check_stability(system, method, q, qd, h):
     where = ("the torque callback's damping and stiffness with the arm's friction and gravity" if system.callback
              else "the arm's friction and gravity")
     if h > limit:
-        step = f"dt <= {_down(limit)} s (the largest stable step of {method!r} estimated at the start state)"
+        step = (f"dt <= {_down(limit / ADVICE_MARGIN)} s (the largest stable step of {method!r} estimated at the "
+                f"start state is {_down(limit)} s; at the limit itself a run grows as the arm's inertia changes)")
         system.advice = f"use {step}, or " + ", or ".join(fixes)
         warnings.warn(
             f"method {method!r} with step {h:g} s is unstable on this closed loop: its stiffest rate "
