@@ -699,3 +699,17 @@ def test_the_advised_step_of_a_blow_up_works(method, gains):
             except FloatingPointError as err:
                 dt = float(re.search(r"dt(?: <=|, e\.g\.) ([0-9.e-]+) s", str(err)).group(1))
     assert ran, f"the advised dt {dt} s still blows up"
+
+
+def test_a_blow_up_in_a_batch_names_the_arm(backend):
+    """One arm of four is driven to overflow: the error names it (its index in the batch shape)."""
+    arm = rne.models.planar3()
+    q0, qd0, tau = np.zeros((2, 2, 3)), np.zeros((2, 2, 3)), np.zeros((2, 2, 3))
+    qd0[1, 0], tau[1, 0] = 1e3, 1e9
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(FloatingPointError, match=r"non-finite state in arm \(1, 0\) of the batch"):
+            rne.simulate(arm, q0, qd0, 0.5, torque=tau, dt=1e-2, method="euler")
+        with pytest.raises(FloatingPointError, match=r"non-finite state in arm 2 of the batch"):
+            rne.simulate(arm, q0.reshape(4, 3), qd0.reshape(4, 3), 0.5, torque=tau.reshape(4, 3), dt=1e-2,
+                         method="euler")

@@ -215,12 +215,14 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
                     break
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
         x, which = system.records(x[None])[0], pivot[0]
+        if status == BLOWUP and work.ndim > 1:         # the first arm whose new state is not finite
+            which = int(np.flatnonzero(~np.isfinite(work[:m]).all(axis=0))[0])
     pace.progress.close()
     if status == SINGULAR:
         q = np.asarray(x)[..., :n].reshape(-1, n)[which]
         raise system.singular(at * h, q, last=q)
     if status == BLOWUP:
-        raise system.blowup(at * h)
+        raise system.blowup(at * h, None if system.shape == () else np.unravel_index(which, system.shape))
     return T, X, S, x, at * stages, at
 
 

@@ -333,6 +333,8 @@ class System:
                 return self.blow_up(t, "a singular mass matrix inside a step from a regular state")
         return singular_error(self.model, q)
 
-    def blowup(self, t):
-        """The error of a run whose state stopped being finite at time ``t``."""
-        return self.blow_up(t, "non-finite state")
+    def blowup(self, t, arm=None):
+        """The error of a run whose state stopped being finite at time ``t`` (in ``arm``, an index of the batch)."""
+        where = "" if arm is None else f" in arm {tuple(int(i) for i in arm)} of the batch" if len(arm) > 1 else \
+            f" in arm {int(arm[0])} of the batch"
+        return self.blow_up(t, "non-finite state" + where)
