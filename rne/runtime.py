@@ -71,7 +71,7 @@ def compile(model, kinds=None, dtype=np.float64, method="rk4"):   # noqa: A001 -
     names = list(KINDS) if kinds is None else [kinds] if isinstance(kinds, str) else list(kinds)
     unknown = [k for k in names if k not in KINDS and k not in PUBLIC and k != "simulate"]
     if unknown:
-        raise ValueError(f"kinds: unknown {unknown}; known: {sorted(PUBLIC) + ['simulate']} "
+        raise ValueError(f"kinds: unknown kind {unknown[0]!r}; known: {sorted(PUBLIC) + ['simulate']} "
                          f"or the kernel kinds {sorted(KINDS)}")
     out = {}
     for name in names:

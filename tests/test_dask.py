@@ -29,12 +29,21 @@ def states(rng):
     return tuple(rng.uniform(-2, 2, (200, 6)) for _ in range(3))
 
 
-def check_lazy(lazy, expected, chunks):
+def check_lazy(lazy, expected, chunks, rtol=0.0):
+    """The lazy result's form, then its numbers: bit for bit when both take one path (``rtol=0``).
+
+    Where the policy may choose differently for a whole batch and for its
+    blocks (the compiled kernel once it pays), the paths agree to rounding
+    of the dtype: ``rtol``.
+    """
     assert isinstance(lazy, da.Array)
     assert lazy.shape == expected.shape and lazy.dtype == expected.dtype and lazy.chunks == chunks
     out = lazy.compute(scheduler="threads")
     assert out.dtype == expected.dtype and out.shape == expected.shape
-    np.testing.assert_array_equal(out, expected)        # each block runs the same path: bit for bit
+    if rtol:
+        np.testing.assert_allclose(out, expected, rtol=rtol, atol=rtol * np.abs(expected).max())
+    else:
+        np.testing.assert_array_equal(out, expected)
 
 
 def test_dynamics_and_kinematics_take_dask_arrays(arm, states):
@@ -60,7 +69,10 @@ def test_dynamics_and_kinematics_take_dask_arrays(arm, states):
 def test_float32_stays_float32_and_kernel_choice_passes_through(arm, states):
     q32 = states[0].astype(np.float32)
     Q32 = da.from_array(q32, chunks=(100, 6))
-    check_lazy(rne.mass_matrix(arm, Q32), rne.mass_matrix(arm, q32), ((100, 100), (6,), (6,)))
+    check_lazy(rne.mass_matrix(arm, Q32), rne.mass_matrix(arm, q32), ((100, 100), (6,), (6,)),
+               rtol=10 * float(np.finfo(np.float32).eps))            # the policy's choice: any path, float32
+    check_lazy(rne.mass_matrix(arm, Q32, kernel=False), rne.mass_matrix(arm, q32, kernel=False),
+               ((100, 100), (6,), (6,)))                               # one path: bit for bit
     check_lazy(rne.gravity_torques(arm, Q32, kernel=False), rne.gravity_torques(arm, q32, kernel=False),
                ((100, 100), (6,)))
 

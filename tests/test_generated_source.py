@@ -80,7 +80,7 @@ def test_names_never_run_and_share_one_kernel(backend, sentinel):
         if backend == "numba":
             rne.compile(model)
         for got, want in zip(_exercise(model), reference):
-            np.testing.assert_array_equal(got, want)
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)       # the path may differ: rounding
     if backend == "numba":
         store = rne.codegen.cache.of(base.replace(name=_payloads(sentinel)[0]))
         comp = store.compiled("rnea", force=True)
@@ -102,7 +102,7 @@ def test_urdf_robot_names_never_run(backend, sentinel):
         if backend == "numba":
             rne.compile(model, ["rnea", "fd", "mass"])
         for got, want in zip(_exercise(model), reference):
-            np.testing.assert_array_equal(got, want)
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
     if backend == "numba":
         _assert_no_name_in_generated_text(_payloads(sentinel))
 
