@@ -338,3 +338,16 @@ def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypa
                                rne.rnea(b, np.ones(3), np.ones(3), np.ones(3), kernel=False), rtol=1e-13)
     assert rne.compile(b, ["rnea"])["rnea"]["cached"] in (True, False)      # explicit compiles are not bounded
     assert cache.of(b).compiled("rnea") is not None
+
+
+def test_compiles_say_so_on_the_rne_logger(caplog, monkeypatch):
+    pytest.importorskip("numba")
+    import logging
+
+    monkeypatch.setattr(cache, "TIER", True)
+    monkeypatch.setattr(cache, "NOTICE_SECONDS", 0.0)          # announce every compile
+    arm = rne.models.planar3().replace(gravity=(0.0, -9.7656, 0.0))
+    with caplog.at_level(logging.DEBUG, logger="rne"):
+        cache.of(arm).compiled("gravity", force=True)
+    text = caplog.text
+    assert "compiling gravity of planar3, n = 3" in text and "ready in" in text

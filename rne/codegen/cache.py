@@ -9,9 +9,11 @@ model build each kernel once and never see a half-built one.
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import threading
+import time
 import weakref
 
 import numpy as np
@@ -23,6 +25,11 @@ from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
 __all__ = ["ModelKernels", "of", "fast", "declined"]
+
+#: The package's logger (Python's logging, silent until configured): compiles expected to take at least
+#: `NOTICE_SECONDS` are announced at INFO before they start, their time reported after.
+_LOG = logging.getLogger("rne")
+NOTICE_SECONDS = 1.0
 
 _STORE = {}
 _LOCK = threading.Lock()
@@ -118,7 +125,17 @@ class ModelKernels:
             if force or (policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]) and compiled.room()):
                 per_state = [g != "g" for g in kern.signature]
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
-                comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, f"{kind} of {self.label}")
+                label = f"{kind} of {self.label}"
+                estimate = 0.0 if plan[2] else policy.compile_cost(kern.ops, compiled.loaded())
+                if estimate >= NOTICE_SECONDS:
+                    _LOG.info("rne: compiling %s (%d operations): about %.1f s, once; kept in %s", label, kern.ops,
+                              estimate, compiled.cache_dir() or "memory (no usable disk cache)")
+                start = time.perf_counter()
+                comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, label)
+                took = time.perf_counter() - start
+                _LOG.log(logging.INFO if took >= NOTICE_SECONDS else logging.DEBUG, "rne: %s ready in %.2f s (%s)",
+                         label, took, "from the disk cache" if comp.cached and plan[2] else
+                         "cached on disk" if comp.cached else "in memory")
                 self._compiled[key] = comp
                 if key[1:3] == ("d", "model"):                 # the one-state path takes it from the next call
                     self._fast.pop((kind, options) if options else kind, None)
