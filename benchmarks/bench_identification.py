@@ -1,7 +1,7 @@
 """The torque regressor, parameter sweeps, identification and external wrenches against Pinocchio.
 
     python benchmarks/bench_identification.py            # full run, writes benchmarks/results/identification.md
-    python benchmarks/bench_identification.py --quick    # a few seconds: the smoke test of the test suite
+    python benchmarks/bench_identification.py --check    # seconds: the smoke test of the test suite (alias --quick)
 
 * ``rne.regressor`` on N = 10^4 random states in one call against a Python loop
   of ``pin.computeJointTorqueRegressor`` (Pinocchio has no batch API), on the
@@ -10,6 +10,12 @@
 * a parameter sweep: torques along a trajectory for S parameter sets, by one
   regressor evaluation and ``Y @ Pi`` against ``rnea`` of S models;
 * ``rne.identify`` on a Puma trajectory;
+* the decompositions of identification (``base_parameters``' QR, ``identify``'s
+  pivoted QR and covariance) on the BLAS threads as configured against one
+  thread (``rne.identification.BLAS_THREADS``, threadpoolctl), and the
+  physically consistent fit (``identify(..., physical=True)``: cvxpy and
+  Clarabel), on the Puma 560, the Panda (7 joints) and TALOS (a 44-joint
+  tree; full run only);
 * ``rnea`` with per-body wrenches ``f_ext`` against ``pin.rnea`` with ``fext``.
 
 The two sides are measured interleaved, best of several rounds (the machine may
@@ -149,6 +155,79 @@ def identify_table(T, repeat):
              f"{np.max(np.abs(est.values - truth) / est.std):.2f}"]]
 
 
+def blas_lines():
+    """The BLAS libraries loaded and their default threads; the versions of the identify extra."""
+    out = []
+    try:
+        from threadpoolctl import threadpool_info
+
+        libs = sorted({(d["internal_api"], d.get("version") or "?", d["num_threads"]) for d in threadpool_info()
+                       if d["user_api"] == "blas"})
+        out.append("BLAS: " + "; ".join(f"{api} {v}, {k} threads by default" for api, v, k in libs))
+    except ImportError:
+        out.append("BLAS: threadpoolctl not installed (the BLAS runs as configured)")
+    versions = []
+    for mod in ("cvxpy", "clarabel", "threadpoolctl"):
+        try:
+            versions.append(f"{mod} {__import__(mod).__version__}")
+        except ImportError:
+            versions.append(f"{mod} not installed")
+    out.append(", ".join(versions))
+    return out
+
+
+def identification_data(model, T, seed=0):
+    """Random states within the joint limits and torques with noise of 2 % of each joint's RMS torque."""
+    rng = np.random.default_rng(seed)
+    lo, hi = model.qlim[:, 0], model.qlim[:, 1]
+    lo, hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
+    q = lo + (hi - lo) * rng.random((T, model.n))
+    qd, qdd = rng.normal(size=(T, model.n)), 3 * rng.normal(size=(T, model.n))
+    tau = rne.rnea(model, q, qd, qdd)
+    return q, qd, qdd, tau + 0.02 * np.sqrt(np.mean(tau ** 2, axis=0)) * rng.normal(size=tau.shape)
+
+
+def threads_table(robots_, T, repeat):
+    """base_parameters and identify on the configured BLAS threads and on one; the physically consistent fit."""
+    import warnings
+
+    from rne import identification
+
+    rows = []
+    for label, model in robots_:
+        q, qd, qdd, tau = identification_data(model, T)
+        base = rne.base_parameters(model)
+
+        def on(threads, fn):
+            def run():
+                identification.BLAS_THREADS = threads
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", rne.ConditioningWarning)
+                        return fn()
+                finally:
+                    identification.BLAS_THREADS = 1
+            return run
+
+        def fit(physical=False):
+            return lambda: rne.identify(model, q, qd, qdd, tau, base=base, physical=physical)
+
+        def bases():
+            return rne.base_parameters(model, seed=1)                     # not the cached default
+
+        rounds = max(1, repeat if model.n < 20 else min(repeat, 2))
+        t_bp_conf, t_bp_one, t_id_conf, t_id_one = interleaved(
+            [on(None, bases), on(1, bases), on(None, fit()), on(1, fit())], rounds)
+        ls = on(1, fit())()
+        (t_phys,) = interleaved([on(1, fit(True))], max(1, min(rounds, 3)))
+        est = on(1, fit(True))()
+        rows.append([label, model.n, T, base.b, f"{t_bp_conf * 1e3:.4g}", f"{t_bp_one * 1e3:.4g}",
+                     ratio(t_bp_conf, t_bp_one), f"{t_id_conf * 1e3:.4g}", f"{t_id_one * 1e3:.4g}",
+                     ratio(t_id_conf, t_id_one), f"{t_phys * 1e3:.4g}", f"{est.solver['seconds'] * 1e3:.4g}",
+                     f"{ls.cond:.0f}", f"{ls.residual:.4f}", f"{est.residual:.4f}"])
+    return rows
+
+
 def wrench_table(N, repeat):
     import pinocchio as pin
 
@@ -176,7 +255,8 @@ def wrench_table(N, repeat):
         if fast is not None:
             ours = rne.rnea(fast, q[:20], qd[:20], qdd[:20], f_ext=f_ext[:20]) - rne.friction_torques(model, qd[:20])
             err = max(err, np.max(np.abs(ours - ref)) / np.max(np.abs(ref)))
-        t = interleaved([Pure(lambda: rne.rnea(pure, q, qd, qdd, f_ext=f_ext)), Pure(lambda: rne.rnea(pure, q, qd, qdd)),
+        t = interleaved([Pure(lambda: rne.rnea(pure, q, qd, qdd, f_ext=f_ext)),
+                         Pure(lambda: rne.rnea(pure, q, qd, qdd)),
                          lambda: [pin.rnea(pm, d, a, b, c, f) for a, b, c, f in zip(pq, qd, qdd, fext)],
                          *optional(fast, lambda: rne.rnea(fast, q, qd, qdd, f_ext=f_ext))], repeat)
         t_w, t_plain, t_pin, t_fast = t[0], t[1], t[2], (t[3] if fast is not None else None)
@@ -187,7 +267,8 @@ def wrench_table(N, repeat):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", "--quick", dest="quick", action="store_true", help="tiny sizes: a smoke test, numbers meaningless (checks the figures are finite)")
+    parser.add_argument("--check", "--quick", dest="quick", action="store_true",
+                        help="tiny sizes: a smoke test, numbers meaningless (checks the figures are finite)")
     parser.add_argument("--out", default=str(RESULTS), help="results folder (default benchmarks/results)")
     args = parser.parse_args(argv)
     quick = args.quick
@@ -199,13 +280,14 @@ def main(argv=None):
     out += ["## The joint torque regressor", "",
             "rne: `rne.regressor(model, q, qd, qdd)` on all N states (p = 14 n columns: inertial, armature, "
             "friction); Pinocchio: `computeJointTorqueRegressor` (10 n columns) per state. `ops`: arithmetic "
-            "operations of rne's generated kernel. `error`: max |Y_pin pi_pin - Y pi| over the inertial columns [N m].", "",
+            "operations of rne's generated kernel. `error`: max |Y_pin pi_pin - Y pi| over the inertial columns "
+            "[N m].", "",
             table(["robot", "n", "p", "ops", "rne pure [us/state]", "rne compiled [us/state]",
                    "pinocchio loop [us/state]", "speed-up pure", "speed-up compiled", "rne pure one state [us]",
                    "rne compiled one state [us]", "pinocchio one call [us]", "error"], regressor_table(N, repeat)), ""]
     T, S = (50, 20) if quick else (1000, 200)
     out += ["## A parameter sweep", "",
-            f"Torques along T states for S parameter sets (+-10 % around the Puma's): one regressor "
+            "Torques along T states for S parameter sets (+-10 % around the Puma's): one regressor "
             "evaluation and `Y @ Pi.T`, against `rnea` on S models built with `with_parameters`.", "",
             table(["robot", "T", "S", "regressor [ms]", "S x rnea [ms]", "speed-up", "rel. difference"],
                   sweep_table(T, S, repeat)), ""]
@@ -215,6 +297,28 @@ def main(argv=None):
             "`base_parameters` (random states, QR) and `identify` (regressor, QR least squares, covariance).", "",
             table(["robot", "samples", "base parameters", "base_parameters [ms]", "identify [ms]", "cond",
                    "max |error| / std"], identify_table(T, repeat)), ""]
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        arms = [("Puma 560", rne.models.puma560()),
+                ("Panda", rne.models.load("panda").reduced(lock=["panda_finger_joint1", "panda_finger_joint2"]))]
+        if not quick:
+            arms.append(("TALOS (talos_full)", rne.models.load("talos_full")))
+    T = 100 if quick else 1000
+    out += ["### One BLAS thread, and the physically consistent fit", "",
+            f"{T} random states within the joint limits, torques with noise of 2 % of each joint's RMS torque. "
+            "`base_parameters` (QR of the regressor over its random states, not the cached default) and "
+            "`identify` (regressor, pivoted QR, covariance) with the BLAS threads as configured and with one "
+            "(`rne.identification.BLAS_THREADS = 1`, the default: threadpoolctl limits OpenBLAS during the "
+            "decompositions); `physical=True` (one thread): the whole call, and the semidefinite program alone "
+            "(cvxpy's compilation and Clarabel's solve). Residuals: relative, least squares and constrained."
+            + ("" if not quick else " (--check: TALOS, 44 joints, is left to the full run.)"), "",
+            *(f"- {line}" for line in blas_lines()), "",
+            table(["robot", "n", "samples", "base parameters", "base_parameters configured [ms]",
+                   "base_parameters 1 thread [ms]", "speed-up", "identify configured [ms]", "identify 1 thread [ms]",
+                   "speed-up", "physical=True [ms]", "of which the SDP [ms]", "cond", "residual LS",
+                   "residual physical"], threads_table(arms, T, 1 if quick else 3)), ""]
     out += ["## External wrenches", "",
             "`rnea(..., f_ext=)` with a wrench on every body (base axes) against `pin.rnea(..., fext)` with the "
             "same forces in Pinocchio's local joint frames (converted beforehand, not timed).", "",

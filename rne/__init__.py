@@ -13,7 +13,8 @@ from .dynamics import (
     rnea,
 )
 from .derivatives import forward_dynamics_derivatives, rnea_derivatives
-from .identification import BaseParameters, Identified, base_parameters, identify, parameter_names, parameters, regressor
+from .identification import (BaseParameters, ConditioningWarning, Excitation, Identified, base_parameters, excitation,
+                             identify, parameter_names, parameters, pseudo_inertia, regressor)
 from .simulation import CoulombWarning, LimitError, StabilityWarning, Trajectory, simulate, update
 from .simulation.linearize import linearize
 from . import runtime
@@ -71,6 +72,10 @@ __all__ = [
     "BaseParameters",
     "identify",
     "Identified",
+    "ConditioningWarning",
+    "excitation",
+    "Excitation",
+    "pseudo_inertia",
     "CoulombWarning",
     "__version__",
 ]
