@@ -299,9 +299,9 @@ def test_identified_model_simulates_linearizes_and_compiles():
     A, B = rne.linearize(model, q0, np.zeros(7), np.zeros(7))
     A0, B0 = rne.linearize(truth, q0, np.zeros(7), np.zeros(7))
     assert rel_err(A, A0) < 1e-5 and rel_err(B, B0) < 1e-5
-    from rne.codegen import compiled
+    from rne.codegen import cache
 
-    if compiled.available():
+    if cache.TIER:                                             # numba installed and RNE_BACKEND not numpy
         rne.compile(model, ["rnea"])
         tau = rne.rnea(model, q[:20], qd[:20], qdd[:20], kernel=True)
         assert rel_err(tau, rne.rnea(truth, q[:20], qd[:20], qdd[:20])) < 1e-6
