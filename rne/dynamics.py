@@ -511,36 +511,11 @@ def _forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=No
 
 
 def compile_kernels(model, kinds=None, dtype=np.float64):
-    """Build, or load from the disk cache, the model's compiled kernels now (``rne.compile``).
+    """Build, or load from the disk cache, the compiled kernels of ``kinds`` (kernel kinds of `rne.algorithms.KINDS`).
 
-    Without it the compiled tier compiles a kernel on its own once the time
-    spent on the pure path reaches the compile time, and loads one that is in
-    the disk cache at once (`rne.codegen.policy`).  Compiling ahead suits
-    benchmarks, real-time loops and servers.
-
-    Parameters
-    ----------
-    model : Model
-    kinds : sequence of str, optional
-        Kernel kinds among `rne.algorithms.KINDS`: ``'rnea'``, ``'bias'``,
-        ``'gravity'``, ``'mass'``, ``'fd'`` (the kernels of `rnea`,
-        `bias_torques`, `gravity_torques`, `mass_matrix`,
-        `forward_dynamics`), ``'rnea_derivatives'``, ``'regressor'``,
-        ``'fkine'``, ``'jacobian'``, the wrench kinds ...; one name or a
-        sequence; None: all of them (``["rnea", "fd"]`` is quicker when only
-        those are needed).
-    dtype : {float64, float32}
-
-    Returns
-    -------
-    dict
-        Per kind, ``{'seconds': wall time, 'cached': loaded from or written to the disk cache}``.
-
-    Raises
-    ------
-    RuntimeError
-        If the compiled tier is off: numba is not installed (``pip install
-        'rne[fast]'``) or ``RNE_BACKEND=numpy``.
+    The engine of `rne.compile` (`rne.runtime.compile`, which also takes the
+    public names and ``'simulate'``): per kind ``{'seconds', 'cached'}``;
+    RuntimeError when the compiled tier is off.
     """
     import time
 

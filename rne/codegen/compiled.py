@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .diskcache import LOCK, CacheWarning, cache_dir, load_module, on_disk, seal
+from .diskcache import LOCK, CacheWarning, cache_dir, env_count, load_module, on_disk, seal
 
 __all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",
            "digest", "parallel_ok"]
@@ -378,18 +378,11 @@ def intrinsic(key, ninputs):
     return numba_intrinsic(ns["k"])
 
 
-def _max_modules():
-    try:
-        return max(1, int(os.environ.get("RNE_MAX_MODULES", "256")))
-    except ValueError:
-        return 256
-
-
 #: The most generated modules the default policy loads into one process (``RNE_MAX_MODULES``).  numba
 #: keeps a module's machine code for the life of the process (about 7 MiB a kernel, also after its model
 #: is dropped), so beyond this the policy compiles nothing more and the pure path serves, with one
 #: `CacheWarning`; `rne.compile`, ``RNE_BACKEND=numba`` and the simulations' loops are not bounded.
-MAX_MODULES = _max_modules()
+MAX_MODULES = env_count("RNE_MAX_MODULES", 256)
 
 
 def room():

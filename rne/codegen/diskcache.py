@@ -54,17 +54,18 @@ class CacheWarning(RuntimeWarning):
     """The compiled-kernel cache was not used (unsafe permissions, not writable, or a damaged entry)."""
 
 
-def _max_entries():
+def env_count(name, default):
+    """A positive count from the environment variable ``name``; ``default`` when unset or not a number."""
     try:
-        return max(1, int(os.environ.get("RNE_CACHE_ENTRIES", "2000")))
+        return max(1, int(os.environ.get(name, str(default))))
     except ValueError:
-        return 2000
+        return default
 
 
 #: The most entries (generated modules with their machine code) the disk cache
 #: keeps; the least recently used beyond it are deleted.  An entry is 50 kB to
 #: 2 MB; ``RNE_CACHE_ENTRIES`` overrides the bound.
-MAX_ENTRIES = _max_entries()
+MAX_ENTRIES = env_count("RNE_CACHE_ENTRIES", 2000)
 
 #: What a generated module's key may be: it names a module and a file.
 _KEY = re.compile(r"[0-9a-z]{1,64}")

@@ -10,7 +10,7 @@ from functools import cached_property
 import numpy as np
 
 from .._checks import Batch, check_model
-from ..model import Model
+from ..model import Model, _real
 from . import physical as _physical
 from ._blas import blas_threads
 from .base import BaseParameters, base_parameters
@@ -219,15 +219,6 @@ def _build(source, pi):
         return source.with_parameters(pi)
     except ValueError:                           # a PSD pseudo-inertia at the edge of the model's own rounding check
         return source.with_parameters(pi, check_inertia=False)
-
-
-def _real(name, value):
-    if isinstance(value, (bool, np.bool_)) or not np.isscalar(value) or not np.isreal(value):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not np.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
 
 
 def _fixed(names, fix):
