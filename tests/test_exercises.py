@@ -491,6 +491,7 @@ def test_report_ids_any_case_and_unknown():
     assert exercises.report("6b") == exercises.report("6B")
     with pytest.raises(ValueError, match="known: 6.1, 6.2"):
         exercises.report("6Z")
+    pytest.importorskip("sympy")                         # a closed-form arm needs sympy before its id is read
     with pytest.raises(ValueError, match="no closed-form arm"):
         exercises.symbolic_arm("6.1")
 

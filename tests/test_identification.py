@@ -213,6 +213,10 @@ def test_identify_errors(rng):
 
 # ---------------------------------------------------------------------------- physical consistency
 def panda():
+    from rne.models import robots
+
+    if "panda" not in robots.available():
+        pytest.skip("example-robot-data's panda is not installed (pip install 'rne[robots]')")
     return rne.models.load("panda").reduced(lock=["panda_finger_joint1", "panda_finger_joint2"])
 
 
@@ -529,6 +533,8 @@ def test_decompositions_run_on_one_blas_thread():
 
 def test_readme_identification_example():
     """The README's example runs as written."""
+    pytest.importorskip("cvxpy")
+    pytest.importorskip("pinocchio")
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()

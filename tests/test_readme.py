@@ -14,7 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 
 #: What a block needs beyond numpy and scipy, by what it calls.
-NEEDS = {"rne.models.load": "pinocchio", "symbolic": "sympy", "rne.compile": "numba", "distributed": "distributed"}
+NEEDS = {"rne.models.load": "pinocchio", "symbolic": "sympy", "rne.compile": "numba", "distributed": "distributed",
+         "physical=True": "cvxpy"}
 
 
 def _env():
