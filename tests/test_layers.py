@@ -22,7 +22,7 @@ LAYERS = [
     ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian", "rne.derivatives", "rne.identification"]),
     ("simulation", ["rne.simulation"]),
     ("runtime", ["rne.runtime", "rne.jit"]),
-    ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.cli", "rne.distributed", "rne"]),
+    ("applications", ["rne.symbolic", "rne.exercises", "rne.plot", "rne.view", "rne.cli", "rne.distributed", "rne"]),
 ]
 
 #: The one upward reference: the builders' shortcuts on the model class.
