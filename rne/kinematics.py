@@ -3,7 +3,8 @@
 Frames are named as everywhere in `rne` (see `rne.model`): a ``link`` is None
 (the last link), a frame number ``0..n`` in Craig's numbering (0 is the base
 frame {0}, ``i`` the frame of link ``i``, carried by joint ``i - 1`` in
-0-based joint indices), a link name, or the name of one of ``model.frames``.
+0-based joint indices), a link name, or the name of one of ``model.frames``
+(for a URDF robot also Pinocchio's joint frames, e.g. ``"panda_joint7"``).
 Frames are the user's link frames: the modified-DH frame {i}, the
 standard-DH frame {i}, or the URDF link frame.
 

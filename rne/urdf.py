@@ -7,7 +7,12 @@ never imports it.  The conversion into the one model form (`rne.model`):
   ``joint_names`` are Pinocchio's.  ``link_names`` are the URDF child links.
 * Fixed joints are merged into the parent body by Pinocchio's parser (it adds
   the child's spatial inertia to the parent's).  The merged links, the base link
-  and every other Pinocchio frame stay reachable by name in ``Model.frames``.
+  and every other Pinocchio frame stay reachable by name in ``Model.frames``,
+  the joint frames too (``pin_model.frames`` of type ``JOINT`` and
+  ``FIXED_JOINT``, e.g. the Panda's ``panda_joint7``, ``panda_hand_joint``,
+  ``world_joint`` or ``universe``): a joint's frame is Pinocchio's, the frame
+  of the joint's child link, placed as ``data.oMf`` places it.  A name that is
+  a link's and a joint's means the link.
 * A joint about or along an axis ``a`` other than ``z`` gets a constant rotation
   ``A`` (``A e_z = a``) folded into its placement: joint frame {i} is
   Pinocchio's joint frame turned by ``A``, inertia and centre of mass are
@@ -16,6 +21,12 @@ never imports it.  The conversion into the one model form (`rne.model`):
 * Revolute, continuous (Pinocchio's ``(cos, sin)`` pair becomes one angle) and
   prismatic joints, aligned or not.  Floating, planar, spherical and other
   multi-DOF joints are rejected with a ValueError: the base is fixed.
+* Each URDF link's ``<inertial>`` is checked before fixed joints merge it
+  into a body: a mass of 0 with a nonzero rotational inertia, or principal
+  moments that no mass distribution has, warn (`InertiaWarning`, one per
+  link, naming the body it merges into) and are kept as given, as Pinocchio
+  keeps them.  A parser that insists on physical inertias (Drake's, for one)
+  replaces such data, so its model of the same file differs.
 * ``<dynamics damping friction>`` become ``viscous`` and ``coulomb``,
   ``<limit lower upper>`` becomes ``qlim`` (continuous joints: unlimited), and
   ``pin_model.armature`` the armature.
@@ -32,9 +43,19 @@ from . import inertia as _inertia
 from .model import Model, _pose
 
 __all__ = ["from_urdf", "from_pinocchio", "to_pinocchio", "pinocchio_configuration", "axis_rotation", "check_physical",
-           "prescan", "MAX_DEPTH"]
+           "prescan", "MAX_DEPTH", "InertiaWarning"]
 
 _EXTRA = "pip install rne[robots]"
+
+
+class InertiaWarning(UserWarning):
+    """Inertial data that no mass distribution has, kept as given.
+
+    Issued once per URDF link (before fixed joints merge links into bodies)
+    or per body of a Pinocchio model: a mass of 0 with a nonzero rotational
+    inertia, or principal moments that are negative or violate the triangle
+    inequality ``I1 + I2 >= I3``.
+    """
 
 
 def _pin():
@@ -155,8 +176,11 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
     for j in range(1, n + 1):
         jf = pin_model.getFrameId(pin_model.names[j], pin.FrameType.JOINT)
         link_names.append(bodies.get(jf, pin_model.names[j]))
-    for f in pin_model.frames:
-        if f.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) or f.name in link_names or f.name in frames:
+    # link and operational frames first, then joint frames under names still free (a joint frame sits where
+    # its child link's frame does, so a name that is both means the same place either way)
+    joint_types = (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+    for f in sorted(pin_model.frames, key=lambda f: f.type in joint_types):
+        if f.name in link_names or f.name in frames:
             continue
         j = f.parentJoint
         frames[f.name] = (j - 1, _pose(rot[j].T) @ f.placement.homogeneous)
@@ -168,7 +192,7 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
             warnings.warn(
                 f"{pin_model.name}: non-physical rotational inertia (triangle inequality or "
                 f"definiteness violated) kept as given for links {bad}",
-                stacklevel=2,
+                InertiaWarning, stacklevel=2,
             )
     friction = np.asarray(pin_model.friction, dtype=float)[idx_v]
     model = Model(
@@ -197,8 +221,13 @@ def from_urdf(path, gravity=None, name=None, check_inertia="warn", warn=True):
     path : str or os.PathLike
         The URDF file.  Meshes are not read.  The root link is fixed to the base
         frame, also for a robot meant to float (humanoids, quadrupeds).
-    gravity, name, check_inertia, warn
+    gravity, name, warn
         As in `from_pinocchio`.
+    check_inertia : {'warn', True, False}
+        As in `from_pinocchio`, applied to each URDF link's ``<inertial>``
+        before fixed joints merge links (a merged body of physical links is
+        physical): ``'warn'`` issues one `InertiaWarning` per offending link,
+        True raises a ValueError naming them.
 
     Returns
     -------
@@ -211,20 +240,76 @@ def from_urdf(path, gravity=None, name=None, check_inertia="warn", warn=True):
     ValueError
         If the URDF does not parse, has a joint other than revolute,
         continuous, prismatic or fixed, a number that is not one (see
-        `prescan`) or a chain deeper than `MAX_DEPTH`.
+        `prescan`) or a chain deeper than `MAX_DEPTH`; with
+        ``check_inertia=True``, if a link's inertial data are not physical.
     """
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a str or os.PathLike, got {type(path).__name__}")
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"URDF file not found: {path!r}")
-    prescan(path)
+    if check_inertia not in ("warn", True, False):
+        raise ValueError(f"check_inertia must be 'warn', True or False, got {check_inertia!r}")
+    root = prescan(path)
     pin = _pin()
     try:
         pin_model = pin.buildModelFromUrdf(path)
     except (ValueError, RuntimeError) as err:
         raise ValueError(f"could not parse the URDF {path!r}: {err}") from None
-    return from_pinocchio(pin_model, gravity=gravity, name=name, check_inertia=check_inertia, warn=warn)
+    faults = [f"URDF link {link!r}: {fault}; {where}" for link, fault, where in
+              (_inertial_faults(root) if check_inertia else ())]
+    if faults and check_inertia is True:
+        raise ValueError(f"{pin_model.name}: non-physical inertial data: " + "; ".join(faults))
+    if check_inertia == "warn":
+        for fault in faults:
+            warnings.warn(f"{pin_model.name}: {fault}. rne keeps it as given, as Pinocchio does; a parser that "
+                          "insists on physical inertias (Drake's, for one) replaces it, so its model differs",
+                          InertiaWarning, stacklevel=3)
+    return from_pinocchio(pin_model, gravity=gravity, name=name, check_inertia=check_inertia is True, warn=warn)
+
+
+def _inertial_faults(root):
+    """``(link, fault, where)`` per URDF link whose ``<inertial>`` no mass distribution has.
+
+    ``where`` says which body the link's inertia ends in: its own (the child
+    of a moving joint) or the body a chain of fixed joints merges it into.
+    Links of the fixed base (the root and what fixed joints weld to it) move
+    with nothing and are left out.
+    """
+    up = {}                                    # child link -> (parent link, joint type)
+    for joint in root.iter("joint"):
+        p, c = joint.find("parent"), joint.find("child")
+        if p is not None and c is not None:
+            up[c.get("link")] = (p.get("link"), joint.get("type"))
+    out = []
+    for link in root.iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        element = inertial.find("mass")
+        mass = float(element.get("value", 0)) if element is not None else 0.0
+        element = inertial.find("inertia")
+        get = (lambda k: 0.0) if element is None else (lambda k: float(element.get(k, 0)))
+        I = np.array([[get("ixx"), get("ixy"), get("ixz")], [get("ixy"), get("iyy"), get("iyz")],
+                      [get("ixz"), get("iyz"), get("izz")]])
+        moments = np.linalg.eigvalsh(I)
+        text = "principal moments [" + ", ".join(f"{x:.4g}" for x in moments) + "] kg m^2"
+        if mass == 0 and np.any(I != 0):
+            fault = f"mass 0 with a nonzero rotational inertia ({text}), which no mass has"
+        elif _inertia.is_physical(I, rtol=1e-6):      # the tolerance of `from_pinocchio`'s check
+            continue
+        elif moments[0] < -1e-6 * np.trace(np.abs(I)):
+            fault = f"{text}: a negative one, which no mass has"
+        else:
+            fault = f"{text} violate the triangle inequality I1 + I2 >= I3, which no mass distribution does"
+        name = body = link.get("name")
+        while body in up and up[body][1] == "fixed":
+            body = up[body][0]
+        if body not in up:
+            continue
+        where = "it is its own body" if body == name else f"fixed joints merge it into the body of link {body!r}"
+        out.append((name, fault, where))
+    return out
 
 
 #: The deepest chain of links a URDF may have (Pinocchio's parser recurses once per
@@ -249,6 +334,11 @@ def prescan(path):
     Parameters
     ----------
     path : str or os.PathLike
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        The document's root element.
 
     Raises
     ------
@@ -292,6 +382,7 @@ def prescan(path):
     if deepest > MAX_DEPTH:
         raise ValueError(f"URDF {os.fspath(path)!r}: a chain of {deepest} links, deeper than the parser handles "
                          f"(rne.urdf.MAX_DEPTH = {MAX_DEPTH})")
+    return root
 
 
 def _numbers(text, where, allow_inf=False, nonnegative=False):
@@ -445,6 +536,15 @@ def to_pinocchio(model):
     model against Pinocchio.  Bodies must be numbered depth-first (each body's
     parent on the path to the previous body), the order Pinocchio assumes.
 
+    ``pinocchio.Inertia`` refuses a rotational inertia with a negative
+    diagonal entry, which round-off leaves in some parsed models (a zero
+    inertia of iCub's ``r_hip_2`` reads ``diag(0, -5.4e-20, -5.4e-20)``).  A
+    principal moment below zero by no more than ``1e-12`` times the largest
+    principal moment of the model's bodies is round-off: it is set to zero
+    (``I = V diag(max(lambda, 0)) V^T``), which moves the torques by that
+    relative amount at most.  Inertias that violate only the triangle
+    inequality are kept as given, as Pinocchio's own parser keeps them.
+
     Parameters
     ----------
     model : Model
@@ -457,7 +557,9 @@ def to_pinocchio(model):
     ------
     ValueError
         If the bodies are not numbered depth-first: Pinocchio's algorithms
-        would silently give wrong results for that tree.
+        would silently give wrong results for that tree; or if a body's
+        rotational inertia has a principal moment below zero by more than
+        round-off (named with its body and link).
     """
     pin = _pin()
     for i in range(1, model.n):
@@ -468,13 +570,23 @@ def to_pinocchio(model):
     pm = pin.Model()
     pm.name = model.name or "rne"
     ids = []
+    moments, axes = np.linalg.eigh(model.inertia)
+    tol = 1e-12 * max(np.max(moments), 0.0)
     for i in range(model.n):
         P = model.placement[i]
         joint = pin.JointModelPZ() if model.prismatic[i] else pin.JointModelRZ()
         parent = 0 if model.parent[i] < 0 else ids[model.parent[i]]
         jid = pm.addJoint(parent, joint, pin.SE3(P[:3, :3].copy(), P[:3, 3].copy()), model.joint_names[i])
-        pm.appendBodyToJoint(jid, pin.Inertia(float(model.mass[i]), model.com[i].copy(), model.inertia[i].copy()),
-                             pin.SE3.Identity())
+        inertia = np.array(model.inertia[i], dtype=float)
+        if moments[i, 0] < -tol:
+            raise ValueError(
+                f"body {i} (link {model.link_names[i]!r}): the rotational inertia has a negative principal moment "
+                f"{moments[i, 0]:.3g} kg m^2 (principal moments {moments[i].tolist()}), which no mass has; "
+                "Pinocchio refuses it")
+        if moments[i, 0] < 0:                   # round-off: clipped to zero
+            inertia = (axes[i] * np.maximum(moments[i], 0.0)) @ axes[i].T
+            inertia = (inertia + inertia.T) / 2
+        pm.appendBodyToJoint(jid, pin.Inertia(float(model.mass[i]), model.com[i].copy(), inertia), pin.SE3.Identity())
         ids.append(jid)
     pm.armature = np.array(model.armature_inertia, dtype=float)
     pm.damping = np.array(model.viscous, dtype=float)

@@ -259,3 +259,24 @@ def test_to_pinocchio_refuses_a_non_depth_first_tree():
     with pytest.raises(ValueError, match="depth-first"):
         to_pinocchio(tree)
     to_pinocchio(tree.replace(parent=np.array([-1, 0, 0, -1])))  # depth-first: accepted
+
+
+def test_to_pinocchio_clips_round_off_and_refuses_a_negative_inertia():
+    """A principal moment of -5.4e-20 kg m^2 (round-off of a zero inertia) becomes 0; -1e-3 is refused by name."""
+    pin = pytest.importorskip("pinocchio")
+    from rne.urdf import to_pinocchio
+
+    rng = np.random.default_rng(6)
+    tree = random_tree(rng, 4, friction=False, depth_first=True)
+    inertia = tree.inertia.copy()
+    inertia[2] = np.diag([0.0, -5.42101e-20, -5.42101e-20])
+    rounded = tree.replace(inertia=inertia, check_inertia=False)
+    with pytest.raises(RuntimeError, match="positive"):
+        pin.Inertia(1.0, np.zeros(3), inertia[2])           # Pinocchio's constructor refuses it as given
+    pm = to_pinocchio(rounded)
+    np.testing.assert_array_equal(pm.inertias[3].inertia, np.zeros((3, 3)))
+    q, qd, qdd = rng.normal(size=(3, 4))
+    assert rel_err(pin.rnea(pm, pm.createData(), q, qd, qdd), rne.rnea(rounded, q, qd, qdd)) < 1e-12
+    inertia[2] = np.diag([0.02, 0.03, -1e-3])
+    with pytest.raises(ValueError, match=r"body 2 \(link '.*'\): .*negative principal moment -0\.001"):
+        to_pinocchio(tree.replace(inertia=inertia, check_inertia=False))

@@ -1,5 +1,6 @@
 """URDF import, example-robot-data robots, trees and reduced models vs Pinocchio."""
 
+import re
 import warnings
 
 import numpy as np
@@ -56,6 +57,14 @@ def _state(model, seed):
     return q, rng.uniform(-2, 2, model.n), rng.uniform(-3, 3, model.n), rng.uniform(-5, 5, model.n)
 
 
+JOINT_FRAMES = (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT)
+
+
+def _pin_frame(pm, name):
+    """Id of the Pinocchio frame that rne's ``model.frames[name]`` is: a link or operational frame before a joint's."""
+    return min((f.type in JOINT_FRAMES, k) for k, f in enumerate(pm.frames) if f.name == name)[1]
+
+
 def compare(model, pm, seed=0):
     """Worst relative error per quantity against Pinocchio at one random state.
 
@@ -85,7 +94,7 @@ def compare(model, pm, seed=0):
                        rel(rne.jacobian(model, q, i + 1, frame="tool"), ref["J_local"][i]))
     d = ref["data"]
     for name in list(model.frames)[:40]:
-        fid = frame_id(pm, name)
+        fid = _pin_frame(pm, name)
         err["fkine"] = max(err["fkine"], rel(rne.fkine(model, q, name), d.oMf[fid].homogeneous))
         err["J"] = max(err["J"], rel(rne.jacobian(model, q, name), frame_jacobian(pm, d, fid)))
     return err
@@ -106,6 +115,19 @@ def test_robot_agrees_with_pinocchio(name):
     assert model.joint_names == tuple(pm.names[1:])
     for seed in (0, 1):
         assert_agree(compare(model, pm, seed), model, seed)
+
+
+@needs_data
+@pytest.mark.parametrize("name", ["icub", "icub_reduced"])
+def test_to_pinocchio_on_icub(name):
+    """iCub's parsed inertias hold round-off below zero (-5.4e-20 kg m^2) that pin.Inertia refuses as given."""
+    model, _ = _load(name)
+    pm = rne.urdf.to_pinocchio(model)
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        q, qd, qdd = rng.uniform(-1, 1, (3, model.n))
+        tau = pin.rnea(pm, pm.createData(), q, qd, qdd) + rne.friction_torques(model, qd)
+        assert rel(rne.rnea(model, q, qd, qdd), tau) < TOL
 
 
 @needs_data
@@ -144,6 +166,40 @@ def test_link_names_and_frames():
     np.testing.assert_allclose(rne.fkine(model, q, "panda_hand_tcp"), joint7 @ model.frames["panda_hand_tcp"][1])
     with pytest.raises(ValueError, match="nope"):
         rne.fkine(model, q, "nope")
+
+
+@needs_data
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_joint_frames_by_name(name):
+    """Pinocchio's JOINT and FIXED_JOINT frames by name (``panda_joint7``, ``world_joint``): data.oMf and
+    getFrameJacobian (world-aligned and local axes) to 1e-12, and the same names in with_payload and jit."""
+    model, pm = _load(name)
+    joints = [(k, f.name) for k, f in enumerate(pm.frames) if f.type in JOINT_FRAMES]
+    assert {"universe", *pm.names[1:]} <= {f for _, f in joints} <= set(model.frames)
+    assert len(joints) >= (13 if name == "panda" else 11)
+    d = pm.createData()
+    for seed in (6, 7):
+        q = _state(model, seed)[0]
+        pin.framesForwardKinematics(pm, d, pin_q(pm, q))
+        pin.computeJointJacobians(pm, d, pin_q(pm, q))
+        for k, frame in joints:
+            assert rel(rne.fkine(model, q, frame), d.oMf[k].homogeneous) < TOL, frame
+            assert rel(rne.jacobian(model, q, frame), frame_jacobian(pm, d, k)) < TOL, frame
+            assert rel(rne.jacobian(model, q, frame, frame="tool"), pin.getFrameJacobian(pm, d, k, pin.LOCAL)) < TOL
+    # with_payload resolves the same names: a payload on a joint frame is the one on its child link
+    joint, link = ("panda_hand_joint", "panda_hand") if name == "panda" else ("wrist_3_joint", "wrist_3_link")
+    on_joint, on_link = model.with_payload(1.5, (0, 0.02, 0.1), link=joint), model.with_payload(1.5, (0, 0.02, 0.1),
+                                                                                                   link=link)
+    assert rel(rne.gravity_torques(on_joint, q), rne.gravity_torques(on_link, q)) < TOL
+    assert rel(rne.gravity_torques(on_joint, q) - rne.gravity_torques(model, q),
+               -rne.jacobian(model, q, joint, tool=(0, 0.02, 0.1))[:3].T @ (1.5 * model.gravity)) < TOL
+    from rne.codegen import cache
+
+    if cache.TIER and name == "panda":      # the compiled kernels take the names too
+        k = rne.jit(model, link="panda_joint7", kinds=["fkine"])
+        T = np.empty((4, 4))
+        assert k.fkine(q, T)
+        assert rel(T, d.oMf[pm.getFrameId("panda_joint7", pin.FrameType.JOINT)].homogeneous) < TOL
 
 
 @needs_data
@@ -591,10 +647,78 @@ def test_singular_mass_matrix_is_reported(tmp_path):
 
 def test_non_physical_inertia(tmp_path):
     bad = _inertial(1.0, (0, 0, 0), np.diag([0.01, 0.01, 0.05]))  # violates I1 + I2 >= I3
-    with pytest.warns(UserWarning, match=r"non-physical rotational inertia.*\['b'\]"):
+    with pytest.warns(rne.urdf.InertiaWarning, match=r"URDF link 'b': principal moments \[0\.01, 0\.01, 0\.05\] "
+                                                     r"kg m\^2 violate the triangle inequality"):
         rne.Model.from_urdf(_tiny(tmp_path, bad))
     with pytest.raises(ValueError, match="triangle"):
         rne.Model.from_urdf(_tiny(tmp_path, bad), check_inertia=True)
+    pm = pin.buildModelFromUrdf(str(_tiny(tmp_path, bad)))
+    with pytest.warns(rne.urdf.InertiaWarning, match=r"non-physical rotational inertia.*\['b'\]"):
+        rne.Model.from_pinocchio(pm)                  # a Pinocchio model: its bodies are checked
+
+
+def _footed(tmp_path, foot, hand=None):
+    """``_tiny`` with a link 'foot' (and 'hand') welded to link 'b' by fixed joints; 'b' itself physical."""
+    extra = "".join(
+        f'<joint name="{name}_joint" type="fixed"><parent link="b"/><child link="{name}"/><origin xyz="0.1 0 0"/>'
+        f'</joint><link name="{name}">{inertial}</link>' for name, inertial in (("foot", foot), ("hand", hand))
+        if inertial is not None)
+    path = _tiny(tmp_path, _inertial(1.0, (0, 0.05, 0), np.eye(3) * 0.05))
+    path.write_text(path.read_text().replace("</robot>", extra + "</robot>"))
+    return path
+
+
+@pytest.mark.parametrize("foot, fault", [
+    (_inertial(0.0, (0, 0, 0.01), np.diag([5.7e-7, 8.4e-7, 5.3e-7])),      # bolt's feet
+     r"mass 0 with a nonzero rotational inertia \(principal moments \[5\.3e-07, 5\.7e-07, 8\.4e-07\] kg m\^2\)"),
+    (_inertial(0.1, (0, 0, 0), np.diag([0.001, 0.001, 0.01])),             # pr2's sensor mount
+     r"principal moments \[0\.001, 0\.001, 0\.01\] kg m\^2 violate the triangle inequality"),
+])
+def test_a_non_physical_link_merged_into_a_physical_body_warns(tmp_path, foot, fault):
+    path = _footed(tmp_path, foot)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        model = rne.Model.from_urdf(path)
+    assert [w.category for w in record] == [rne.urdf.InertiaWarning]
+    assert record[0].filename == __file__
+    message = str(record[0].message)
+    assert re.search(fault, message), message
+    assert "URDF link 'foot'" in message and "fixed joints merge it into the body of link 'b'" in message
+    assert "rne keeps it as given, as Pinocchio does" in message
+    assert rne.inertia.is_physical(model.inertia[1])        # the merged body is physical: nothing else would tell
+    pm = pin.buildModelFromUrdf(str(path))                    # kept as given: the model is Pinocchio's
+    assert_agree(compare(model, pm, 2), model, 2)
+    with pytest.raises(ValueError, match=r"URDF link 'foot'"):
+        rne.Model.from_urdf(path, check_inertia=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rne.Model.from_urdf(path, check_inertia=False)
+
+
+def test_one_inertia_warning_per_link(tmp_path):
+    bad = _inertial(0.0, (0, 0, 0), np.eye(3) * 1e-4)
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        rne.Model.from_urdf(_footed(tmp_path, bad, hand=bad))
+    assert [re.search(r"URDF link '(\w+)'", str(w.message))[1] for w in record] == ["foot", "hand"]
+    with pytest.raises(ValueError, match="check_inertia must be 'warn', True or False"):
+        rne.Model.from_urdf(_footed(tmp_path, bad), check_inertia="yes")
+
+
+@needs_data
+def test_bolt_feet_warn_and_are_kept():
+    """bolt's feet: mass 0 with a nonzero inertia, merged into the lower legs; kept, as Pinocchio keeps them."""
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        model = rne.models.load("bolt")
+    feet = [str(w.message) for w in record if w.category is rne.urdf.InertiaWarning]
+    assert len(feet) == len(record) == 2
+    for side, message in zip("LR", feet):
+        assert f"URDF link 'F{side}_FOOT': mass 0 with a nonzero rotational inertia" in message
+        assert f"into the body of link 'F{side}_LOWER_LEG'" in message
+    pm = pin.buildModelFromUrdf(str(robots.urdf_path("bolt")))
+    for seed in (0, 1):
+        assert_agree(compare(model, pm, seed), model, seed)
 
 
 def test_floating_joint_is_rejected(tmp_path):
