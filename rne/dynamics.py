@@ -315,12 +315,19 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
         table = np.zeros((6, 6)); table[5] = -push                  # the same, as what acts ON link 6
         np.allclose(tau, rne.rnea(arm, q, zero, zero, f_ext=table))  # True
 
-    Pinocchio's ``pin.rnea(pm, data, q, qd, qdd, fext)`` takes, per joint, the
-    wrench ON the body in the body's local joint frame, moment about the
-    joint-frame origin.  For ``pm = rne.urdf.to_pinocchio(arm)`` (its joint
-    frames are rne's joint frames) the conversion of ``f_ext`` is::
+    Pinocchio's ``pin.rnea(pm, data, q, qd, qdd, fext)`` and ``pin.aba(pm,
+    data, q, qd, tau, fext)`` take, per joint, the wrench ON the body in the
+    body's local joint frame, moment about the joint-frame origin, and apply
+    no friction.  For ``pm = rne.urdf.to_pinocchio(arm)``, or the
+    ``pinocchio.Model`` that ``arm`` was built from (``pm =
+    pin.buildModelFromUrdf(path)``, ``arm = rne.Model.from_pinocchio(pm)``;
+    Pinocchio stores a continuous joint as ``(cos q, sin q)``, hence
+    `rne.urdf.pinocchio_configuration`), with ``f_ext`` of shape ``(n, 6)``::
 
-        pin.forwardKinematics(pm, data, q)
+        import pinocchio as pin
+        data = pm.createData()
+        pq = rne.urdf.pinocchio_configuration(pm, q)                # q itself for to_pinocchio(arm)
+        pin.forwardKinematics(pm, data, pq)
         fext = pin.StdVec_Force()
         fext.append(pin.Force.Zero())                               # the universe
         for i in range(arm.n):
@@ -328,7 +335,10 @@ def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None
             p = rne.fkine(arm, q, link=i + 1)[:3, 3]                # f_ext's moment point
             f, n = f_ext[i, :3], f_ext[i, 3:] + np.cross(p - o, f_ext[i, :3])
             fext.append(pin.Force(R.T @ f, R.T @ n))
-        pin.rnea(pm, data, q, qd, qdd, fext) + rne.friction_torques(arm, qd)   # == rne.rnea(..., f_ext=f_ext)
+        friction = rne.friction_torques(arm, qd)
+        tau = pin.rnea(pm, data, pq, qd, qdd, fext) + friction      # == rne.rnea(arm, q, qd, qdd, f_ext=f_ext)
+        qdd_pin = pin.aba(pm, data, pq, qd, tau - friction, fext)   # == rne.forward_dynamics(arm, q, qd, tau,
+                                                                    #                         f_ext=f_ext)
 
     and ``f_tool`` is ``f_ext[n - 1] = -f_tool`` with the moment moved from the
     tool point to the last link frame's origin.

@@ -202,6 +202,47 @@ def test_joint_frames_by_name(name):
         assert rel(T, d.oMf[pm.getFrameId("panda_joint7", pin.FrameType.JOINT)].homogeneous) < TOL
 
 
+def _rnea_recipe():
+    """The Pinocchio conversion in `rne.rnea`'s docstring, as written there."""
+    import textwrap
+
+    doc = rne.rnea.__doc__
+    start = doc.index("::\n", doc.index("pin.aba(pm,")) + 3
+    end = doc.index("\n\n    and ``f_tool``", start)
+    return textwrap.dedent(doc[start:end])
+
+
+def _run_rnea_recipe(arm, pm, rng):
+    """The recipe at a random state: Pinocchio's ``tau`` against rne's, and rne's torques for Pinocchio's ``qdd``.
+
+    ``aba``'s accelerations are checked through the torques they give (the
+    backward error): on a light arm pushed by 10 N wrenches, ``qdd`` is a
+    small difference of large torques, and any two solvers differ there by
+    far more than 1e-12 while both reproduce ``tau`` to round-off.
+    """
+    q, qd, qdd = rng.uniform(-1, 1, (3, arm.n))
+    f_ext = 10 * rng.normal(size=(arm.n, 6))
+    space = dict(rne=rne, np=np, arm=arm, pm=pm, q=q, qd=qd, qdd=qdd, f_ext=f_ext)
+    exec(_rnea_recipe(), space)
+    tau = rne.rnea(arm, q, qd, qdd, f_ext=f_ext)
+    return rel(space["tau"], tau), rel(rne.rnea(arm, q, qd, space["qdd_pin"], f_ext=f_ext), tau)
+
+
+def test_rnea_docstring_pinocchio_recipe(rng):
+    """The docstring's conversion of f_ext to Pinocchio's fext, run as written: rnea and aba agree."""
+    assert "data = pm.createData()" in _rnea_recipe() and "pin.aba(" in _rnea_recipe()
+    puma = rne.models.puma560().replace(viscous=0.2, coulomb=[[0.4, 0.3]] * 6)   # friction Pinocchio does not apply
+    arms = [(puma, rne.urdf.to_pinocchio(puma))]
+    if robots.available():
+        for name in ("kinova", "panda"):                                  # continuous joints; an unaligned finger
+            model, pm = _load(name)
+            arms.append((model, pm))
+    for arm, pm in arms:
+        for _ in range(3):
+            e_tau, e_aba = _run_rnea_recipe(arm, pm, rng)
+            assert e_tau < TOL and e_aba < TOL, (arm.name, e_tau, e_aba)
+
+
 @needs_data
 def test_limits_friction_armature_from_pinocchio():
     model, pm = _load("panda")
