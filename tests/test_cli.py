@@ -143,16 +143,16 @@ def test_simulate_writes_csv_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 5000 and f"plot written to {png}" in out
 
 
-def _readme_6c_line():
-    text = (ROOT / "README.md").read_text()
-    line = next(x.strip() for x in text.splitlines() if x.strip().startswith("rne simulate planar3"))
+def _docs_6c_line():
+    text = (ROOT / "docs" / "guide" / "command-line.md").read_text()
+    line = next(x[2:] for x in text.splitlines() if x.startswith("$ rne simulate planar3"))
     stated = re.search(r"after 4 s theta = \(([-0-9., ]+)\) deg", text).group(1)
     return shlex.split(line.split("#")[0]), [float(v) for v in stated.split(",")]
 
 
-def test_readme_6c_command_reproduces_6c(tmp_path):
-    """The README's line, run as written in a fresh directory, prints MATLAB 6C's final angles."""
-    argv, stated = _readme_6c_line()
+def test_docs_6c_command_reproduces_6c(tmp_path):
+    """The command-line page's line, run as written in a fresh directory, prints MATLAB 6C's final angles."""
+    argv, stated = _docs_6c_line()
     assert argv[0] == "rne"
     res = subprocess.run([sys.executable, "-m", "rne.cli", *argv[1:]], cwd=tmp_path, capture_output=True, text=True,
                          env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"})

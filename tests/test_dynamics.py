@@ -411,15 +411,14 @@ def test_bad_wrenches(kw, error, match):
             call()
 
 
-def test_readme_wrench_example():
-    """The README's wrench, payload and mounting lines run, and say what they claim."""
+def test_docs_wrench_example():
+    """The wrenches page's first example (wrench, payload and mounting lines) runs, and says what it claims."""
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = text[text.index("## External wrenches, payloads, mounting"):]
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "wrenches.md").read_text()
     code = section[section.index("```python") + len("```python"):]
     env = {"np": np, "rne": rne}
-    exec(compile(code[:code.index("```")], "README.md", "exec"), env)
+    exec(compile(code[:code.index("```")], "docs/guide/wrenches.md", "exec"), env)
     arm, q = env["arm"], env["q"]
     J = rne.jacobian(arm, q, tool=(0, 0, 0.1))
     assert np.allclose(env["tau"], rne.gravity_torques(arm, q) + J.T @ env["push"], rtol=1e-12, atol=1e-12)

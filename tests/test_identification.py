@@ -531,15 +531,14 @@ def test_decompositions_run_on_one_blas_thread():
     assert inside and all(k == 1 for k in inside)
 
 
-def test_readme_identification_example():
-    """The README's example runs as written."""
+def test_docs_identification_example():
+    """The identification page's first example runs as written."""
     pytest.importorskip("cvxpy")
     pytest.importorskip("pinocchio")
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = text[text.index("## Identification"):]
+    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "identification.md").read_text()
     code = section[section.index("```python") + len("```python"):]
     code = code[:code.index("```")]
     assert 8 <= len(code.strip().splitlines()) <= 12
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, "docs/guide/identification.md", "exec"), {})
