@@ -56,7 +56,8 @@ def test_build_has_every_page(built):
 
     for page in ["index.html", "concepts.html", "coming_from.html", "craig.html", "guide/index.html",
                  "guide/simulation.html", "notebooks/index.html", "notebooks/06_matlab_6c.html",
-                 "benchmarks/index.html", "benchmarks/latency.html", "api/index.html", "api/rne.html",
+                 "benchmarks.html", "guide/inside.html", "benchmarks/index.html", "benchmarks/latency.html",
+                 "api/index.html", "api/rne.html",
                  "api/rne.models.html", "search.html"]:
         assert (built / page).is_file(), page
     # one API page for every public name of rne: a module's page of its own, one page per other object
@@ -69,7 +70,10 @@ def test_build_has_every_page(built):
         assert (built / "api" / page).is_file(), name
     # the notebooks keep their stored outputs (figures), not re-run
     assert "<img" in (built / "notebooks" / "06_matlab_6c.html").read_text(encoding="utf-8")
-    # every benchmark page states the machine and the date it was measured on
+    # every benchmark page states the machine and the date it was measured on; so does each section of the
+    # page of quoted figures, which links to the full tables
+    figures = (built / "benchmarks.html").read_text(encoding="utf-8")
+    assert figures.count("Measured on") >= 9 and 'href="benchmarks/latency.html"' in figures
     for page in (built / "benchmarks").glob("*.html"):
         if page.name != "index.html":
             text = page.read_text(encoding="utf-8")
