@@ -43,6 +43,7 @@ import inspect
 import operator
 import re
 import sys
+from typing import Any, Callable, TypeVar, overload
 
 import numpy as np
 
@@ -64,6 +65,13 @@ class _Spec:
         self.public = None                  # the decorated function (what blocks call, by reference)
 
 
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+@overload
+def dask_blocks(fn: _F, **cores: int) -> _F: ...
+@overload
+def dask_blocks(fn: None = None, **cores: int) -> Callable[[_F], _F]: ...
 def dask_blocks(fn=None, **cores):
     """Decorator: ``fn`` takes dask arrays in its per-state arguments and returns lazy dask arrays.
 

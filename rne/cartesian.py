@@ -16,21 +16,25 @@ is the rate of change of ``xd = J qd`` written in ``frame``, as in the book.
 from __future__ import annotations
 
 import re
+from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._checks import Batch, chunked, stack
 from .algorithms.ltdl import solve
 from .dynamics import reference, singular_error
 from .kinematics import tool_jacobians
 from .numbers import ROWS, Singular
+from .model import Model
+from ._typing import FloatArray, Frame, LinkRef
 
 __all__ = ["cartesian_dynamics", "parse_axes"]
 
 _ROWS = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 
 
-def parse_axes(axes, n):
+def parse_axes(axes: str | Sequence[str] | None, n: int) -> list[int]:
     """Row indices of the Cartesian coordinates named by ``axes``.
 
     ``axes`` is a string of ``x, y, z`` (translation) and ``rx, ry, rz``
@@ -61,7 +65,10 @@ def parse_axes(axes, n):
     return rows
 
 
-def cartesian_dynamics(model, q, qd, frame="base", axes=None, link=None, tool=None, damping=None, max_cond=1e8):
+def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame = "base",
+                       axes: str | Sequence[str] | None = None, link: LinkRef = None, tool: ArrayLike | None = None,
+                       damping: float | None = None,
+                       max_cond: float = 1e8) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Cartesian-space mass matrix, velocity and gravity terms (Craig 6.99-6.101).
 
     Parameters

@@ -20,9 +20,13 @@ derivatives folded away) where it pays, else the reference path.
 
 from __future__ import annotations
 
+from numpy.typing import ArrayLike
+
 from ._checks import one_state_again
 from ._dask import dask_blocks
 from .dynamics import _evaluate, _one_state
+from .model import Model
+from ._typing import FloatArray
 
 __all__ = ["rnea_derivatives", "forward_dynamics_derivatives"]
 
@@ -32,7 +36,8 @@ def _split(out):
     return tuple(out[..., k, :, :] for k in range(out.shape[-3]))
 
 
-def rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
+def rnea_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: ArrayLike | None = None,
+                     kernel: bool | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Exact partial derivatives of inverse dynamics, ``d tau / d q`` and ``d tau / d qd``.
 
     ``tau = M(q) qdd + C(q, qd) qd + g(q) + F(qd)`` as in `rne.rnea`; its
@@ -81,7 +86,9 @@ def _rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
     return _split(_evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
 
 
-def forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
+def forward_dynamics_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, tau: ArrayLike,
+                                 gravity: ArrayLike | None = None,
+                                 kernel: bool | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Exact partial derivatives of forward dynamics ``qdd = M^-1 (tau - h(q, qd))``.
 
     At ``qdd = forward_dynamics(q, qd, tau)``, differentiating

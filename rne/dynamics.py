@@ -18,7 +18,10 @@ itself on NumPy rows; both agree to rounding.
 
 from __future__ import annotations
 
+from typing import Any, Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 from ._checks import Batch, chunked, gravity as _gravity, named_tool, one_state_again, stack, tool_pose
 from ._dask import dask_blocks
@@ -32,6 +35,7 @@ from .codegen import cache, compiled, policy
 from .codegen.kernels import LOOP
 from .model import Model
 from .numbers import FLOATS, ROWS, Singular
+from ._typing import FloatArray
 
 __all__ = [
     "reference",
@@ -261,7 +265,9 @@ def _wrenched(base, model, gravity, kernel, arrays, f_tool, f_ext, tool):
     return _evaluate("_".join((base, *wrenches)), model, gravity, kernel, arrays, options)
 
 
-def rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
+def rnea(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: ArrayLike | None = None,
+         kernel: bool | None = None, *, f_tool: ArrayLike | None = None, tool: ArrayLike | None = None,
+         f_ext: ArrayLike | None = None) -> FloatArray:
     """Inverse dynamics by recursive Newton-Euler (Craig sec. 6.5), with external wrenches.
 
     Parameters
@@ -359,7 +365,8 @@ def _rnea(model, q, qd, qdd, gravity=None, kernel=None, *, f_tool=None, tool=Non
     return _wrenched("rnea", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd), f_tool, f_ext, tool)
 
 
-def bias_torques(model, q, qd, gravity=None, kernel=None):
+def bias_torques(model: Model, q: ArrayLike, qd: ArrayLike, gravity: ArrayLike | None = None,
+                 kernel: bool | None = None) -> FloatArray:
     """Velocity, gravity and friction torques ``h = C qd + g + F(qd) = rnea(q, qd, 0)``.
 
     Parameters
@@ -391,7 +398,8 @@ def _bias_torques(model, q, qd, gravity=None, kernel=None):
     return _evaluate("bias", model, gravity, kernel, dict(q=q, qd=qd))
 
 
-def gravity_torques(model, q, gravity=None, kernel=None):
+def gravity_torques(model: Model, q: ArrayLike, gravity: ArrayLike | None = None,
+                    kernel: bool | None = None) -> FloatArray:
     """Gravity load ``g(q)``: the torques that hold the arm still (Corke's gravload).
 
     Parameters
@@ -440,7 +448,7 @@ def _gravity_torques(model, q, gravity=None, kernel=None):
     return _evaluate("gravity", model, gravity, kernel, dict(q=q))
 
 
-def mass_matrix(model, q, kernel=None):
+def mass_matrix(model: Model, q: ArrayLike, kernel: bool | None = None) -> FloatArray:
     """Joint-space inertia matrix ``M(q)`` (composite rigid body algorithm).
 
     Parameters
@@ -473,7 +481,9 @@ def _mass_matrix(model, q, kernel=None):
     return _evaluate("mass", model, None, kernel, dict(q=q))
 
 
-def forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=None, tool=None, f_ext=None):
+def forward_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, gravity: ArrayLike | None = None,
+                     kernel: bool | None = None, *, f_tool: ArrayLike | None = None, tool: ArrayLike | None = None,
+                     f_ext: ArrayLike | None = None) -> FloatArray:
     """Joint accelerations from torques: ``M qdd = tau - h`` (CRBA and a sparse ``L^T D L``).
 
     With external wrenches ``h`` is the bias of `rnea` with them, so that
@@ -520,7 +530,8 @@ def _forward_dynamics(model, q, qd, tau, gravity=None, kernel=None, *, f_tool=No
     return _wrenched("fd", model, gravity, kernel, dict(q=q, qd=qd, tau=tau), f_tool, f_ext, tool)
 
 
-def compile_kernels(model, kinds=None, dtype=np.float64):
+def compile_kernels(model: Model, kinds: Iterable[str] | None = None,
+                    dtype: DTypeLike = np.float64) -> dict[str, dict[str, Any]]:
     """Build, or load from the disk cache, the compiled kernels of ``kinds`` (kernel kinds of `rne.algorithms.KINDS`).
 
     The engine of `rne.compile` (`rne.runtime.compile`, which also takes the
@@ -549,7 +560,7 @@ def compile_kernels(model, kinds=None, dtype=np.float64):
 
 
 @dask_blocks
-def friction_torques(model, qd):
+def friction_torques(model: Model, qd: ArrayLike) -> FloatArray:
     """Joint friction ``F(qd) = viscous qd + coulomb sign(qd)``.
 
     The Coulomb magnitude is ``coulomb[:, 0]`` for ``qd > 0`` and
@@ -575,7 +586,7 @@ def friction_torques(model, qd):
 
 
 @dask_blocks
-def coriolis_matrix(model, q, qd):
+def coriolis_matrix(model: Model, q: ArrayLike, qd: ArrayLike) -> FloatArray:
     """Coriolis and centrifugal matrix ``C(q, qd)``.
 
     Built from the body Jacobians (Spong's form)::
@@ -607,7 +618,7 @@ def coriolis_matrix(model, q, qd):
 
 
 @dask_blocks
-def energy(model, q, qd):
+def energy(model: Model, q: ArrayLike, qd: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Kinetic and potential energy.
 
     Parameters

@@ -9,7 +9,12 @@ sympy symbols: the result is then a sympy Matrix (as `rne.symbolic` uses them).
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._typing import Real, Tensor3
 
 __all__ = [
     "point_mass",
@@ -64,7 +69,7 @@ def _axisymmetric(along, across, axis):
     return _diag(diag)
 
 
-def point_mass():
+def point_mass() -> NDArray[np.float64]:
     """Rotational inertia of a point mass about itself: the zero tensor.
 
     Returns
@@ -76,7 +81,7 @@ def point_mass():
     return np.zeros((3, 3))
 
 
-def rod(mass, length, axis="x"):
+def rod(mass: Real, length: Real, axis: Literal['x', 'y', 'z'] = "x") -> Tensor3:
     """Thin homogeneous rod about its centre of mass.
 
     Parameters
@@ -97,7 +102,7 @@ def rod(mass, length, axis="x"):
     return _axisymmetric(0, m * L**2 / 12, axis)
 
 
-def box(mass, lx, ly, lz):
+def box(mass: Real, lx: Real, ly: Real, lz: Real) -> Tensor3:
     """Rectangular solid (cuboid) with edges ``lx, ly, lz`` along x, y, z.
 
     Parameters
@@ -117,7 +122,7 @@ def box(mass, lx, ly, lz):
     return _diag([m * (y**2 + z**2) / 12, m * (x**2 + z**2) / 12, m * (x**2 + y**2) / 12])
 
 
-def cylinder(mass, radius, length, axis="z"):
+def cylinder(mass: Real, radius: Real, length: Real, axis: Literal['x', 'y', 'z'] = "z") -> Tensor3:
     """Solid right circular cylinder about its centre of mass (Craig ex. 6.1).
 
     Parameters
@@ -142,13 +147,13 @@ def cylinder(mass, radius, length, axis="z"):
     return _axisymmetric(m * r**2 / 2, m * (3 * r**2 + h**2) / 12, axis)
 
 
-def sphere(mass, radius):
+def sphere(mass: Real, radius: Real) -> Tensor3:
     """Solid homogeneous sphere: ``2 m r^2 / 5`` about every axis [kg m^2]."""
     m, r = _positive("mass", mass), _positive("radius", radius)
     return _diag([2 * m * r**2 / 5] * 3)
 
 
-def parallel_axis(inertia, mass, offset):
+def parallel_axis(inertia: ArrayLike, mass: float, offset: ArrayLike) -> NDArray[np.float64]:
     """Shift an inertia tensor from the centre of mass to another point.
 
     Parameters
@@ -173,7 +178,7 @@ def parallel_axis(inertia, mass, offset):
     return inertia + m * (p @ p * np.eye(3) - np.outer(p, p))
 
 
-def rotate(inertia, R):
+def rotate(inertia: ArrayLike, R: ArrayLike) -> NDArray[np.float64]:
     """Express an inertia tensor in rotated axes: ``R I R^T``.
 
     Parameters
@@ -207,7 +212,7 @@ def _tensor(inertia, name="inertia"):
     return I
 
 
-def check(inertia, name="inertia", rtol=1e-9):
+def check(inertia: ArrayLike, name: str = "inertia", rtol: float = 1e-9) -> NDArray[np.float64]:
     """Raise ``ValueError`` unless ``inertia`` is a physical rotational inertia.
 
     A rotational inertia about the centre of mass is physical when it is
@@ -250,7 +255,7 @@ def check(inertia, name="inertia", rtol=1e-9):
     return (I + I.T) / 2
 
 
-def is_physical(inertia, rtol=1e-9):
+def is_physical(inertia: ArrayLike, rtol: float = 1e-9) -> bool:
     """True when `check` accepts ``inertia``."""
     try:
         check(inertia, rtol=rtol)

@@ -17,7 +17,10 @@ NumPy rows).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._checks import Batch, one_state_again, tool_pose
 from ._dask import dask_blocks
@@ -27,12 +30,13 @@ from .codegen import cache
 from .dynamics import _evaluate
 from .model import Model
 from .numbers import ROWS
+from ._typing import FloatArray, Frame, LinkRef
 
 __all__ = ["fkine", "jacobian", "jacobian_dot", "link_kinematics", "tool_pose", "check_frame", "tool_jacobians",
            "target", "kind_options"]
 
 
-def check_frame(model, frame):
+def check_frame(model: Model, frame: Frame) -> Frame:
     """Validate a ``frame`` argument: 'base', 'tool', a frame number or a link name."""
     if frame in ("base", "tool"):
         return frame
@@ -64,7 +68,7 @@ def _named(model, link):
     return isinstance(link, str) and link not in model.link_names and link in model.frames
 
 
-def target(model, link=None, tool=None):
+def target(model: Model, link: LinkRef = None, tool: ArrayLike | None = None) -> tuple[int, tuple[Any, Any]]:
     """The body and pose (plain floats) of frame ``link`` times ``tool``.
 
     Returns
@@ -92,7 +96,8 @@ def _frame_option(model, frame, body, pose):
     return None if fbody < 0 and R == IDENTITY else (fbody, R)
 
 
-def kind_options(model, kind, link=None, tool=None, frame="base"):
+def kind_options(model: Model, kind: str, link: LinkRef = None, tool: ArrayLike | None = None,
+                 frame: Frame = "base") -> tuple[Any, ...]:
     """The options of the kind ``fkine`` or ``jacobian`` for a call (defaults left out).
 
     Returns a tuple of ``(name, value)`` pairs, hashable: the kernel's key.
@@ -140,7 +145,8 @@ def _fast(model, kind, link, frame):
     return run
 
 
-def tool_jacobians(model, q, qd, link, tool, frame):
+def tool_jacobians(model: Model, q: ArrayLike, qd: ArrayLike | None, link: LinkRef, tool: ArrayLike | None,
+                   frame: Frame) -> tuple[FloatArray, FloatArray | None]:
     """Jacobian of a tool on ``link`` and its time derivative, written in ``frame``.
 
     The reference path of `jacobian` with the rates of `jacobian_dot`
@@ -168,7 +174,8 @@ def tool_jacobians(model, q, qd, link, tool, frame):
     return _array(J, N, dtype), (None if Jd is None else _array(Jd, N, dtype))
 
 
-def fkine(model, q, link=None, tool=None, kernel=None):
+def fkine(model: Model, q: ArrayLike, link: LinkRef = None, tool: ArrayLike | None = None,
+          kernel: bool | None = None) -> FloatArray:
     """Pose of a link frame (or of a tool on it) in the base frame.
 
     Parameters
@@ -208,7 +215,8 @@ def _fkine(model, q, link=None, tool=None, kernel=None):
     return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
 
 
-def jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
+def jacobian(model: Model, q: ArrayLike, link: LinkRef = None, frame: Frame = "base", tool: ArrayLike | None = None,
+             kernel: bool | None = None) -> FloatArray:
     """Geometric Jacobian of a link frame's origin (or of a tool point).
 
     Parameters
@@ -251,7 +259,8 @@ def _jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
 
 
 @dask_blocks
-def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
+def jacobian_dot(model: Model, q: ArrayLike, qd: ArrayLike, link: LinkRef = None, frame: Frame = "base",
+                 tool: ArrayLike | None = None) -> FloatArray:
     """Time derivative of `jacobian` along the motion ``qd``.
 
     ``xdd = J qdd + Jdot qd`` is the acceleration of the point and the angular
@@ -274,7 +283,8 @@ def jacobian_dot(model, q, qd, link=None, frame="base", tool=None):
 
 
 @dask_blocks
-def link_kinematics(model, q, qd, qdd, link=None, point=None):
+def link_kinematics(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, link: LinkRef = None,
+                    point: ArrayLike | None = None) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Velocities and accelerations of a link, written in its own frame.
 
     The quantities of Newton-Euler's outward iteration (Craig eqs. 6.45-6.48),

@@ -34,17 +34,20 @@ from __future__ import annotations
 import collections
 import dataclasses
 import hashlib
+import os
 import threading
 import weakref
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from . import inertia as _inertia
 from ._vec import IDENTITY, ZERO, Vec, add, compose, is_plain, mul, rot_x, rot_z, sub
 from .numbers import FLOATS
+from ._typing import FloatArray, LinkRef, Real
 
 __all__ = ["Link", "Model", "Constants", "dh_frames"]
 
@@ -90,22 +93,22 @@ class Link:
         Link name.
     """
 
-    a: Any = 0.0
-    alpha: Any = 0.0
-    d: Any = 0.0
-    theta: Any = 0.0
+    a: Real = 0.0
+    alpha: Real = 0.0
+    d: Real = 0.0
+    theta: Real = 0.0
     joint: str = "R"
-    mass: Any = 0.0
-    com: Any = (0.0, 0.0, 0.0)
-    inertia: Any = None
-    armature: Any = 0.0
-    gear_ratio: Any = 1.0
-    viscous: Any = 0.0
-    coulomb: Any = 0.0
-    qlim: Any = None
+    mass: Real = 0.0
+    com: ArrayLike | Sequence[Real] = (0.0, 0.0, 0.0)
+    inertia: ArrayLike | Sequence[Sequence[Real]] | None = None
+    armature: Real = 0.0
+    gear_ratio: Real = 1.0
+    viscous: Real = 0.0
+    coulomb: Real | tuple[Real, Real] = 0.0
+    qlim: tuple[float, float] | None = None
     name: str | None = None
 
-    def __new__(cls, *args, **kwargs):
+    def __new__(cls, *args: Any, **kwargs: Any) -> Link:
         if args:
             raise TypeError(
                 f"Link() takes keyword arguments only, got {len(args)} positional: the two DH conventions "
@@ -115,13 +118,13 @@ class Link:
         return super().__new__(cls)
 
 
-def _pose(R=None, p=(0.0, 0.0, 0.0)):
+def _pose(R: ArrayLike | None = None, p: ArrayLike = (0.0, 0.0, 0.0)) -> FloatArray:
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = np.eye(3) if R is None else R, p
     return T
 
 
-def dh_frames(rows, modified, num):
+def dh_frames(rows: Sequence[Sequence[Real]], modified: bool, num: Any) -> list[Any]:
     """Joint frames of a chain of DH rows, over any number type.
 
     Parameters
@@ -154,7 +157,7 @@ def dh_frames(rows, modified, num):
     return out
 
 
-def _is_rotation(R):
+def _is_rotation(R: Any) -> bool:
     """``R`` is a proper rotation matrix (orthonormal to 1e-9, determinant +1)."""
     return np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0
 
@@ -168,7 +171,7 @@ def _real(name, value):
     return value
 
 
-def _vector(name, value, shape):
+def _vector(name: str, value: Any, shape: tuple[int, ...]) -> FloatArray:
     arr = np.asarray(value)
     if arr.dtype == object or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
         raise TypeError(f"{name} must be a real array of shape {shape}, got {value!r}")
@@ -183,7 +186,7 @@ def _vector(name, value, shape):
 _JOINTS = {"R": False, "P": True}
 
 
-def _readonly(arr, dtype=float):
+def _readonly(arr: ArrayLike, dtype: DTypeLike = float) -> NDArray[Any]:
     """A read-only copy of ``arr`` for good: a view of immutable bytes, so ``flags.writeable = True`` raises.
 
     A model's numbers are folded into its kernels; an array made writable
@@ -269,26 +272,27 @@ class Model:
         Reject inertias no mass distribution has (the default).
     """
 
-    parent: Any
-    prismatic: Any
-    placement: Any
-    frame: Any
-    mass: Any
-    com: Any
-    inertia: Any
-    armature: Any = None
-    gear_ratio: Any = None
-    viscous: Any = None
-    coulomb: Any = None
-    qlim: Any = None
-    gravity: Any = (0.0, 0.0, -9.81)
-    joint_names: Any = None
-    link_names: Any = None
-    frames: Any = None
+    # the types after __post_init__ (read-only arrays); the defaults (None, a tuple) stand for the values it fills in
+    parent: NDArray[np.intp]
+    prismatic: NDArray[np.bool_]
+    placement: NDArray[np.float64]
+    frame: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    com: NDArray[np.float64]
+    inertia: NDArray[np.float64]
+    armature: NDArray[np.float64] = None  # type: ignore[assignment]
+    gear_ratio: NDArray[np.float64] = None  # type: ignore[assignment]
+    viscous: NDArray[np.float64] = None  # type: ignore[assignment]
+    coulomb: NDArray[np.float64] = None  # type: ignore[assignment]
+    qlim: NDArray[np.float64] = None  # type: ignore[assignment]
+    gravity: NDArray[np.float64] = (0.0, 0.0, -9.81)  # type: ignore[assignment]
+    joint_names: tuple[str, ...] = None  # type: ignore[assignment]
+    link_names: tuple[str, ...] = None  # type: ignore[assignment]
+    frames: dict[str, tuple[int, NDArray[np.float64]]] = None  # type: ignore[assignment]
     name: str | None = None
     check_inertia: bool = field(default=True, repr=False)
-    _constants: Any = field(default=None, init=False, repr=False, compare=False)
-    _digest: Any = field(default=None, init=False, repr=False, compare=False)
+    _constants: Constants | None = field(default=None, init=False, repr=False, compare=False)
+    _digest: str | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
@@ -398,7 +402,8 @@ class Model:
 
     # ------------------------------------------------------------------ builders
     @classmethod
-    def from_mdh(cls, links: Sequence[Link], gravity=(0.0, 0.0, -9.81), name=None, check_inertia=True):
+    def from_mdh(cls, links: Sequence[Link], gravity: ArrayLike = (0.0, 0.0, -9.81), name: str | None = None,
+                 check_inertia: bool = True) -> Model:
         """Build a serial chain from Craig's modified DH rows.
 
         Parameters
@@ -416,7 +421,8 @@ class Model:
         return cls._from_rows(links, True, gravity, name, check_inertia)
 
     @classmethod
-    def from_dh(cls, links: Sequence[Link], gravity=(0.0, 0.0, -9.81), name=None, check_inertia=True):
+    def from_dh(cls, links: Sequence[Link], gravity: ArrayLike = (0.0, 0.0, -9.81), name: str | None = None,
+                check_inertia: bool = True) -> Model:
         """Build a serial chain from standard (distal) DH rows.
 
         Parameters
@@ -479,7 +485,7 @@ class Model:
         )
 
     @classmethod
-    def from_urdf(cls, path, **kwargs):
+    def from_urdf(cls, path: str | os.PathLike[str], **kwargs: Any) -> Model:
         """Build a fixed-base model from a URDF file (needs the ``robots`` extra).
 
         Pinocchio parses the file; fixed joints are merged.  Keywords
@@ -490,7 +496,7 @@ class Model:
         return from_urdf(path, **kwargs)
 
     @classmethod
-    def from_pinocchio(cls, pin_model, **kwargs):
+    def from_pinocchio(cls, pin_model: Any, **kwargs: Any) -> Model:
         """Build a model from a fixed-base ``pinocchio.Model`` (needs the ``robots`` extra).
 
         See `rne.urdf.from_pinocchio` for the conversion and the keywords.
@@ -506,12 +512,12 @@ class Model:
         return self.parent.shape[0]
 
     @property
-    def armature_inertia(self):
+    def armature_inertia(self) -> NDArray[np.float64]:
         """Joint-side armature ``gear_ratio**2 * armature``, shape (n,) [kg m^2 or kg]."""
         return self.gear_ratio**2 * self.armature
 
     @property
-    def link_com(self):
+    def link_com(self) -> NDArray[np.float64]:
         """Centres of mass in the link frames (the frames the model was given in), shape (n, 3) [m].
 
         ``com`` holds them in the joint frames; for modified DH the two agree.
@@ -520,12 +526,12 @@ class Model:
         return np.einsum("nji,nj->ni", R, self.com - p)
 
     @property
-    def link_inertia(self):
+    def link_inertia(self) -> NDArray[np.float64]:
         """Rotational inertias about the centres of mass in link-frame axes, shape (n, 3, 3) [kg m^2]."""
         R = self.frame[:, :3, :3]
         return np.swapaxes(R, -1, -2) @ self.inertia @ R
 
-    def replace(self, **changes) -> "Model":
+    def replace(self, **changes: Any) -> "Model":
         """A copy with some fields changed.
 
         Parameters
@@ -557,7 +563,7 @@ class Model:
                               else R @ value @ np.swapaxes(R, -1, -2))
         return dataclasses.replace(self, **changes)
 
-    def joint_index(self, joint, argument="joint") -> int:
+    def joint_index(self, joint: int | str, argument: str = "joint") -> int:
         """The 0-based index of a joint given by its index ``0..n-1`` or its name.
 
         ``argument`` names the caller's argument in the errors.
@@ -572,7 +578,7 @@ class Model:
             raise ValueError(f"{argument}: joint index must be in 0..{self.n - 1} (0-based), got {joint}")
         return int(joint)
 
-    def link_index(self, link) -> int:
+    def link_index(self, link: LinkRef) -> int:
         """The body carrying link frame ``link``: None (the last), a frame number 0..n, or a link name.
 
         Frame numbers are Craig's (0 the base frame {0}, ``i`` the frame of
@@ -592,7 +598,7 @@ class Model:
             raise ValueError(f"link must be in 0..{self.n} (0 is the base frame), got {link}")
         return int(link) - 1
 
-    def link_frame(self, link):
+    def link_frame(self, link: LinkRef) -> tuple[int, NDArray[np.float64]]:
         """Body and pose of a named frame: a link (see `link_index`) or a `frames` entry.
 
         Returns
@@ -616,7 +622,8 @@ class Model:
             raise
         return i, (np.eye(4) if i < 0 else self.frame[i])
 
-    def reduced(self, lock=None, tip=None, drop=False) -> "Model":
+    def reduced(self, lock: Mapping[int | str, float] | Sequence[int | str] | None = None,
+                tip: int | str | Sequence[int | str] | None = None, drop: bool = False) -> "Model":
         """A model with fewer joints: some locked, or only the chain to a tip.
 
         A locked joint is frozen at its value and its body is welded to its
@@ -655,7 +662,8 @@ class Model:
 
         return reduced(self, lock=lock, tip=tip, drop=drop)
 
-    def with_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=None, link=None) -> "Model":
+    def with_payload(self, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), inertia: ArrayLike | None = None,
+                     link: LinkRef = None) -> "Model":
         """A copy with a rigid payload added to (never replacing) a link's inertia.
 
         The payload's mass properties are combined with the link's exactly
@@ -691,7 +699,7 @@ class Model:
 
         return with_payload(self, mass, com, inertia, link)
 
-    def mounted(self, T, gravity=(0.0, 0.0, -9.81)) -> "Model":
+    def mounted(self, T: ArrayLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> "Model":
         """The arm with its base at pose ``T`` in the world: on a wall, a ceiling, a tilted stand.
 
         ``T`` is folded into the placements of the root joints (and into the
@@ -725,7 +733,7 @@ class Model:
 
         return mounted(self, T, gravity)
 
-    def with_parameters(self, pi, check_inertia=None) -> "Model":
+    def with_parameters(self, pi: ArrayLike, check_inertia: bool | None = None) -> "Model":
         """A copy with the inertial, armature and friction parameters ``pi``.
 
         The inverse of `rne.parameters`: ``rne.parameters(model.with_parameters(pi))``
@@ -757,7 +765,7 @@ class Model:
 
         return with_parameters(self, pi, check_inertia)
 
-    def ancestors(self, i) -> tuple:
+    def ancestors(self, i: int) -> tuple:
         """Bodies from the root down to body ``i`` (inclusive)."""
         chain = []
         while i >= 0:
@@ -783,10 +791,10 @@ class Model:
             object.__setattr__(self, "_digest", d)
         return d
 
-    def _fields(self):
+    def _fields(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Any, ...]:
         """Pickle the constructor fields only (derived data does not travel) and the digest.
 
         Unpickling returns the process's model of that content when there is
@@ -801,10 +809,10 @@ class Model:
         _register(self)
         return _restore, (type(self), self.digest, self._fields())
 
-    def __dask_tokenize__(self):                 # dask names tasks by content: the digest is enough
+    def __dask_tokenize__(self) -> tuple[str, str]:     # dask names tasks by content: the digest is enough
         return "rne.Model", self.digest
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         kinds = "".join("P" if p else "R" for p in self.prismatic)
         return f"Model(name={self.name!r}, n={self.n}, joints={kinds!r}, gravity={self.gravity.tolist()})"
 
@@ -812,24 +820,24 @@ class Model:
 #: One model object per content in this process (digest -> model, weak), and the last
 #: models unpickled, kept alive: a worker that receives the model with every task of a
 #: computation, and computation after computation, builds its kernels once.
-_MODELS = weakref.WeakValueDictionary()
-_RECENT = collections.deque(maxlen=8)
+_MODELS: weakref.WeakValueDictionary[str, Model] = weakref.WeakValueDictionary()
+_RECENT: collections.deque[Model] = collections.deque(maxlen=8)
 _REGISTRY = threading.Lock()
 
 
-def _register(model):
+def _register(model: Model) -> Model:
     """The process's model of ``model``'s content: ``model`` itself unless an equal one came first."""
     with _REGISTRY:
         return _MODELS.setdefault(model.digest, model)
 
 
-def _content_digest(fields):
+def _content_digest(fields: Mapping[str, Any]) -> str:
     h = hashlib.sha256()
     _feed(h, fields)
     return h.hexdigest()
 
 
-def _restore(cls, digest, fields):
+def _restore(cls: type[Model], digest: str, fields: dict[str, Any]) -> Model:
     """Unpickle a model: the process's model of this content, else one built (and checked) from the fields.
 
     ``digest`` (the one the pickle carries) is not trusted: the content's
@@ -846,7 +854,7 @@ def _restore(cls, digest, fields):
     return model
 
 
-def _feed(h, x):
+def _feed(h: Any, x: Any) -> None:
     """Hash a tree of dicts, sequences, arrays and scalars by value (not by object identity)."""
     if isinstance(x, np.ndarray):
         h.update(f"array {x.dtype.str} {x.shape}:".encode())
@@ -870,7 +878,7 @@ def _feed(h, x):
 SNAP = 1e-15
 
 
-def _snap(a):
+def _snap(a: Any) -> Any:
     """``a`` as nested tuples of Python floats, conversion noise set to zero."""
     a = np.array(a, dtype=float)
     scale = np.max(np.abs(a)) if a.size else 0.0
@@ -931,7 +939,8 @@ class Constants:
     gravity: Vec
 
     @classmethod
-    def build(cls, parent, revolute, R, p, frame, mass, com, inertia, armature, viscous, coulomb, gravity):
+    def build(cls, parent: Sequence[int], revolute: Sequence[bool], R: Any, p: Any, frame: Any, mass: Any, com: Any,
+              inertia: Any, armature: Any, viscous: Any, coulomb: Any, gravity: Any) -> Constants:
         """From centres of mass and inertias about them (scalars of any number type).
 
         ``h = m c`` and ``Io = I + m (c.c E - c c^T)`` (Craig eq. 6.25).
@@ -949,7 +958,7 @@ class Constants:
                    tuple(tuple(x) for x in coulomb), Vec(*gravity))
 
     @classmethod
-    def of(cls, model):
+    def of(cls, model: Model) -> Constants:
         """A model's constants as Python floats (see `SNAP`)."""
         c = cls.build(
             [int(x) for x in model.parent], [not x for x in model.prismatic],
@@ -959,35 +968,35 @@ class Constants:
             model.armature_inertia.tolist(), model.viscous.tolist(), model.coulomb.tolist(), model.gravity.tolist())
         return dataclasses.replace(c, h=tuple(_snap(x) for x in c.h), Io=tuple(_snap(x) for x in c.Io))
 
-    def replace(self, **changes):
+    def replace(self, **changes: Any) -> Constants:
         return dataclasses.replace(self, **changes)
 
     @property
-    def n(self):
+    def n(self) -> int:
         return len(self.parent)
 
     @cached_property
-    def axis(self):
+    def axis(self) -> tuple[Vec, ...]:
         """Joint axis ``z_i`` in the parent frame (the third column of ``R``)."""
         return tuple(Vec(R[0][2], R[1][2], R[2][2]) for R in self.R)
 
     @cached_property
-    def identity(self):
+    def identity(self) -> tuple[bool, ...]:
         """Placements without rotation."""
         return tuple(R == IDENTITY for R in self.R)
 
     @cached_property
-    def children(self):
+    def children(self) -> tuple[tuple[int, ...], ...]:
         return tuple(tuple(j for j in range(self.n) if self.parent[j] == i) for i in range(self.n))
 
     @cached_property
-    def has_friction(self):
+    def has_friction(self) -> bool:
         return any(not (is_plain(x) and x == 0) for x in (*self.viscous, *(c for pair in self.coulomb for c in pair)))
 
     @cached_property
-    def has_coulomb(self):
+    def has_coulomb(self) -> bool:
         return any(not (is_plain(c) and c == 0) for pair in self.coulomb for c in pair)
 
     @cached_property
-    def has_armature(self):
+    def has_armature(self) -> bool:
         return any(not (is_plain(x) and x == 0) for x in self.armature)

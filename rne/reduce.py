@@ -10,15 +10,21 @@ what Pinocchio's ``buildReducedModel`` does with spatial inertias.
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .inertia import parallel_axis
+
+if TYPE_CHECKING:
+    from .model import Model
 
 __all__ = ["reduced", "combine_inertia"]
 
 
-def combine_inertia(m1, c1, I1, m2, c2, I2):
+def combine_inertia(m1: float, c1: NDArray[np.float64], I1: NDArray[np.float64], m2: float, c2: NDArray[np.float64],
+                    I2: NDArray[np.float64]) -> tuple[float, NDArray[np.float64], NDArray[np.float64]]:
     """Mass, centre of mass and inertia about it of two bodies welded together.
 
     Parameters
@@ -44,7 +50,8 @@ def combine_inertia(m1, c1, I1, m2, c2, I2):
     return m, c, parallel_axis(I1, m1, c1 - c) + parallel_axis(I2, m2, c2 - c)
 
 
-def reduced(model, lock=None, tip=None, drop=False):
+def reduced(model: Model, lock: Mapping[int | str, float] | Sequence[int | str] | None = None,
+            tip: int | str | Sequence[int | str] | None = None, drop: bool = False) -> Model:
     """See `Model.reduced`."""
     n = model.n
     if lock is None:

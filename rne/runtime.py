@@ -15,8 +15,10 @@ and the simulations' compiled steps.
 from __future__ import annotations
 
 import time
+from typing import Any, Iterable
 
 import numpy as np
+from numpy.typing import DTypeLike
 
 from .algorithms import KINDS
 from .codegen import cache, compiled, policy
@@ -34,7 +36,8 @@ PUBLIC = {
 }
 
 
-def compile(model, kinds=None, dtype=np.float64, method="rk4"):   # noqa: A001 - rne.compile, by design
+def compile(model: Model, kinds: str | Iterable[str] | None = None,   # noqa: A001 - rne.compile, by design
+            dtype: DTypeLike = np.float64, method: str = "rk4") -> dict[str, dict[str, Any]]:
     """Build, or load from the disk cache, the model's compiled kernels now (``rne.compile``).
 
     Without it the compiled tier compiles a kernel on its own once the time
@@ -100,7 +103,7 @@ def _compile_simulate(model, method):
     return {"seconds": time.perf_counter() - t0, "cached": cached}
 
 
-def explain(model):
+def explain(model: Model) -> str:
     """What the runtime has chosen for ``model`` so far, per kind, as a table (str).
 
     Columns: the kind; ``path``, what a call of it takes now (``compiled``,

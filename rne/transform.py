@@ -20,10 +20,17 @@ four `JOINT_PARAMETERS`: reflected armature ``gear_ratio**2 armature``
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import inertia as _inertia
 from .reduce import combine_inertia
+from ._typing import LinkRef
+
+if TYPE_CHECKING:
+    from .model import Model
 
 __all__ = ["BODY_PARAMETERS", "JOINT_PARAMETERS", "parameter_count", "parameter_vector", "parameter_names",
            "with_parameters", "with_payload", "mounted"]
@@ -36,12 +43,12 @@ JOINT_PARAMETERS = ("Ia", "fv", "fc+", "fc-")
 _UPPER = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 
 
-def parameter_count(n):
+def parameter_count(n: int) -> int:
     """``p``: the number of parameters of an ``n``-joint model."""
     return (len(BODY_PARAMETERS) + len(JOINT_PARAMETERS)) * n
 
 
-def parameter_vector(model):
+def parameter_vector(model: Model) -> NDArray[np.float64]:
     """The parameter vector ``pi`` of a model, shape ``(14 n,)`` (see the module docstring)."""
     c = model.constants
     body = [[c.mass[i], *c.h[i], *(c.Io[i][a][b] for a, b in _UPPER)] for i in range(c.n)]
@@ -49,7 +56,7 @@ def parameter_vector(model):
     return np.array([x for row in body + joint for x in row], dtype=float)
 
 
-def parameter_names(model):
+def parameter_names(model: Model) -> tuple[str, ...]:
     """Names of the entries of `parameter_vector`: ``m1, mx1, ... Izz1, ..., Ia1, fv1, fc1+, fc1-, ...``.
 
     The number is Craig's link number ``i + 1``; ``mx1`` is ``m1 c1x``, ``Ixx1``
@@ -74,7 +81,7 @@ def _array(name, value, shape):
     return arr
 
 
-def with_parameters(model, pi, check_inertia=None):
+def with_parameters(model: Model, pi: ArrayLike, check_inertia: bool | None = None) -> Model:
     """See `Model.with_parameters`."""
     n = model.n
     pi = _array("pi", pi, (parameter_count(n),))
@@ -109,7 +116,8 @@ def with_parameters(model, pi, check_inertia=None):
                          check_inertia=model.check_inertia if check_inertia is None else bool(check_inertia))
 
 
-def with_payload(model, mass, com=(0.0, 0.0, 0.0), inertia=None, link=None):
+def with_payload(model: Model, mass: float, com: ArrayLike = (0.0, 0.0, 0.0), inertia: ArrayLike | None = None,
+                 link: LinkRef = None) -> Model:
     """See `Model.with_payload`."""
     if isinstance(mass, (bool, np.bool_)) or not np.isscalar(mass) or not np.isreal(mass):
         raise TypeError(f"mass must be a real number [kg], got {mass!r}")
@@ -145,7 +153,7 @@ def _rigid(T):
 MOUNT = "mount"
 
 
-def mounted(model, T, gravity=(0.0, 0.0, -9.81)):
+def mounted(model: Model, T: ArrayLike, gravity: ArrayLike = (0.0, 0.0, -9.81)) -> Model:
     """See `Model.mounted`."""
     T = _rigid(T)
     g = _array("gravity", gravity, (3,))

@@ -123,7 +123,8 @@ def test_bad_dask_arguments_are_refused_clearly(arm, states):
 
 def test_the_decorator_keeps_the_signature_and_suits_new_functions(rng):
     assert inspect.signature(rne.energy) == inspect.signature(rne.energy.__wrapped__)
-    assert str(inspect.signature(rne.mass_matrix)) == "(model, q, kernel=None)"
+    assert (str(inspect.signature(rne.mass_matrix))
+            == "(model: 'Model', q: 'ArrayLike', kernel: 'bool | None' = None) -> 'FloatArray'")
     assert rne.rnea.__doc__.startswith("Inverse dynamics") and rne.rnea.__module__ == "rne.dynamics"
     assert pickle.loads(pickle.dumps(rne.rnea)) is rne.rnea     # blocks call the public function by reference
     assert set(PER_STATE) >= {"q", "qd", "qdd", "tau", "f_tool", "f_ext"}
