@@ -5,8 +5,11 @@ from __future__ import annotations
 import os
 import tempfile
 
-# compiled kernels go to a cache of this test session's own: tests neither use nor fill the user's
-os.environ["RNE_CACHE_DIR"] = tempfile.mkdtemp(prefix="rne-test-cache-")
+# compiled kernels go to a cache of this test session's own: tests neither use nor fill the user's.  The
+# session's worker processes (pytest -n) inherit the directory the first process made, so they share it.
+if "RNE_TEST_CACHE_DIR" not in os.environ:
+    os.environ["RNE_TEST_CACHE_DIR"] = tempfile.mkdtemp(prefix="rne-test-cache-")
+os.environ["RNE_CACHE_DIR"] = os.environ["RNE_TEST_CACHE_DIR"]
 
 import numpy as np
 import pytest
@@ -90,3 +93,32 @@ CALLS = {
     "mass": lambda m, q, qd, x, **kw: rne.mass_matrix(m, q, **{k: v for k, v in kw.items() if k != "gravity"}),
     "fd": lambda m, q, qd, x, **kw: rne.forward_dynamics(m, q, qd, x, **kw),
 }
+
+
+# ---------------------------------------------------------------- simulation (tests/simulation)
+
+#: Craig's test (b) start and MATLAB 6C's start and torque (tests/simulation).
+B0 = np.radians([30.0, 30.0, 10.0])
+Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])
+
+
+def coulomb_arm(c=5.0):
+    """planar3 without gravity, Coulomb friction ``c`` on every joint."""
+    return rne.models.planar3().replace(gravity=(0.0, 0.0, 0.0), coulomb=c)
+
+
+def switches(qd):
+    """Number of changes of the stick / slip-forward / slip-backward state of each joint."""
+    return np.sum(np.diff(np.sign(qd), axis=0) != 0, axis=0)
+
+
+def states(rng, n, shape=()):
+    """Random ``(q, qd, x)`` of ``n`` joints and batch ``shape`` (tests/codegen)."""
+    return rng.normal(size=shape + (n,)), 2 * rng.normal(size=shape + (n,)), 3 * rng.normal(size=shape + (n,))
+
+
+def three_arms(rng):
+    """The Puma 560, a random DH chain and a random tree, prismatic joints and friction (tests/algorithms)."""
+    tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+    return [rne.models.puma560(), rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3)),
+            tree]

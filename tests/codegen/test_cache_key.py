@@ -19,7 +19,7 @@ import pytest
 
 from rne.codegen import compiled
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 _RUN = r"""
 import json, sys

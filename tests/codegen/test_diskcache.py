@@ -22,7 +22,7 @@ pytest.importorskip("numba")
 
 from rne.codegen import compiled, diskcache  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Compile (or load) two kernels and a short simulation of a small arm; print the numbers.
 _WORK = """

@@ -1,4 +1,4 @@
-"""The compiled tier (rne.codegen.compiled, rne.simulation.compiled): equal to the NumPy path, safe cache.
+"""The kernels' compiled tier (rne.codegen.compiled): equal to the NumPy path, promoted when it pays, a safe cache.
 
 Compiling costs about a second per model and kind on a cold cache, so these
 tests compile a few models and kinds; equality with the NumPy path carries
@@ -11,9 +11,6 @@ import subprocess
 import sys
 import textwrap
 import threading
-import tracemalloc
-import warnings
-import weakref
 from pathlib import Path
 
 import numpy as np
@@ -23,31 +20,12 @@ pytest.importorskip("numba")
 
 import rne  # noqa: E402
 from conftest import CALLS, random_links, rel_err as rel  # noqa: E402
-from rne.codegen import cache, entry  # noqa: E402
+from rne.codegen import cache  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
+
+
 pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
-
-
-def models(rng):
-    tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
-    out = [rne.models.craig3(viscous=5.0), rne.models.planar3(), rne.models.puma560(),
-           rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3)),
-           rne.Model.from_mdh(random_links(rng, 4, friction=True), gravity=rng.normal(size=3)), tree]
-    from rne.models import robots
-    if "ur5" in robots.available():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            out.append(rne.models.load("ur5"))
-    return out
-
-
-@pytest.fixture(scope="module")
-def arms():
-    ms = models(np.random.default_rng(11))
-    for m in ms:
-        rne.compile(m, list(CALLS))
-    return ms
 
 
 def test_compiled_equals_the_numpy_path(arms, rng):
@@ -170,115 +148,6 @@ def test_threads_are_safe(arms, rng):
         np.testing.assert_array_equal(o[1], out[0][1])
 
 
-def test_the_one_state_entry_point_is_the_numba_kernel_behind_a_c_call(arms, rng):
-    """One state and a few (C-contiguous 2-D), every arity and result shape: the machine code of `one`."""
-    assert entry.available()
-    for m in (arms[0], arms[2], arms[5]):
-        store = cache.of(m)
-        for kind, call in CALLS.items():
-            run, comp = store.one_state(kind), store.compiled(kind)
-            assert type(run).__name__ == "builtin_function_or_method", kind      # the entry, not numba's dispatch
-            with pytest.raises(ValueError):
-                run.__self__.setflags(write=True)                                 # its kernel's address: fixed
-            arity = len(rne.algorithms.KINDS[kind].inputs)
-            for shape in ((), (1,), (4,)):
-                arrays = list(rng.normal(size=(arity,) + shape + (m.n,)))
-                out = run(*arrays)
-                ref = call(m, *arrays + [None] * (3 - arity), kernel=False)
-                assert type(out) is np.ndarray and out.flags.c_contiguous and out.shape == ref.shape
-                assert rel(out, ref) < (1e-12 if kind == "fd" else 1e-13), (m.name, kind, shape)
-                by_numba = np.empty(shape + (int(np.prod(out.shape[len(shape):])),))
-                for j in np.ndindex(shape):
-                    assert comp.one(*[a[j] for a in arrays], by_numba[j])
-                np.testing.assert_array_equal(out.reshape(by_numba.shape), by_numba)
-
-
-def test_without_the_entry_point_numba_dispatch_serves_the_same(arms, rng, monkeypatch):
-    """Where the entry point cannot be built (another Python's layout), one-state calls go through numba."""
-    m = rne.models.planar3().with_payload(0.0321)
-    rne.compile(m, list(CALLS))
-    monkeypatch.setattr(entry, "bind", lambda *args: None)
-    store = cache.of(m)
-    for kind, call in CALLS.items():
-        run = store.one_state(kind)
-        assert type(run).__name__ == "function", kind
-        arity = len(rne.algorithms.KINDS[kind].inputs)
-        for shape in ((), (4,)):
-            arrays = list(rng.normal(size=(arity,) + shape + (m.n,)))
-            ref = call(m, *arrays + [None] * (3 - arity), kernel=False)
-            assert rel(run(*arrays), ref) < (1e-12 if kind == "fd" else 1e-13), (kind, shape)
-        assert run(*[a.astype(np.float32) for a in arrays]) is None
-
-
-class _Sub(np.ndarray):
-    pass
-
-
-def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
-    """Anything but aligned, contiguous float64 ndarrays of the kernel's sizes gives None (the checked path's)."""
-    m = arms[2]
-    n, run = m.n, cache.of(m).one_state("rnea")
-    q, qd, x = rng.normal(size=(3, n))
-    misaligned = np.frombuffer(b"\0" + q.tobytes(), offset=1)
-    most = compiled_most(m, "rnea")
-    batch = lambda k: rng.normal(size=(k, n))                                          # noqa: E731
-    declined = {
-        "no arrays": (), "two": (q, qd), "four": (q, qd, x, x), "a list": (list(q), qd, x),
-        "float32": (q, qd, x.astype(np.float32)), "a short array": (q, qd, x[:-1]), "3-D": (q[None, None],) * 3,
-        "a 0-D array": (np.float64(1.0), qd, x), "strided": (np.repeat(q, 2)[::2], qd, x),
-        "Fortran order": (batch(4).T.copy().T, batch(4), batch(4)), "mismatched states": (batch(3), batch(4), batch(4)),
-        "mixed dimensions": (batch(2), qd, x), "misaligned": (misaligned, qd, x), "a subclass": (q.view(_Sub), qd, x),
-        "a NaN": (q, np.where(np.arange(n) == 2, np.nan, qd), x), "an inf in a later state":
-            (batch(3), np.vstack([qd, qd, np.full(n, np.inf)]), batch(3)),
-        "no states": (batch(0), batch(0), batch(0)), "too many states": (batch(most + 1),) * 3,
-    }
-    assert misaligned.ctypes.data % 8 and not misaligned.flags.aligned
-    for what, arrays in declined.items():
-        assert run(*arrays) is None, what
-    np.testing.assert_array_equal(run(*(batch(most),) * 3).shape, (most, n))
-    # and the public call takes the checked path for each: the same numbers, or the clear error
-    for arrays in (declined["strided"], declined["misaligned"], declined["Fortran order"]):
-        assert rel(rne.rnea(m, *arrays), rne.rnea(m, *(np.array(a) for a in arrays), kernel=False)) < 1e-13
-    with pytest.raises(ValueError, match="NaN or inf"):
-        rne.rnea(m, *declined["a NaN"])
-
-
-def compiled_most(m, kind):
-    from rne.codegen import policy
-
-    return policy.PARALLEL_OPS // cache.of(m).get(kind).ops
-
-
-def test_the_one_state_entry_point_keeps_references_straight(arms, rng):
-    """No reference leaks or is lost: inputs, results, the refused results and None."""
-    m = arms[0]
-    run, fd = cache.of(m).one_state("rnea"), cache.of(m).one_state("fd")
-    q, qd, x = rng.normal(size=(3, m.n))
-    counts = [sys.getrefcount(a) for a in (q, qd, x)]
-    out = run(q, qd, x)
-    for _ in range(1000):
-        run(q, qd, x)
-        run(q, qd)
-    assert [sys.getrefcount(a) for a in (q, qd, x)] == counts
-    assert sys.getrefcount(out) == 2                                 # the name and getrefcount's argument
-    gone = weakref.ref(out)
-    del out
-    assert gone() is None
-    singular = rne.Model.from_mdh([rne.Link(a=0.0, mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
-    rne.compile(singular, ["fd"])
-    refuse = cache.of(singular).one_state("fd")
-    zero = np.zeros(2)
-    assert refuse(zero, zero, zero) is None and fd(q, qd, x) is not None
-    tracemalloc.start()
-    try:
-        before = tracemalloc.get_traced_memory()[0]
-        for _ in range(20000):                                      # a result allocated, then refused
-            refuse(zero, zero, zero)
-        assert tracemalloc.get_traced_memory()[0] - before < 20000 * 16
-    finally:
-        tracemalloc.stop()
-
-
 def test_compile_reports_and_refuses(arms):
     m = rne.models.two_link()
     report = rne.compile(m, "gravity")
@@ -334,80 +203,6 @@ def test_a_promoted_kinematics_kernel_takes_over_the_one_state_calls(monkeypatch
     np.testing.assert_allclose(T[-1], rne.fkine(m, q, kernel=False), rtol=0, atol=1e-14)
 
 
-# ------------------------------------------------------------------ simulation
-@pytest.mark.filterwarnings("ignore::rne.CoulombWarning")   # the Puma's friction, on both paths alike
-@pytest.mark.parametrize("method", ["euler", "semi_implicit_euler", "midpoint", "rk4"])
-def test_compiled_simulation_equals_the_pure_loop(method, monkeypatch):
-    from rne.codegen import policy
-
-    m = rne.models.puma560()
-    q0, qd0 = rne.models.puma560.qn, np.full(6, 0.3)
-    monkeypatch.setattr(policy, "BACKEND", "numba")
-    tr = rne.simulate(m, q0, qd0, 0.05, torque=np.arange(6.0), method=method)
-    monkeypatch.setattr(policy, "BACKEND", "numpy")
-    pure = rne.simulate(rne.models.puma560(), q0, qd0, 0.05, torque=np.arange(6.0), method=method)
-    assert tr.nfev == pure.nfev and tr.q.shape == pure.q.shape
-    for key in ("q", "qd", "qdd", "tau", "work_tau", "work_friction"):
-        a, b = getattr(tr, key), getattr(pure, key)
-        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, np.max(np.abs(b))), (method, key)
-    assert cache.of(m).memo(("simulate", method, "constant"), dict)["step"] is not None
-
-
-def test_ensembles_run_on_all_cores_identical_to_serial(monkeypatch):
-    from rne.codegen import policy
-
-    monkeypatch.setattr(policy, "BACKEND", "numba")
-    m = rne.models.planar3().replace(gravity=(0.0, 0.0, 0.0))
-    q0 = np.radians([-60.0, 90.0, 30.0]) + np.random.default_rng(0).normal(0, 0.01, (12, 3))
-    tau = np.array([20.0, 5.0, 1.0])
-    tr = rne.simulate(m, q0, np.zeros(3), 0.2, torque=tau, every=0.05)
-    assert tr.q.shape == (5, 12, 3)
-    for j in (0, 5, 11):
-        one = rne.simulate(m, q0[j], np.zeros(3), 0.2, torque=tau, every=0.05)
-        np.testing.assert_array_equal(one.q, tr.q[:, j])
-        np.testing.assert_array_equal(one.work_tau, tr.work_tau[:, j])
-
-
-def test_numba_torque_callback_runs_compiled(monkeypatch):
-    import numba
-
-    from rne.codegen import policy
-
-    monkeypatch.setattr(policy, "BACKEND", "numba")
-
-    @numba.njit
-    def pd(t, q, qd):
-        return -30.0 * q - 5.0 * qd + np.sin(t)
-
-    m = rne.models.craig3()
-    q0 = np.radians([30.0, 30.0, 10.0])
-    fast = rne.simulate(m, q0, np.zeros(3), 0.1, torque=pd)
-    slow = rne.simulate(m, q0, np.zeros(3), 0.1, torque=lambda t, q, qd: -30.0 * q - 5.0 * qd + np.sin(t))
-    assert rel(fast.q, slow.q) < 1e-12 and rel(fast.tau, slow.tau) < 1e-12
-
-
-def test_compiled_update_and_errors(monkeypatch):
-    from rne.codegen import policy
-
-    monkeypatch.setattr(policy, "BACKEND", "numba")
-    m = rne.models.craig3()
-    th, thd = rne.update(m, np.zeros(3), 0.1, np.radians([30.0, 30.0, 10.0]), np.zeros(3), method="rk4")
-    monkeypatch.setattr(policy, "BACKEND", "numpy")
-    th2, thd2 = rne.update(rne.models.craig3(), np.zeros(3), 0.1, np.radians([30.0, 30.0, 10.0]), np.zeros(3),
-                           method="rk4")
-    assert rel(th, th2) < 1e-13 and rel(thd, thd2) < 1e-13
-    monkeypatch.setattr(policy, "BACKEND", "numba")
-    singular = rne.Model.from_mdh([rne.Link(a=0.0, mass=1.0, com=(0.5, 0, 0)), rne.Link(a=1.0)])
-    with pytest.raises(ValueError, match="mass matrix is singular"):
-        rne.simulate(singular, np.zeros(2), np.zeros(2), 0.01, method="rk4")
-    stiff = rne.models.craig3(viscous=1e5)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(FloatingPointError, match="blew up"):
-            rne.simulate(stiff, np.radians([30.0, 30.0, 10.0]), np.zeros(3), 0.5, dt=1e-2, method="euler")
-
-
-# ------------------------------------------------------------------ the disk cache
 def _run(code, cache_dir, env=None):
     full = {**os.environ, "RNE_CACHE_DIR": str(cache_dir), "PYTHONPATH": str(ROOT)}
     full.pop("RNE_BACKEND", None)
@@ -424,6 +219,7 @@ _COMPILE = """
     rne.compile(m, ["rnea"])
     print(rne.rnea(m, np.array([0.1, 0.2, 0.3]), np.ones(3), np.ones(3)).tolist())
 """
+
 
 _NO_COMPILER = """
     import numpy as np, rne
