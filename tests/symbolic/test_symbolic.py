@@ -358,7 +358,7 @@ def test_import_rne_does_not_import_sympy():
     import subprocess
     import sys
 
-    root = str(pathlib.Path(__file__).resolve().parents[1])
+    root = str(pathlib.Path(__file__).resolve().parents[2])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
     code = "import sys, rne; assert 'sympy' not in sys.modules; from rne import symbolic; print('ok')"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=root)

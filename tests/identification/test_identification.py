@@ -537,7 +537,7 @@ def test_docs_identification_example():
     pytest.importorskip("pinocchio")
     from pathlib import Path
 
-    section = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "identification.md").read_text()
+    section = (Path(__file__).resolve().parents[2] / "docs" / "guide" / "identification.md").read_text()
     code = section[section.index("```python") + len("```python"):]
     code = code[:code.index("```")]
     assert 8 <= len(code.strip().splitlines()) <= 12
