@@ -239,7 +239,7 @@ class Viewer:
     # drawing ------------------------------------------------------------------------------------------------
 
     def _draw(self, q, bodies, tool):
-        with self._lock, self.server.atomic():
+        with self._lock:
             for b, h in enumerate(self._frames[1:]):
                 h.wxyz, h.position = _wxyz(bodies[b]), bodies[b][:3, 3]
             for s, h in self._sliding:
@@ -247,7 +247,6 @@ class Viewer:
                 h.position, h.scale = pose[:3, 3], (1.0, 1.0, float(size[1]))
             if self._tool_frame is not None and tool is not None:
                 self._tool_frame.wxyz, self._tool_frame.position = _wxyz(tool), tool[:3, 3]
-        self.server.flush()
 
     def _nearest(self, time_):
         k = int(np.searchsorted(self.t, time_))
