@@ -1,5 +1,9 @@
 """rne: robot manipulator dynamics by the recursive Newton-Euler algorithm."""
 
+from __future__ import annotations
+
+from types import ModuleType
+
 from . import inertia, models
 from .cartesian import cartesian_dynamics
 from .dynamics import (
@@ -29,7 +33,7 @@ from ._version import __version__
 _LAZY_SUBMODULES = ("distributed", "exercises", "plot", "symbolic", "urdf")
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> ModuleType:
     if name in _LAZY_SUBMODULES:
         import importlib
 

@@ -38,13 +38,19 @@ from __future__ import annotations
 import dataclasses
 import uuid
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import simulation
 from ._checks import Batch, check_model, choice, positive
 from .codegen import cache
 from .codegen.kernels import LOOP
+from ._typing import Torque
+
+if TYPE_CHECKING:
+    from .model import Model
 
 __all__ = ["simulate", "MIN_PART", "TierWarning"]
 
@@ -163,8 +169,9 @@ def _join(parts, stack=False, add=False):
     return out
 
 
-def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, *,
-             client=None, chunk=None, progress=False, **options):
+def simulate(model: Model, q0: ArrayLike, qd0: ArrayLike, duration: float, torque: Torque = None, dt: float = 1e-3,
+             method: str = "rk4", every: float | None = None, *, client: Any = None, chunk: int | None = None,
+             progress: bool = False, **options: Any) -> simulation.Trajectory:
     """`rne.simulate` of a batch of trajectories across a dask.distributed cluster.
 
     Parameters

@@ -71,13 +71,19 @@ from __future__ import annotations
 import hashlib
 import sys
 import time
+from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._checks import _numeric, check_model
 from .codegen import cache, compiled, policy
 from .kinematics import kind_options
 from .simulation.progress import notice, report
+from ._typing import Frame, LinkRef
+
+if TYPE_CHECKING:
+    from .model import Model
 
 __all__ = ["jit", "Kernels", "JitKernel", "KERNELS"]
 
@@ -149,7 +155,8 @@ class JitKernel:
 
     __slots__ = ("name", "raw", "inputs", "shape", "n", "_label", "__weakref__")
 
-    def __init__(self, name, raw, inputs, shape, n, label):
+    def __init__(self, name: str, raw: Any, inputs: tuple[str, ...], shape: tuple[int, ...], n: int,
+                 label: str) -> None:
         self.name, self.raw, self.inputs, self.shape, self.n, self._label = name, raw, inputs, shape, n, label
 
     @property
@@ -159,10 +166,10 @@ class JitKernel:
 
         return types.Dispatcher(self.raw)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"<rne.jit kernel {self.name}({', '.join(self.inputs)}, out{self.shape}) of {self._label}>"
 
-    def __call__(self, *args, **kwargs):
+    def __call__(self, *args: ArrayLike, **kwargs: ArrayLike) -> bool:
         """``kernel(*inputs, out) -> bool`` from Python: the arguments checked, then the compiled call.
 
         Raises
@@ -253,11 +260,14 @@ class Kernels:
     link, frame : the ``link`` and ``frame`` of ``fkine`` and ``jacobian``.
     """
 
-    def __init__(self, store, options, link, frame):
+    n: int
+    label: str
+
+    def __init__(self, store: Any, options: tuple[tuple[str, Any], ...], link: LinkRef, frame: Frame) -> None:
         self._store, self._options, self.link, self.frame = store, options, link, frame
         self.n, self.label = store.n, store.label
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         built = [name for name in KERNELS if name in self.__dict__]
         return f"<rne.jit kernels of {self.label}: {', '.join(built) or 'none compiled yet'}>"
 
@@ -283,7 +293,7 @@ class Kernels:
         key = self._wrapper_key(name, digest)
         return f"rne_kernel_{key}" in sys.modules or compiled.on_disk(key, "kernel")
 
-    def build(self, names):
+    def build(self, names: Iterable[str]) -> float:
         """Compile (or load) the kernels ``names`` now; returns the seconds it took."""
         todo = [name for name in names if name not in self.__dict__]
         if not todo:
@@ -312,7 +322,7 @@ class Kernels:
 
         return store.memo(("jit", name, options), make)
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> JitKernel:
         if name in KERNELS:
             self.build([name])
             return self.__dict__[name]
@@ -320,7 +330,8 @@ class Kernels:
                              f"{', '.join(KERNELS)}")
 
 
-def jit(model, link=None, tool=None, frame="base", kinds=None):
+def jit(model: Model, link: LinkRef = None, tool: ArrayLike | None = None, frame: Frame = "base",
+        kinds: Iterable[str] | None = None) -> Kernels:
     """The model's compiled kernels as numba functions, for controllers written with ``@numba.njit``.
 
     Parameters

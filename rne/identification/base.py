@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import check_model
 from ._blas import blas_threads
 from .regressor import parameter_names, regressor, select
+from .._typing import FloatArray
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["BaseParameters", "base_parameters"]
 
@@ -43,19 +49,19 @@ class BaseParameters:
         Parameters left out of the analysis (``exclude=``): taken as known.
     """
 
-    columns: np.ndarray
-    combination: np.ndarray
-    names: tuple
-    unidentifiable: tuple
-    parameter_names: tuple
-    excluded: tuple = field(default=())
+    columns: NDArray[np.intp]
+    combination: NDArray[np.float64]
+    names: tuple[str, ...]
+    unidentifiable: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    excluded: tuple[str, ...] = field(default=())
 
     @property
-    def b(self):
+    def b(self) -> int:
         """The number of base parameters."""
         return len(self.columns)
 
-    def of(self, pi):
+    def of(self, pi: ArrayLike) -> FloatArray:
         """The base parameters of parameter vectors ``pi`` (..., p) -> (..., b)."""
         return np.asarray(pi, float) @ self.combination.T
 
@@ -76,10 +82,11 @@ def _term(coef, name):
 
 
 #: The base parameters of each model for the default arguments (per exclusion), dropped with the model.
-_BASE = weakref.WeakKeyDictionary()
+_BASE: weakref.WeakKeyDictionary[Any, Any] = weakref.WeakKeyDictionary()
 
 
-def base_parameters(model, states=None, seed=0, rtol=1e-9, exclude=()):
+def base_parameters(model: Model, states: int | None = None, seed: int = 0, rtol: float = 1e-9,
+                    exclude: str | Sequence[str] = ()) -> BaseParameters:
     """The base parameters of a model, by Gautier's numerical QR method.
 
     The regressor is stacked over random states (``W``, ``states * n`` rows,

@@ -6,8 +6,10 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Literal, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import Batch, check_model
 from ..model import Model, _real
@@ -16,6 +18,7 @@ from ._blas import blas_threads
 from .base import BaseParameters, base_parameters
 from .report import report
 from .regressor import kind, parameter_names, parameter_units, parameters, regressor, select, stacked
+from .._typing import FloatArray
 
 __all__ = ["Identified", "identify", "ConditioningWarning", "COND_WARNING", "PRIOR_WEIGHT"]
 
@@ -130,12 +133,12 @@ class Identified:
     _problem: _Problem | None = field(default=None, compare=False)
 
     @property
-    def units(self):
+    def units(self) -> tuple[str, ...]:
         """Units of the base parameters (those of their leading parameter), tuple of str, shape (b,)."""
         units = parameter_units(self.source)
         return tuple(units[c] for c in self.base.columns)
 
-    def predict(self, q, qd, qdd, values=None):
+    def predict(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, values: ArrayLike | None = None) -> FloatArray:
         """Torques of the identified model, shape ``(..., n)`` [N m or N].
 
         ``Y[..., columns] @ values`` plus the fixed parameters' torques;
@@ -151,7 +154,7 @@ class Identified:
         return out
 
     @cached_property
-    def model(self):
+    def model(self) -> Model:
         """The identified `Model`, for `rne.simulate`, `rne.linearize` and the compiled tier.
 
         With ``physical=True``: the constrained estimate, every body's
@@ -365,8 +368,12 @@ class _QR:
         return float(sv[0] / sv[-1])
 
 
-def identify(model, q, qd, qdd, tau, weights=None, physical=False, exclude=(), fix=None, prior=None, base=None,
-             bounds=None, solver=None):
+def identify(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, tau: ArrayLike,
+             weights: ArrayLike | Literal["joint"] | None = None, physical: bool = False,
+             exclude: str | Sequence[str] = (), fix: Mapping[str, float] | None = None,
+             prior: Model | ArrayLike | tuple[Model | ArrayLike, float] | None = None,
+             base: BaseParameters | None = None, bounds: Mapping[str, tuple[float | None, float | None]] | None = None,
+             solver: str | None = None) -> Identified:
     """Identify the parameters from measured motion and torques: weighted least squares, optionally physical.
 
     Solves, over the full parameters ``pi`` (`rne.parameters`: per body
@@ -500,7 +507,7 @@ def identify(model, q, qd, qdd, tau, weights=None, physical=False, exclude=(), f
             weighting = "joint"
         else:
             w = _weights(weights, shape + (n,), n)
-            w = None if w is None else w.reshape(-1)
+            w = None if w is None else w.reshape(-1)  # type: ignore[assignment]  # None: unweighted
             weighting = "none" if w is None else "given"
         Aw, yw = (A, y) if w is None else (A * w[:, None], y * w)
         used = m if w is None else int(np.count_nonzero(w))            # equations with a weight

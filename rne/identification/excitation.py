@@ -20,13 +20,19 @@ log-sum-exp, at most 1 % of the limit above the true maximum).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import check_model
 from ._blas import blas_threads
 from .base import BaseParameters, base_parameters
 from .regressor import kind, regressor
+from .._typing import FloatArray
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["Excitation", "excitation"]
 
@@ -77,10 +83,10 @@ class Excitation:
     acceleration: np.ndarray
 
     @property
-    def harmonics(self):
+    def harmonics(self) -> int:
         return (self.coefficients.shape[0] - 1) // 2
 
-    def at(self, t):
+    def at(self, t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(q, qd, qdd)`` at times ``t`` (array_like, shape (T,)) [s]: each of shape (T, n)."""
         return _fourier(self.coefficients, self.base_frequency, np.asarray(t, dtype=float).reshape(-1))
 
@@ -266,8 +272,11 @@ def _shrink(C, f0, t, limits, velocity, acceleration):
     return C
 
 
-def excitation(model, duration=10.0, harmonics=5, base_frequency=0.1, limits=None, velocity=None,
-               acceleration=None, rate=50.0, margin=0.05, seed=0, starts=4, iterations=60, exclude=(), base=None):
+def excitation(model: Model, duration: float = 10.0, harmonics: int = 5, base_frequency: float = 0.1,
+               limits: ArrayLike | None = None, velocity: ArrayLike | None = None,
+               acceleration: ArrayLike | None = None, rate: float = 50.0, margin: float = 0.05, seed: int = 0,
+               starts: int = 4, iterations: int = 60, exclude: str | Sequence[str] = (),
+               base: BaseParameters | None = None) -> Excitation:
     """Design an excitation for `identify`: a Fourier series with a small base-regressor condition number.
 
     Parameters
@@ -355,7 +364,7 @@ def excitation(model, duration=10.0, harmonics=5, base_frequency=0.1, limits=Non
             f = design.value(x)
             if best is None or f < best[0]:
                 best = (f, x)
-        f0, x = best
+        f0, x = best  # type: ignore[misc]  # starts >= 1: set in the loop above
         if iterations:
             result = minimize(design.value_and_gradient, x, jac=True, method="SLSQP",
                               constraints=[{"type": "ineq", "fun": lambda x: design.limits_and_jacobian(x)[0],

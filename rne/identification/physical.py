@@ -21,9 +21,11 @@ import time
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model import Model
 from .regressor import parameters
+from .._typing import FloatArray
 
 __all__ = ["pseudo_inertia"]
 
@@ -51,7 +53,7 @@ FROM_J = _from_j()
 INSTALL = "pip install 'rne[identify]'"
 
 
-def pseudo_inertia(x):
+def pseudo_inertia(x: Model | ArrayLike) -> FloatArray:
     """The pseudo-inertia of every body: ``[[tr(I)/2 E - I, h], [h^T, m]]``.
 
     Parameters
@@ -84,7 +86,7 @@ def pseudo_inertia(x):
     return J
 
 
-def violations(pi, rtol=1e-9):
+def violations(pi: ArrayLike, rtol: float = 1e-9) -> list[tuple[int, float]]:
     """Bodies whose pseudo-inertia has an eigenvalue below ``-rtol * trace(J)``: list of (body, eigenvalue)."""
     J = pseudo_inertia(pi)
     low = np.linalg.eigvalsh(J)[:, 0]

@@ -4,13 +4,19 @@ from __future__ import annotations
 
 import difflib
 import re
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import check_model
 from .._dask import dask_blocks
 from ..dynamics import _evaluate, _one_state
 from ..transform import BODY_PARAMETERS, JOINT_PARAMETERS, parameter_vector
+from .._typing import FloatArray
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["parameters", "parameter_names", "parameter_units", "regressor"]
 
@@ -25,7 +31,7 @@ GROUPS = {
 }
 
 
-def parameters(model):
+def parameters(model: Model) -> NDArray[np.float64]:
     """The parameter vector ``pi`` of a model: ``rnea == regressor @ pi``.
 
     Parameters
@@ -49,7 +55,7 @@ def parameters(model):
     return parameter_vector(check_model(model))
 
 
-def parameter_names(model):
+def parameter_names(model: Model) -> tuple[str, ...]:
     """Names of the entries of `parameters`: ``("m0", "mx0", ..., "Izz0", ..., "Ia0", "fv0", "fc0+", "fc0-", ...)``.
 
     The number is the 0-based body and joint index, as everywhere in rne
@@ -69,7 +75,7 @@ def parameter_names(model):
     return tuple(body + joint)
 
 
-def parameter_units(model):
+def parameter_units(model: Model) -> tuple[str, ...]:
     """Units of the entries of `parameters`, e.g. ``"kg"``, ``"kg m"``, ``"kg m^2"``, ``"N m s/rad"``.
 
     A prismatic joint's armature is in kg, its viscous coefficient in N s/m,
@@ -129,7 +135,8 @@ def select(names, spec, argument):
     return sorted(set(out))
 
 
-def regressor(model, q, qd, qdd, gravity=None, kernel=None):
+def regressor(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: ArrayLike | None = None,
+              kernel: bool | None = None) -> FloatArray:
     """The joint torque regressor ``Y``: ``rnea(model, q, qd, qdd) == Y @ parameters(model)``.
 
     Parameters

@@ -12,7 +12,7 @@ from ..model import Link, Model
 __all__ = ["craig3", "planar2_steel", "planar3", "two_link"]
 
 
-def craig3(viscous=0.0):
+def craig3(viscous: float = 0.0) -> Model:
     """Craig's three-link planar arm of the Programming Exercise, part 6.
 
     Modified DH rows ``(0, 0, 0), (0, l1, 0), (0, l2, 0)`` with ``l1 = l2 = 0.5`` m;
@@ -40,7 +40,7 @@ def _steel_bar(length, width=0.05, thickness=0.05, density=7806.0):
     return m, inertia.box(m, length, width, thickness)
 
 
-def planar2_steel(gravity=True):
+def planar2_steel(gravity: bool = True) -> Model:
     """Planar 2R of MATLAB Exercise 6A: solid steel links of 1.0 and 0.5 m.
 
     Density 7806 kg/m^3, 0.05 x 0.05 m cross-section, centre of mass mid-link.
@@ -59,7 +59,7 @@ def planar2_steel(gravity=True):
     return Model.from_mdh(links, gravity=g, name="planar2_steel")
 
 
-def planar3():
+def planar3() -> Model:
     """Planar 3R of MATLAB Exercises 6B and 6C.
 
     ``L = (4, 3, 2)`` m, ``m = (20, 15, 10)`` kg, ``Izz = (0.5, 0.2, 0.1)`` kg m^2
@@ -75,7 +75,7 @@ def planar3():
     return Model.from_mdh(links, gravity=(0.0, -9.81, 0.0), name="planar3")
 
 
-def two_link(l1=1.0, l2=1.0, m1=1.0, m2=1.0, g=9.81):
+def two_link(l1: float = 1.0, l2: float = 1.0, m1: float = 1.0, m2: float = 1.0, g: float = 9.81) -> Model:
     """Craig's sec. 6.7 arm: planar 2R with point masses at the distal ends.
 
     Gravity ``g`` along -Y0.  Its closed-form dynamics are Craig's eq. 6.60.

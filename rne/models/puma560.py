@@ -25,7 +25,7 @@ _ROWS = [
 ]
 
 
-def puma560(friction=True):
+def puma560(friction: bool = True) -> Model:
     """The Puma 560 with Corke's dynamic parameters.
 
     Motor-side armature ``Jm``, viscous ``B`` and Coulomb ``Tc`` are referred to
@@ -58,5 +58,5 @@ def puma560(friction=True):
     return Model.from_dh(links, gravity=(0.0, 0.0, -9.81), name="puma560", check_inertia=False)
 
 
-puma560.qn = QN
-puma560.qz = QZ
+puma560.qn = QN  # type: ignore[attr-defined]
+puma560.qz = QZ  # type: ignore[attr-defined]

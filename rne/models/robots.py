@@ -14,6 +14,10 @@ import importlib.metadata
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterator
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["load", "available", "urdf_path", "data_dir", "robot_name"]
 
@@ -79,7 +83,7 @@ ROBOTS = {
 }
 
 
-def _candidates():
+def _candidates() -> Iterator[Path]:
     try:  # the wheel's own record of where it put its files
         yield Path(importlib.metadata.distribution("example-robot-data").locate_file("cmeel.prefix")) / _SHARE
     except importlib.metadata.PackageNotFoundError:
@@ -110,7 +114,7 @@ def data_dir() -> Path:
     )
 
 
-def robot_name(name) -> str:
+def robot_name(name: str) -> str:
     """The robot named ``name``, in any case: ``"Panda"`` and ``"UR5"`` name ``"panda"`` and ``"ur5"``.
 
     Parameters
@@ -142,7 +146,7 @@ def robot_name(name) -> str:
     raise ValueError(f"unknown robot {name!r}; {hint}available: {sorted(ROBOTS)}")
 
 
-def urdf_path(name) -> Path:
+def urdf_path(name: str) -> Path:
     """Path of the URDF file of robot ``name`` (see `available`; any case, see `robot_name`)."""
     name = robot_name(name)
     path = data_dir() / ROBOTS[name]
@@ -166,7 +170,7 @@ def available() -> list:
     return sorted(k for k, v in ROBOTS.items() if (root / v).is_file())
 
 
-def load(name, **kwargs):
+def load(name: str, **kwargs: Any) -> Model:
     """A fixed-base model of an example-robot-data robot.
 
     Parameters

@@ -73,8 +73,10 @@ from __future__ import annotations
 import difflib
 import os
 import time
+from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import Batch, check_model, positive
 from .adaptive import ADAPTIVE, simulate_adaptive
@@ -92,6 +94,10 @@ from .progress import LimitError, Pace, Progress, notice, report
 from .methods import METHODS, STABILITY, TABLEAUS, TAYLOR, Tableau, Taylor
 from .system import System
 from .trajectory import Trajectory
+from .._typing import FloatArray, Torque
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = [
     "Taylor", "Tableau", "TAYLOR", "TABLEAUS", "METHODS", "ADAPTIVE", "EVENT_DRIVEN", "STABILITY", "StabilityWarning",
@@ -103,7 +109,7 @@ __all__ = [
 EVENT_DRIVEN = ("stick_slip",)
 
 
-def method_name(method, options=None):
+def method_name(method: str, options: Iterable[str] | None = None) -> str:
     """The integration method named ``method``, in any case where that is unambiguous.
 
     Parameters
@@ -323,7 +329,8 @@ def _parallel(fn, N):
         return list(pool.map(fn, cuts[:-1], cuts[1:]))
 
 
-def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
+def update(model: Model, tau: ArrayLike, period: float, theta: ArrayLike, thetadot: ArrayLike, dt: float = 1e-3,
+           method: str = "euler") -> tuple[FloatArray, FloatArray]:
     """Craig's ``UPDATE(tau, period, theta, thetadot)``: advance the arm by ``period``.
 
     ``tau`` is held constant over the period, which is covered by
@@ -375,8 +382,10 @@ def update(model, tau, period, theta, thetadot, dt=1e-3, method="euler"):
     return x[..., :model.n].copy(), x[..., model.n:2 * model.n].copy()
 
 
-def simulate(model, q0, qd0, duration, torque=None, dt=1e-3, method="rk4", every=None, rtol=1e-9, atol=1e-12, *,
-             f_tool=None, f_ext=None, tool=None, progress=False, max_steps=None, max_seconds=None):
+def simulate(model: Model, q0: ArrayLike, qd0: ArrayLike, duration: float, torque: Torque = None, dt: float = 1e-3,
+             method: str = "rk4", every: float | None = None, rtol: float = 1e-9, atol: float = 1e-12, *,
+             f_tool: ArrayLike | None = None, f_ext: ArrayLike | None = None, tool: ArrayLike | None = None,
+             progress: bool = False, max_steps: int | None = None, max_seconds: float | None = None) -> Trajectory:
     """Simulate the arm from ``(q0, qd0)`` for ``duration`` seconds.
 
     Parameters

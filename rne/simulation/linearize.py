@@ -14,12 +14,19 @@ derivatives of ``qdd`` at its stage.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import Batch, check_model, choice, positive
 from ..derivatives import forward_dynamics_derivatives
 from ..dynamics import forward_dynamics
 from .methods import TABLEAUS, TAYLOR, step
+from .._typing import FloatArray
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["linearize", "DISCRETE"]
 
@@ -27,7 +34,8 @@ __all__ = ["linearize", "DISCRETE"]
 DISCRETE = (*TAYLOR, *TABLEAUS)
 
 
-def linearize(model, q, qd, tau, gravity=None, dt=None, method="rk4"):
+def linearize(model: Model, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, gravity: ArrayLike | None = None,
+              dt: float | None = None, method: str = "rk4") -> tuple[FloatArray, FloatArray]:
     """Jacobians ``(A, B)`` of the state equation at ``(q, qd, tau)``, x = (q, qd).
 
     Continuous time (``dt`` None)::
@@ -86,7 +94,7 @@ def linearize(model, q, qd, tau, gravity=None, dt=None, method="rk4"):
     h = positive("dt", dt)
     rule = TAYLOR.get(method) or TABLEAUS[method]
     flat = [x.reshape(-1, n) for x in (Q, V, U)]
-    A, B = _step_jacobians(model, *flat, gravity, h, rule)
+    A, B = _step_jacobians(model, *flat, gravity, h, rule)  # type: ignore[call-arg]  # flat: three arrays
     return A.reshape(b.shape + A.shape[1:]), B.reshape(b.shape + B.shape[1:])
 
 

@@ -83,7 +83,7 @@ METHODS = {**{k: m.order for k, m in TAYLOR.items()}, **{k: t.order for k, t in 
            "implicit_damping": 1}
 
 #: Stability limit of each explicit method (``implicit_damping`` has none).
-STABILITY = {k: m.stability for k, m in {**TAYLOR, **TABLEAUS}.items()}
+STABILITY = {k: m.stability for k, m in {**TAYLOR, **TABLEAUS}.items()}  # type: ignore[attr-defined]
 
 
 def step(method, f, t, x, h, n):

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..dynamics import energy as _energy
+from .._typing import FloatArray
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["Trajectory"]
 
@@ -44,30 +47,31 @@ class Trajectory:
         adaptive and event-driven methods the output step.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau: np.ndarray
-    model: object
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    tau: FloatArray
+    model: Model
     method: str
-    work_tau: np.ndarray = None
-    work_friction: np.ndarray = None
-    nfev: int = None
-    njev: int = None
-    dt: float = None
+    # filled in by every simulation (None only for a Trajectory built by hand)
+    work_tau: FloatArray = None  # type: ignore[assignment]
+    work_friction: FloatArray = None  # type: ignore[assignment]
+    nfev: int = None  # type: ignore[assignment]
+    njev: int | None = None
+    dt: float = None  # type: ignore[assignment]
 
-    def energy(self):
+    def energy(self) -> tuple[FloatArray, FloatArray]:
         """Kinetic and potential energy at every sample, each ``(T, ...)`` [J]."""
         return _energy(self.model, self.q, self.qd)
 
     @property
-    def total_energy(self):
+    def total_energy(self) -> FloatArray:
         """Kinetic plus potential energy, ``(T, ...)`` [J]."""
         kinetic, potential = self.energy()
         return kinetic + potential
 
-    def work(self):
+    def work(self) -> tuple[FloatArray, FloatArray]:
         """Cumulative work of the applied torques and of friction, each ``(T, ...)`` [J].
 
         ``W_tau = int qd . tau dt`` and ``W_friction = int qd . F dt >= 0``, so the
@@ -76,7 +80,7 @@ class Trajectory:
         """
         return self.work_tau, self.work_friction
 
-    def energy_error(self):
+    def energy_error(self) -> FloatArray:
         """Residual of the energy balance ``E - E0 - (W_tau - W_friction)``, ``(T, ...)`` [J].
 
         Zero for the exact motion; for a simulation it is the integrator's
@@ -85,5 +89,5 @@ class Trajectory:
         E = self.total_energy
         return E - E[0] - (self.work_tau - self.work_friction)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.t)

@@ -30,7 +30,7 @@ class Comparison:
 
     ok: bool
     errors: list
-    names: dict = None
+    names: dict | None = None
 
     def __bool__(self):
         return self.ok
