@@ -230,6 +230,8 @@ SUBPACKAGES = [
     ("rne.inertia", "Inertias of solids", None),
     ("rne.simulation", "Simulation internals", None),
     ("rne.plot", "Figures (matplotlib)", None),
+    ("rne.view", "The browser viewer (viser)", None),
+    ("rne.view.shapes", "What the browser viewer draws", None),
     ("rne.symbolic", "Closed forms (sympy)", None),
     ("rne.distributed", "Ensembles on a cluster (dask.distributed)", None),
     ("rne.urdf", "URDF and Pinocchio", None),

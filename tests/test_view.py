@@ -239,7 +239,8 @@ def _robot_pixels(driver):
     return (r > 120) & (r - b > 90) & (g > b) & (r > g + 30)
 
 
-def _wait_for(driver, predicate, timeout=60.0):
+def _wait_for(predicate, timeout=60.0):
+    """The first value of ``predicate()`` that is not None or False, polled for ``timeout`` seconds."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         out = predicate()
@@ -250,9 +251,12 @@ def _wait_for(driver, predicate, timeout=60.0):
 
 
 @pytest.mark.slow
-def test_the_page_draws_the_robot_and_the_slider_moves_it():
+def test_the_page_draws_the_robot_and_the_slider_moves_it(tmp_path):
     view = _extra()
     pytest.importorskip("PIL", reason="needs Pillow (matplotlib's dependency) to read the screenshot")
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
     model = rne.models.puma560()
     model = model.replace(coulomb=np.zeros_like(model.coulomb))
     q0 = np.array([0.0, 0.6, -1.2, 0.0, 0.6, 0.0])
@@ -262,23 +266,20 @@ def test_the_page_draws_the_robot_and_the_slider_moves_it():
     try:
         with view.play(traj, autoplay=False) as viewer:
             driver.get(viewer.url)
-            mask = _wait_for(driver, lambda: (lambda m: m if m.sum() > 1000 else None)(_robot_pixels(driver)))
-            assert mask is not None, "no link-coloured pixels in the middle of the page: a blank canvas"
-            h, w = mask.shape
-            ys, xs = np.nonzero(mask)
+            before = _wait_for(lambda: (lambda m: m if m.sum() > 1000 else None)(_robot_pixels(driver)))
+            assert before is not None, "no link-coloured pixels in the middle of the page: a blank canvas"
+            h, w = before.shape
+            ys, xs = np.nonzero(before)
             assert 0.2 * w < np.median(xs) < 0.8 * w and 0.1 * h < np.median(ys) < 0.9 * h
-            before = mask.copy()
             # take the time slider to its end, as a user does: its handle focused, the End key
-            from selenium.webdriver.common.by import By
-            from selenium.webdriver.common.keys import Keys
-
             handle = driver.find_element(By.CSS_SELECTOR, '[role="slider"]')
             handle.click()
             handle.send_keys(Keys.END)
-            assert _wait_for(driver, lambda: viewer.time > 0.9 or None, timeout=30), viewer.time
-            after = _wait_for(driver, lambda: (lambda m: m if (m ^ before).sum() > 300 else None)(
-                _robot_pixels(driver)), timeout=30)
-            assert after is not None, "the picture did not change with the time slider"
+            assert _wait_for(lambda: viewer.time > 0.9 or None, timeout=30), viewer.time
             assert np.array_equal(viewer.q, traj.q[-1])
+            after = _wait_for(lambda: (lambda m: m if (m ^ before).sum() > 300 else None)(_robot_pixels(driver)))
+            if after is None:
+                driver.save_screenshot(str(tmp_path / "after.png"))
+            assert after is not None, f"the picture did not change with the time slider: {tmp_path / 'after.png'}"
     finally:
         driver.quit()

@@ -22,4 +22,4 @@ except ImportError as exc:
 from . import shapes
 from .viewer import Viewer, play, show
 
-__all__ = ["show", "play", "Viewer", "shapes"]
+__all__ = ["show", "play", "Viewer"]

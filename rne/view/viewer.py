@@ -158,8 +158,14 @@ class Viewer:
                 h = scene.add_icosphere(name, radius=s.size[0], color=s.color, **where)
             else:
                 if s.mesh not in meshes:
-                    meshes[s.mesh] = trimesh.load(s.mesh, force="mesh")
+                    try:
+                        meshes[s.mesh] = trimesh.load(s.mesh, force="mesh")
+                    except Exception as exc:          # a mesh trimesh cannot read: the rest is still drawn
+                        meshes[s.mesh] = None
+                        self.missing.append(f"mesh {s.mesh!r} ({type(exc).__name__}: {exc})")
                 mesh = meshes[s.mesh]
+                if mesh is None:
+                    continue
                 if s.color is not None:
                     mesh = mesh.copy()
                     mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=(*s.color, 255))
