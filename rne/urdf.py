@@ -36,11 +36,16 @@ from __future__ import annotations
 
 import os
 import warnings
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import inertia as _inertia
 from .model import Model, _pose
+
+if TYPE_CHECKING:
+    from xml.etree import ElementTree
 
 __all__ = ["from_urdf", "from_pinocchio", "to_pinocchio", "pinocchio_configuration", "axis_rotation", "check_physical",
            "prescan", "MAX_DEPTH", "InertiaWarning"]
@@ -68,7 +73,7 @@ def _pin():
     return pinocchio
 
 
-def axis_rotation(axis):
+def axis_rotation(axis: ArrayLike) -> NDArray[np.float64]:
     """The rotation ``A`` taking ``e_z`` to the unit vector ``axis``.
 
     The smallest such rotation (about ``e_z x axis``); ``Rx(pi)`` for ``-e_z``.
@@ -104,7 +109,8 @@ _KINDS = {
 }
 
 
-def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", warn=True):
+def from_pinocchio(pin_model: Any, gravity: ArrayLike | None = None, name: str | None = None,
+                   check_inertia: Literal["warn"] | bool = "warn", warn: bool = True) -> Model:
     """Build a model from a fixed-base ``pinocchio.Model``.
 
     Parameters
@@ -213,7 +219,8 @@ def from_pinocchio(pin_model, gravity=None, name=None, check_inertia="warn", war
     return model
 
 
-def from_urdf(path, gravity=None, name=None, check_inertia="warn", warn=True):
+def from_urdf(path: str | os.PathLike[str], gravity: ArrayLike | None = None, name: str | None = None,
+              check_inertia: Literal["warn"] | bool = "warn", warn: bool = True) -> Model:
     """Build a fixed-base model from a URDF file, parsed by Pinocchio.
 
     Parameters
@@ -320,7 +327,7 @@ _NUMBERS = {"mass": ("value",), "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "
             "axis": ("xyz",), "limit": ("lower", "upper", "effort", "velocity"), "dynamics": ("damping", "friction")}
 
 
-def prescan(path):
+def prescan(path: str | os.PathLike[str]) -> ElementTree.Element:
     """Check a URDF file before the parser reads it: its numbers are finite numbers, its chains not too deep.
 
     Pinocchio's parser drops an inertial whose mass does not read as a number
@@ -397,7 +404,7 @@ def _numbers(text, where, allow_inf=False, nonnegative=False):
             raise ValueError(f"{where} = {text!r}: must be >= 0")
 
 
-def check_physical(model, rtol=1e-10, stacklevel=2):
+def check_physical(model: Model, rtol: float = 1e-10, stacklevel: int = 2) -> list[str]:
     """Warn about joints whose inertial data make the mass matrix singular.
 
     Joint ``i`` contributes ``M_ii = 0`` when everything it moves (its subtree)
@@ -440,7 +447,7 @@ def check_physical(model, rtol=1e-10, stacklevel=2):
     return bad
 
 
-def mass_matrix_diagonal(model, q):
+def mass_matrix_diagonal(model: Model, q: ArrayLike) -> NDArray[np.float64]:
     """The diagonal of the mass matrix at ``q``, armature excluded, in O(n): each joint's subtree about its axis.
 
     ``M_ii`` is the moment of inertia about joint ``i``'s axis of everything
@@ -499,7 +506,7 @@ def mass_matrix_diagonal(model, q):
     return d
 
 
-def pinocchio_configuration(pin_model, q):
+def pinocchio_configuration(pin_model: Any, q: ArrayLike) -> NDArray[np.float64]:
     """rne joint positions -> Pinocchio's configuration vector.
 
     rne has one angle per continuous joint; Pinocchio stores ``(cos q, sin q)``.
@@ -525,7 +532,7 @@ def pinocchio_configuration(pin_model, q):
     return np.array(out)
 
 
-def to_pinocchio(model):
+def to_pinocchio(model: Model) -> Any:
     """A ``pinocchio.Model`` with the rigid-body dynamics of an rne `Model`.
 
     Every rne joint becomes a Pinocchio RZ (revolute) or PZ (prismatic) joint
