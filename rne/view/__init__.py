@@ -19,7 +19,7 @@ try:
 except ImportError as exc:
     raise ImportError(f'rne.view needs the view extra ({exc.name} is missing): pip install "rne[view]"') from exc
 
-from . import shapes
+from . import shapes  # noqa: F401  (rne.view.shapes: what the viewer draws, its own API page)
 from .viewer import Viewer, play, show
 
 __all__ = ["show", "play", "Viewer"]

@@ -234,11 +234,11 @@ class Viewer:
                 for j, name in enumerate(self.model.joint_names):
                     lo, hi = self.model.qlim[j]
                     wide = self._scale if self.model.prismatic[j] else np.pi
-                    lo = lo if np.isfinite(lo) else min(-wide, self.q[j])
-                    hi = hi if np.isfinite(hi) else max(wide, self.q[j])
+                    lo = min(lo if np.isfinite(lo) else -wide, self.q[j])       # within the limits, and q
+                    hi = max(hi if np.isfinite(hi) else wide, self.q[j])
                     unit = "m" if self.model.prismatic[j] else "rad"
                     s = gui.add_slider(f"{name} [{unit}]", min=float(lo), max=float(hi),
-                                       step=float(hi - lo) / 1000, initial_value=float(self.q[j]), marks=())
+                                       step=max(float(hi - lo), 1e-3) / 1000, initial_value=float(self.q[j]), marks=())
                     s.on_update(lambda _, j=j, s=s: self._set_joint(j, s.value))
                     self.joint_sliders.append(s)
 
