@@ -6,10 +6,21 @@ degrees, prismatic ones in metres.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, Literal, Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import check_model
 from .geometry import Geometry, check_q, check_tool
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    from ..model import Model
+    from ..simulation.trajectory import Trajectory
 
 __all__ = ["joints", "trajectory", "energy", "cartesian", "arm", "snapshots"]
 
@@ -36,7 +47,7 @@ def _axes(ax):
     return ax
 
 
-def joints(traj, quantity="q", ax=None):
+def joints(traj: Trajectory, quantity: str = "q", ax: Axes | None = None) -> Axes:
     """One curve per joint of ``traj.q``, ``qd``, ``qdd`` or ``tau`` against time.
 
     Parameters
@@ -69,7 +80,8 @@ def joints(traj, quantity="q", ax=None):
     return ax
 
 
-def trajectory(traj, quantities=("q", "qd", "qdd", "tau"), title=None):
+def trajectory(traj: Trajectory, quantities: Sequence[str] = ("q", "qd", "qdd", "tau"),
+               title: str | None = None) -> Figure:
     """A column of `joints` plots, one per quantity; returns the Figure."""
     plt = _plt()
     fig, axes = plt.subplots(len(quantities), 1, figsize=(8, 2.6 * len(quantities)), sharex=True,
@@ -81,7 +93,7 @@ def trajectory(traj, quantities=("q", "qd", "qdd", "tau"), title=None):
     return fig
 
 
-def energy(traj, ax=None):
+def energy(traj: Trajectory, ax: Axes | None = None) -> Axes:
     """Kinetic, potential and total energy of ``traj`` against time [J]."""
     ax = _axes(ax)
     kinetic, potential = traj.energy()
@@ -94,7 +106,7 @@ def energy(traj, ax=None):
     return ax
 
 
-def cartesian(t, x, y, phi=None, ax=None):
+def cartesian(t: ArrayLike, x: ArrayLike, y: ArrayLike, phi: ArrayLike | None = None, ax: Axes | None = None) -> Axes:
     """Cartesian position ``x, y`` [m] (and orientation ``phi`` [rad]) against time."""
     ax = _axes(ax)
     ax.plot(t, x, label="x [m]")
@@ -112,7 +124,8 @@ def _points(model, q, tool):
     return Geometry(model, check_q(model, q)[None], check_tool(model, tool)).chain(0)
 
 
-def arm(model, q, ax=None, plane="xy", tool=None, **style):
+def arm(model: Model, q: ArrayLike, ax: Axes | None = None, plane: Literal["xy", "xz", "yz"] = "xy",
+        tool: ArrayLike | str | None = None, **style: Any) -> Line2D:
     """Stick figure of an arm at ``q``, projected on a base-frame plane.
 
     Parameters
@@ -147,7 +160,8 @@ def arm(model, q, ax=None, plane="xy", tool=None, **style):
     return line
 
 
-def snapshots(traj, count=8, ax=None, plane="xy", tool=None):
+def snapshots(traj: Trajectory, count: int = 8, ax: Axes | None = None, plane: Literal["xy", "xz", "yz"] = "xy",
+              tool: ArrayLike | str | None = None) -> Axes:
     """Stick figures of ``traj`` at ``count`` instants, fading from light to dark."""
     ax = _axes(ax)
     picks = np.linspace(0, len(traj.t) - 1, count).round().astype(int)

@@ -8,11 +8,17 @@ runs), and the argument checks of the figures.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import _finite, _numeric, tool_pose
 from ..algorithms.kinematics import joint_transforms, world_frames
 from ..numbers import ROWS
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["poses", "Geometry", "plane_of", "check_q", "check_tool", "check_flag"]
 
@@ -20,7 +26,7 @@ __all__ = ["poses", "Geometry", "plane_of", "check_q", "check_tool", "check_flag
 AXIS, TRIAD = 0.05, 0.08
 
 
-def check_q(model, q, name="q", batch=False):
+def check_q(model: Model, q: ArrayLike, name: str = "q", batch: bool = False) -> NDArray[np.float64]:
     """``q`` as floats of shape ``(n,)`` (or ``(T, n)`` with ``batch``), checked."""
     n = model.n
     shape = f"(T, {n})" if batch else f"({n},)"
@@ -30,13 +36,13 @@ def check_q(model, q, name="q", batch=False):
     return _finite(name, arr).astype(float)
 
 
-def check_flag(name, value):
+def check_flag(name: str, value: Any) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise TypeError(f"{name} must be True or False, got {value!r}")
     return bool(value)
 
 
-def check_tool(model, tool):
+def check_tool(model: Model, tool: ArrayLike | str | None) -> tuple[int, NDArray[np.float64], bool] | None:
     """A ``tool`` argument as ``(body, pose in joint frame {body}, oriented)``, or None.
 
     ``tool`` is None, a point ``(3,)`` [m] or a pose ``(4, 4)`` in the last
@@ -64,7 +70,7 @@ def check_tool(model, tool):
     return model.n - 1, model.frame[-1] @ tool_pose(arr), arr.shape == (4, 4)
 
 
-def poses(model, Q):
+def poses(model: Model, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Joint frames and link frames of every body, for every configuration.
 
     Parameters
@@ -92,7 +98,7 @@ def poses(model, Q):
     return joint, joint @ model.frame
 
 
-def plane_of(model):
+def plane_of(model: Model) -> str | None:
     """The base plane ``'xy'``, ``'xz'`` or ``'yz'`` a planar arm moves in, else None.
 
     An arm is planar when its revolute axes are all parallel to one base

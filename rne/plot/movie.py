@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import numbers
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import check_model
 from .figures import _plt
 from .geometry import Geometry, check_flag, check_q, check_tool, plane_of
 from .views import Scene2D, Scene3D, new_axes3d
+
+if TYPE_CHECKING:
+    from matplotlib.animation import FuncAnimation
+
+    from ..simulation.trajectory import Trajectory
 
 __all__ = ["animate"]
 
@@ -40,7 +47,9 @@ def _samples(traj):
     return model, t, q
 
 
-def animate(traj, plane=None, tool=None, interval=None, *, view=None, frames=False, fps=None, blit=None):
+def animate(traj: Trajectory, plane: str | None = None, tool: ArrayLike | str | None = None,
+            interval: float | None = None, *, view: Literal["2d", "3d"] | None = None, frames: bool = False,
+            fps: float | None = None, blit: bool | None = None) -> FuncAnimation:
     """A matplotlib animation of a trajectory: ``anim.save('arm.gif')``, or show it in Jupyter.
 
     A planar arm (revolute axes all parallel to one base axis, prismatic
@@ -116,6 +125,7 @@ def animate(traj, plane=None, tool=None, interval=None, *, view=None, frames=Fal
     plt = _plt()
     from ._saving import RobotAnimation
 
+    scene: Scene2D | Scene3D
     if plane is not None:
         fig, ax = plt.subplots(figsize=(5, 5), constrained_layout=True)
         scene = Scene2D(ax, Geometry(model, q, tool), plane)

@@ -8,11 +8,17 @@ trajectory.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import check_model
 from .figures import _plt
 from .geometry import Geometry, check_flag, check_q, check_tool
+
+if TYPE_CHECKING:
+    from ..model import Model
 
 __all__ = ["robot", "Scene3D", "Scene2D"]
 
@@ -149,7 +155,7 @@ class Scene2D:
         return self.artists
 
 
-def robot(model, q, ax=None, frames=False, tool=None):
+def robot(model: Model, q: ArrayLike, ax: Any = None, frames: bool = False, tool: ArrayLike | str | None = None) -> Any:
     """Draw a model at one configuration in 3D: its kinematic tree, joint axes, frames and tool.
 
     Each body is joined to its parent's (``model.parent``, so the limbs of a

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import sympy as sp
 
@@ -29,13 +30,13 @@ class Comparison:
     """
 
     ok: bool
-    errors: list
+    errors: list[dict[str, Any]]
     names: dict | None = None
 
-    def __bool__(self):
+    def __bool__(self) -> bool:
         return self.ok
 
-    def __str__(self):
+    def __str__(self) -> str:
         if self.ok:
             return "all equations agree"
         book = (lambda x: x.xreplace(self.names)) if self.names else (lambda x: x)  # noqa: E731
@@ -50,7 +51,7 @@ class Comparison:
         return "\n".join(lines)
 
 
-def compare(dyn, candidate):
+def compare(dyn: Dynamics, candidate: Any) -> Comparison:
     """Check a claimed closed-form equation against the derived one (ex. 6.14).
 
     Both sides are expanded and grouped by their *motion* monomials (products of

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Callable, Literal, Mapping, Sequence
 
 import sympy as sp
+from numpy.typing import ArrayLike, NDArray
 
 from ..algorithms.kinematics import frame_velocities, joint_transforms, world_frames
 from ..algorithms.rnea import friction, newton_euler
@@ -13,6 +15,9 @@ from ..cartesian import parse_axes
 from ..model import Link
 from .numbers import SYMPY, constants, vec3
 from .simplify import abbreviate, exact, tidy, tidy_ratio
+
+if TYPE_CHECKING:
+    from ..model import Constants
 
 __all__ = ["g", "derive", "Dynamics", "Cartesian", "to_function", "newton_euler_steps", "Steps"]
 
@@ -104,7 +109,9 @@ class Dynamics:
         Time the derivation took.
     """
 
-    def __init__(self, q, qd, qdd, M, V, G, F, gravity, constants, method, convention, simplify, seconds):
+    def __init__(self, q: tuple[sp.Symbol, ...], qd: tuple[sp.Symbol, ...], qdd: tuple[sp.Symbol, ...], M: sp.Matrix,
+                 V: sp.Matrix, G: sp.Matrix, F: sp.Matrix, gravity: sp.Matrix, constants: Constants, method: str,
+                 convention: str, simplify: bool, seconds: float) -> None:
         self.q, self.qd, self.qdd = q, qd, qdd
         self.M, self.V, self.G, self.F = M, V, G, F
         self.gravity, self.method, self.convention = gravity, method, convention
@@ -113,11 +120,11 @@ class Dynamics:
         self.tau = M * sp.Matrix(qdd) + V + G + F
 
     @property
-    def n(self):
+    def n(self) -> int:
         return len(self.q)
 
     @property
-    def C(self):
+    def C(self) -> sp.Matrix:
         """Coriolis matrix ``C_ij = sum_k c_ijk qd_k`` (Christoffel symbols of ``M``)."""
         if self._C is None:
             n, M, q, qd = self.n, self.M, self.q, self.qd
@@ -130,23 +137,23 @@ class Dynamics:
         return self._C
 
     @property
-    def parameters(self):
+    def parameters(self) -> tuple[sp.Symbol, ...]:
         """The free symbols other than q, qd, qdd, sorted by name."""
         own = set(self.q) | set(self.qd) | set(self.qdd)
         return tuple(sorted(self.tau.free_symbols - own, key=str))
 
-    def abbreviate(self, expr=None):
+    def abbreviate(self, expr: Any = None) -> Any:
         """``expr`` (default ``tau``) in Craig's notation c1, s12, ..."""
         return abbreviate(self.tau if expr is None else expr, self.q)
 
-    def book_symbols(self):
+    def book_symbols(self) -> dict[sp.Symbol, sp.Symbol]:
         """Craig's names of the joint variables, ``{q1: θ1, qd1: θ̇1, qdd1: θ̈1, ...}``.
 
         A sliding joint's variable is ``d_i`` (``d2, ḋ2, d̈2``).
         """
         return _book_symbols(self.q, self.qd, self.qdd, self._constants.revolute)
 
-    def pretty(self, what="tau", book=True):
+    def pretty(self, what: str = "tau", book: bool = True) -> str:
         """Craig-style text, one line per entry: ``tau1 = ...`` with c1, s12, ...
 
         Parameters
@@ -168,7 +175,7 @@ class Dynamics:
                 lines.append(f"{name} = {X[i, j]}")
         return "\n".join(lines)
 
-    def lambdify(self, what="tau", values=None):
+    def lambdify(self, what: str = "tau", values: Mapping[Any, float] | None = None) -> Callable[..., NDArray[Any]]:
         """A fast NumPy function of the derived expressions.
 
         Parameters
@@ -212,11 +219,12 @@ class Dynamics:
             out = [np.broadcast_to(np.asarray(v, dtype=float), batch) for v in raw(*cols, *args)]
             return np.stack(out, axis=-1).reshape(batch + shape)
 
-        f.params = params
+        f.params = params  # type: ignore[attr-defined]
         f.__doc__ = f"{what}(q, qd, qdd, *{[str(p) for p in params]}) from rne.symbolic"
         return f
 
-    def cartesian(self, frame=0, axes="xy", tool=None, simplify=None):
+    def cartesian(self, frame: int = 0, axes: str | Sequence[str] = "xy", tool: ArrayLike | None = None,
+                  simplify: bool | None = None) -> Cartesian:
         """Cartesian-space dynamics (Craig eqs. 6.99-6.101).
 
         ``Mx = J^-T M J^-1``, ``Vx = J^-T (V - M J^-1 Jd qd)``, ``Gx = J^-T G``
@@ -282,7 +290,7 @@ class Dynamics:
             out[key] = num.applyfunc(lambda e: tidy_ratio(e, den, motion) if simplify else e / den)
         return Cartesian(out["Mx"], out["Vx"], out["Gx"], out["Fx"], J, Jd, frame, tuple(rows))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         kinds = "".join("R" if r else "P" for r in self._constants.revolute)
         return f"Dynamics(n={self.n}, joints={kinds!r}, method={self.method!r}, convention={self.convention!r})"
 
@@ -303,7 +311,9 @@ class Cartesian:
     rows: tuple
 
 
-def derive(links, convention="mdh", gravity=None, method="newton_euler", simplify=True):
+def derive(links: Sequence[Link], convention: Literal["mdh", "dh"] = "mdh",
+           gravity: ArrayLike | Sequence[Any] | None = None,
+           method: Literal["newton_euler", "lagrange"] = "newton_euler", simplify: bool = True) -> Dynamics:
     """The dynamic equations of a serial arm in closed form.
 
     The same algorithms as the numeric path, run on sympy expressions: Craig's
@@ -359,7 +369,8 @@ def derive(links, convention="mdh", gravity=None, method="newton_euler", simplif
                     time.perf_counter() - t0)
 
 
-def to_function(dyn, what="tau", values=None):
+def to_function(dyn: Dynamics, what: str = "tau",
+                values: Mapping[Any, float] | None = None) -> Callable[..., NDArray[Any]]:
     """``dyn.lambdify(what, values)``: a fast NumPy function (see `Dynamics.lambdify`)."""
     if not isinstance(dyn, Dynamics):
         raise TypeError(f"dyn must be a Dynamics from derive(), got {type(dyn).__name__}")
@@ -397,11 +408,11 @@ class Steps:
     tau: sp.Matrix
     prismatic: tuple
 
-    def book_symbols(self):
+    def book_symbols(self) -> dict[sp.Symbol, sp.Symbol]:
         """``{q1: θ1, qd1: θ̇1, ...}`` (``d_i`` for a sliding joint), as `Dynamics.book_symbols`."""
         return _book_symbols(self.q, self.qd, self.qdd, [not p for p in self.prismatic])
 
-    def pretty(self):
+    def pretty(self) -> str:
         """The procedure as text, one line per equation, in Craig's notation."""
         book = self.book_symbols()
 
@@ -424,7 +435,8 @@ class Steps:
         return "\n".join(lines)
 
 
-def newton_euler_steps(links, convention="mdh", gravity=None):
+def newton_euler_steps(links: Sequence[Link], convention: Literal["mdh", "dh"] = "mdh",
+                       gravity: ArrayLike | Sequence[Any] | None = None) -> Steps:
     """Craig's recursive Newton-Euler procedure (sec. 6.5), every step in symbols.
 
     The very recursion `derive` uses (`rne.algorithms.rnea.newton_euler`),
@@ -446,7 +458,7 @@ def newton_euler_steps(links, convention="mdh", gravity=None):
     Steps
     """
     c, q, qd, qdd, gravity = _arm(links, convention, gravity)
-    record = []
+    record: list[Any] = []
     tau = newton_euler(c, joint_transforms(c, q, SYMPY), qd, qdd, gravity, record=record)
     ex = lambda v: sp.Matrix([exact(sp.expand(x)) for x in v])  # noqa: E731
     outward, inward = [], []

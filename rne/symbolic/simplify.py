@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Any, Sequence
+
 import sympy as sp
 from sympy.simplify.fu import TR8
 
 __all__ = ["motion_split", "tidy", "tidy_ratio", "canonical", "is_zero", "abbreviate", "exact"]
 
 
-def exact(expr):
+def exact(expr: Any) -> Any:
     """``expr`` with Floats that are integers or halves written exactly (``0.5 -> 1/2``).
 
     The algorithms' own constants (a factor 2 in the sliding-joint Coriolis
@@ -36,7 +38,7 @@ def motion_split(expr, motion):
     return out
 
 
-def tidy(expr, motion, small=30):
+def tidy(expr: Any, motion: Any, small: int = 30) -> Any:
     """Book-like form: group by motion monomials and simplify each coefficient.
 
     Small coefficients go through `sp.trigsimp` (which finds ``c12`` in
@@ -59,7 +61,7 @@ def _linear_trig(expr):
     return sp.expand(TR8(sp.expand(expr)))
 
 
-def tidy_ratio(num, den, motion, small=60):
+def tidy_ratio(num: Any, den: Any, motion: Any, small: int = 60) -> Any:
     """Simplify ``num / den`` (Cartesian forms) coefficient by coefficient.
 
     Trig products are rewritten as sums and the quotient cancelled, which is
@@ -88,7 +90,7 @@ def _single_angles(expr):
     return expr if e.is_Add else e
 
 
-def canonical(expr):
+def canonical(expr: Any) -> Any:
     """A canonical polynomial form of a trigonometric polynomial.
 
     Sines and cosines are expanded to single angles, replaced by symbols and
@@ -130,14 +132,14 @@ def _drop_roundoff(e, tol=1e-10):
     return sp.Add(*keep)
 
 
-def is_zero(expr):
+def is_zero(expr: Any) -> bool:
     """True when a (matrix of) trigonometric polynomial expression(s) is identically zero."""
     if isinstance(expr, sp.MatrixBase):
         return all(is_zero(e) for e in expr)
     return canonical(expr) == 0
 
 
-def abbreviate(expr, q):
+def abbreviate(expr: Any, q: Sequence[sp.Symbol]) -> Any:
     """Craig's notation: ``cos(q1) -> c1``, ``sin(q1 + q2) -> s12``.
 
     Parameters
