@@ -37,7 +37,7 @@ def _split(out):
 
 
 def rnea_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: ArrayLike | None = None,
-                     kernel: bool | None = None) -> tuple[FloatArray, FloatArray, FloatArray]:
+                     kernel: bool | None = None) -> tuple[FloatArray, FloatArray]:
     """Exact partial derivatives of inverse dynamics, ``d tau / d q`` and ``d tau / d qd``.
 
     ``tau = M(q) qdd + C(q, qd) qd + g(q) + F(qd)`` as in `rne.rnea`; its

@@ -105,7 +105,7 @@ class Link:
     gear_ratio: Real = 1.0
     viscous: Real = 0.0
     coulomb: Real | tuple[Real, Real] = 0.0
-    qlim: tuple[float, float] | None = None
+    qlim: ArrayLike | None = None
     name: str | None = None
 
     def __new__(cls, *args: Any, **kwargs: Any) -> Link:

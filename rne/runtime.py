@@ -85,7 +85,7 @@ def compile(model: Model, kinds: str | Iterable[str] | None = None,   # noqa: A0
     return out
 
 
-def _compile_simulate(model, method):
+def _compile_simulate(model: Model, method: str) -> dict[str, Any]:
     from .simulation import METHODS
     from .simulation.compiled import loop_module, step_function
     from .simulation.steps import CONSTANT

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import inertia
 from ..model import Link, Model
+from .._typing import Tensor3
 
 __all__ = ["craig3", "planar2_steel", "planar3", "two_link"]
 
@@ -34,7 +35,8 @@ def craig3(viscous: float = 0.0) -> Model:
     return Model.from_mdh(links, gravity=(0.0, -9.8, 0.0), name="craig3")
 
 
-def _steel_bar(length, width=0.05, thickness=0.05, density=7806.0):
+def _steel_bar(length: float, width: float = 0.05, thickness: float = 0.05,
+               density: float = 7806.0) -> tuple[float, Tensor3]:
     """Mass [kg] and inertia about the COM [kg m^2] of a bar along x."""
     m = density * width * thickness * length
     return m, inertia.box(m, length, width, thickness)
