@@ -1,6 +1,7 @@
 """rne.view, the browser viewer: its geometry from the kinematic tables, its frames placed by fkine, its server,
 and (slow tier) the page drawn by a headless Chromium."""
 
+import importlib.util
 import subprocess
 import sys
 import time
@@ -174,7 +175,10 @@ def test_play_serves_the_page_and_the_time_moves_the_frames():
         assert viewer.url.startswith("http://127.0.0.1:")
         page = urllib.request.urlopen(viewer.url, timeout=30).read().decode()
         assert "<title>Viser</title>" in page
-        assert f'src="{viewer.url}"' in viewer._repr_html_()
+        assert f'src="{viewer.url}"' in viewer._repr_html_()                 # Jupyter: the page in an iframe
+        if importlib.util.find_spec("IPython") is not None:
+            frame = viewer.display(height=300)
+            assert frame.src == viewer.url and frame.height == 300
         viewer.time = 0.304                      # the nearest sample: t = 0.30
         k = int(np.argmin(np.abs(traj.t - 0.304)))
         assert viewer.time == traj.t[k] and np.array_equal(viewer.q, traj.q[k])
