@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import tempfile
 
@@ -122,3 +123,89 @@ def three_arms(rng):
     tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
     return [rne.models.puma560(), rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3)),
             tree]
+
+
+# ---------------------------------------------------------------- identification (tests/identification)
+
+
+def identification_models(rng):
+    """The Puma 560, craig3 with friction, a random chain and a random tree (tests/identification)."""
+    chain = rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3))
+    tree = rne.Model.from_mdh(random_links(rng, 6, friction=True)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+    return [rne.models.puma560(), rne.models.craig3(viscous=2.0), chain, tree]
+
+
+def panda_arm():
+    """The Panda without its fingers; skips where example-robot-data is not installed (tests/identification)."""
+    from rne.models import robots
+
+    if "panda" not in robots.available():
+        pytest.skip("example-robot-data's panda is not installed (pip install 'rne[robots]')")
+    return rne.models.load("panda").reduced(lock=["panda_finger_joint1", "panda_finger_joint2"])
+
+
+def is_physical(model_or_pi, rtol=1e-9):
+    """Every body's pseudo-inertia has no eigenvalue below -rtol trace(J)."""
+    J = rne.pseudo_inertia(model_or_pi)
+    low = np.linalg.eigvalsh(J)[:, 0]
+    return bool(np.all(low >= -rtol * np.trace(np.abs(J), axis1=1, axis2=2)))
+
+
+def noisy_data(model, T, noise, seed):
+    """Random states within the limits, torques with Gaussian noise of `noise` times each joint's RMS torque."""
+    rng = np.random.default_rng(seed)
+    lo, hi = model.qlim.T
+    q = lo + (hi - lo) * rng.random((T, model.n))
+    qd, qdd = rng.normal(size=(T, model.n)), 3 * rng.normal(size=(T, model.n))
+    tau = rne.rnea(model, q, qd, qdd)
+    sigma = noise * np.sqrt(np.mean(tau ** 2, axis=0))
+    return q, qd, qdd, tau + sigma * rng.normal(size=tau.shape)
+
+
+# ---------------------------------------------------------------- plots (tests/plot)
+
+def plot_tree(rng, dh=False):
+    """A six-body tree (bodies 1 and 4 on body 0, 2 and 3 on body 1, 5 on 4) from random DH rows, some prismatic."""
+    build = rne.Model.from_dh if dh else rne.Model.from_mdh
+    return build(random_links(rng, 6)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+
+
+
+def drawn(ax, prefix):
+    """The 3D lines whose gid starts with ``prefix``, in drawing order, as ``(gid, (P, 3) points)``."""
+    return [(a.get_gid(), np.array(a.get_data_3d()).T) for a in ax.lines if (a.get_gid() or "").startswith(prefix)]
+
+
+
+def fkine_origin(model, q, link):
+    """The origin of link ``link``'s frame at ``q``."""
+    return rne.fkine(model, q, link=link)[:3, 3]
+
+
+# ---------------------------------------------------------------- derivatives (test_derivatives.py, test_linearize.py)
+
+def derivative_tree(rng, friction=True):
+    """A six-body tree with prismatic joints, friction and armature (tests/test_derivatives.py)."""
+    links = random_links(rng, 6, friction=friction)
+    return rne.Model.from_mdh(links).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
+
+
+@functools.lru_cache(maxsize=None)
+def derivative_arms(friction=True):
+    """A chain with prismatic joints, a tree, the Puma 560: all with friction and armature (built once, so
+    that their kernels are generated once for the module)."""
+    rng = np.random.default_rng(15)
+    return {"chain": rne.Model.from_dh(random_links(rng, 5, friction=friction), gravity=rng.normal(size=3)),
+            "tree": derivative_tree(rng, friction), "puma560": rne.models.puma560(friction=friction)}
+
+
+def away_from_rest(rng, n, shape=()):
+    """States whose velocities are away from zero (Coulomb friction is smooth there)."""
+    qd = rng.uniform(0.3, 2.0, size=shape + (n,)) * rng.choice([-1, 1], size=shape + (n,))
+    return rng.normal(size=shape + (n,)), qd, 3 * rng.normal(size=shape + (n,))
+
+
+def central(f, x, h=1e-6):
+    """Central differences of ``f`` ((n,) -> (m,)) at ``x``: (m, n)."""
+    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]
+    return np.array(cols).T

@@ -1,86 +1,18 @@
-import os
-import stat
+"""The 3D robot view (rne.plot.views): links, joint axes, frames, the tool, equal limits."""
 
 import numpy as np
 import pytest
 
 import rne
+from conftest import drawn as given, fkine_origin as origin, plot_tree as tree, random_links
 
 matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-from PIL import Image  # noqa: E402
 
-from conftest import random_links  # noqa: E402
 from rne import plot  # noqa: E402
 
 
-@pytest.fixture(autouse=True)
-def close_figures():
-    yield
-    plt.close("all")
-
-
-@pytest.fixture
-def traj():
-    return rne.simulate(rne.models.craig3(), np.radians([30, 30, 10]), np.zeros(3), 0.2, dt=0.01)
-
-
-def tree(rng, dh=False):
-    """A six-body tree (bodies 1 and 4 on body 0, 2 and 3 on body 1, 5 on 4) from random DH rows, some prismatic."""
-    build = rne.Model.from_dh if dh else rne.Model.from_mdh
-    return build(random_links(rng, 6)).replace(parent=np.array([-1, 0, 1, 1, 0, 4]))
-
-
-def given(ax, prefix):
-    """The 3D lines whose gid starts with ``prefix``, in drawing order, as ``(gid, (P, 3) points)``."""
-    return [(a.get_gid(), np.array(a.get_data_3d()).T) for a in ax.lines if (a.get_gid() or "").startswith(prefix)]
-
-
-def origin(model, q, link):
-    return rne.fkine(model, q, link=link)[:3, 3]
-
-
-def moving(model, q, T):
-    """A trajectory of ``T`` samples at 25 per second about ``q``."""
-    t = np.arange(T) / 25.0
-    q = np.asarray(q) + 0.3 * np.sin(2 * np.pi * t[:, None] / max(T / 25.0, 0.1))
-    z = np.zeros_like(q)
-    return rne.Trajectory(t, q, z, z, z, model, "given")
-
-
-def test_every_axis_has_names_and_units(traj):
-    fig = plot.trajectory(traj, title="craig3")
-    labels = [ax.get_ylabel() for ax in fig.axes]
-    assert labels == ["joint angle [deg]", "joint rate [rad/s]", "joint acceleration [rad/s^2]", "joint torque [N m]"]
-    assert all(ax.get_xlabel() == "time [s]" for ax in fig.axes[-1:])
-    ax = plot.joints(traj, "q")
-    np.testing.assert_allclose(ax.lines[0].get_ydata(), np.degrees(traj.q[:, 0]))
-    assert plot.energy(traj).get_ylabel() == "energy [J]"
-
-
-def test_prismatic_units():
-    m = rne.Model.from_mdh([rne.Link(mass=1.0, com=(0.5, 0, 0)), rne.Link(joint="P", mass=1.0)])
-    tr = rne.simulate(m, [0, 0], [0, 0], 0.02, dt=0.01)
-    ax = plot.joints(tr, "q")
-    assert ax.get_ylabel() == "joint angle [deg, m]"
-    assert [line.get_label() for line in ax.lines] == ["q1 [deg]", "q2 [m]"]
-
-
-def test_stick_figure_and_animation(traj):
-    line = plot.arm(traj.model, traj.q[0])
-    xy = np.c_[line.get_xdata(), line.get_ydata()]
-    tip = rne.fkine(traj.model, traj.q[0])[:2, 3]
-    np.testing.assert_allclose(xy[-1], tip)
-    plot.snapshots(traj, count=4)
-    anim = plot.animate(traj)
-    assert anim is not None
-    with pytest.raises(ValueError):
-        plot.joints(traj, "speed")
-
-
-# ------------------------------------------------------------------ 3D views
 @pytest.mark.parametrize("kind", ["mdh tree", "dh tree", "dh chain"])
 def test_links_join_each_body_to_its_parent(rng, kind):
     m = rne.Model.from_dh(random_links(rng, 5)) if kind == "dh chain" else tree(rng, kind == "dh tree")
@@ -236,92 +168,3 @@ def test_robot_rejects_bad_arguments(rng):
     _, flat = plt.subplots()
     with pytest.raises(TypeError, match="ax must be a 3D Axes"):
         plot.robot(m, q, ax=flat)
-
-
-# ------------------------------------------------------------------ animations
-@pytest.mark.filterwarnings("ignore:Animation was deleted without rendering")
-def test_planar_arms_animate_in_their_plane_and_others_in_3d(traj):
-    assert plot.animate(traj).figure.axes[0].name != "3d"
-    assert plot.animate(traj, view="3d").figure.axes[0].name == "3d"
-    puma = moving(rne.models.puma560(), np.zeros(6), 3)
-    assert plot.animate(puma).figure.axes[0].name == "3d"
-    assert plot.animate(puma, plane="xz").figure.axes[0].get_xlabel() == "x0 [m]"
-    # a planar arm in the x0-z0 plane (axes along y0) is drawn in that plane
-    m = rne.Model.from_mdh([rne.Link(alpha=np.pi / 2, mass=1.0), rne.Link(a=1.0, mass=1.0), rne.Link(a=1.0, mass=1.0)])
-    ax = plot.animate(moving(m, np.zeros(3), 3)).figure.axes[0]
-    assert (ax.name, ax.get_xlabel(), ax.get_ylabel()) == ("rectilinear", "x0 [m]", "z0 [m]")
-
-
-def test_3d_animation_saves_a_gif_of_every_frame(tmp_path, rng):
-    m = tree(rng)
-    tr = moving(m, rng.uniform(-1, 1, m.n), 10)
-    anim = plot.animate(tr, tool=(0.1, 0, 0), frames=True)
-    anim.save(tmp_path / "tree.gif")
-    with Image.open(tmp_path / "tree.gif") as gif:
-        assert gif.n_frames == 10
-        assert gif.info["duration"] == 40
-        gif.seek(9)
-        last = np.asarray(gif.convert("RGB"), dtype=float)
-    ax = anim.figure.axes[0]
-    assert ax.name == "3d"
-    limits = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
-    np.testing.assert_allclose(np.ptp(limits, axis=1), np.ptp(limits[0]))
-    # one line per kind; the last frame drawn is the last configuration
-    lines = {a.get_gid(): np.array(a.get_data_3d()).T for a in ax.lines}
-    assert {"links", "axes", "frames x", "frames y", "frames z", "tool"} <= set(lines)
-    links = np.r_[lines["links"], np.full((1, 3), np.nan)].reshape(m.n, 4, 3)     # pieces joined by a NaN
-    assert np.isnan(links[:, 3]).all()
-    for i in range(m.n):
-        np.testing.assert_allclose(links[i, 2], origin(m, tr.q[-1], i + 1), atol=1e-12)
-    np.testing.assert_allclose(lines["tool"][-1], rne.fkine(m, tr.q[-1], tool=(0.1, 0, 0))[:3, 3], atol=1e-12)
-    # the blitted frame is the figure as a full render draws it
-    canvas = FigureCanvasAgg(anim.figure)
-    canvas.draw()
-    full = np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
-    assert full.shape == last.shape
-    assert np.mean(np.abs(full - last).max(axis=-1) > 40) < 0.005
-
-
-def test_animation_resamples_and_takes_matplotlibs_path_for_other_writers(tmp_path, traj):
-    anim = plot.animate(traj, fps=25, view="3d")
-    assert anim.count == 6 and anim.fps == 25                       # 0.2 s at 25 frames/s: t = 0, 0.04, ..., 0.2
-    anim.save(tmp_path / "small.gif", dpi=40)                       # another dpi: matplotlib's own save
-    with Image.open(tmp_path / "small.gif") as gif:
-        assert gif.n_frames == 6 and gif.size == (200, 200)
-    plot.animate(traj).save(tmp_path / "planar.gif", fps=50)        # the 2D stick figure, blitted
-    with Image.open(tmp_path / "planar.gif") as gif:
-        assert gif.n_frames == len(traj.t) and gif.info["duration"] == 20
-
-
-@pytest.mark.skipif(os.name == "nt", reason="a shell script stands in for ffmpeg")
-def test_video_frames_go_to_ffmpeg_blitted(tmp_path, traj):
-    fake = tmp_path / "ffmpeg"
-    fake.write_text('#!/bin/sh\nfor a in "$@"; do out=$a; done\ncat > "$out"\n')
-    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
-    with matplotlib.rc_context({"animation.ffmpeg_path": str(fake)}):
-        anim = plot.animate(traj, view="3d")
-        anim.save(tmp_path / "arm.mp4")
-    w, h = anim.figure.canvas.get_width_height()
-    assert (tmp_path / "arm.mp4").stat().st_size == len(traj.t) * w * h * 4     # raw RGBA frames, one per sample
-
-
-def test_animate_rejects_bad_arguments(traj):
-    with pytest.raises(TypeError, match="traj must be an rne.Trajectory"):
-        plot.animate(traj.q)
-    batch = rne.Trajectory(traj.t, traj.q[:, None], traj.qd, traj.qdd, traj.tau, traj.model, "rk4")
-    with pytest.raises(ValueError, match="one trajectory at a time"):
-        plot.animate(batch)
-    with pytest.raises(ValueError, match="plane must be"):
-        plot.animate(traj, plane="xx")
-    with pytest.raises(ValueError, match="view must be"):
-        plot.animate(traj, view="4d")
-    with pytest.raises(ValueError, match="cannot be drawn with view='3d'"):
-        plot.animate(traj, plane="xy", view="3d")
-    with pytest.raises(ValueError, match="fps must be a positive number"):
-        plot.animate(traj, fps=0)
-    with pytest.raises(TypeError, match="interval must be a positive number"):
-        plot.animate(traj, interval="fast")
-    with pytest.raises(TypeError, match="frames must be True or False"):
-        plot.animate(traj, frames=1)
-    with pytest.raises(ValueError, match="tool must be a point"):
-        plot.animate(traj, tool=(1, 2, 3, 4))
