@@ -6,7 +6,6 @@ against the reference path, which runs the same algorithm on NumPy rows: a
 disagreement there is a fault of the tracer or the emitter.
 """
 
-
 import numpy as np
 import pytest
 
