@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from .model import Model
 from .numbers import Singular
@@ -187,7 +189,7 @@ def named_tool(model, tool):
     return np.linalg.inv(model.frame[model.n - 1]) @ np.asarray(F, float)
 
 
-def tool_pose(tool, dtype=float):
+def tool_pose(tool: ArrayLike | None, dtype: DTypeLike = float) -> NDArray[Any]:
     """A tool given as None, a point ``(3,)`` or a pose ``(4, 4)`` -> ``(4, 4)``."""
     if tool is None:
         return np.eye(4, dtype=dtype)

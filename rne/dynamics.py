@@ -18,10 +18,10 @@ itself on NumPy rows; both agree to rounding.
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, DTypeLike
+from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from ._checks import Batch, chunked, gravity as _gravity, named_tool, one_state_again, stack, tool_pose
 from ._dask import dask_blocks
@@ -33,7 +33,7 @@ from .algorithms.kinematics import joint_transforms, world_frames
 from .algorithms.rnea import friction
 from .codegen import cache, compiled, policy
 from .codegen.kernels import LOOP
-from .model import Model
+from .model import Constants, Model
 from .numbers import FLOATS, ROWS, Singular
 from ._typing import FloatArray
 
@@ -119,7 +119,7 @@ def _evaluate(kind, model, gravity, kernel, arrays, options=()):
     return b.matrix(out.reshape(shape + (b.size,)))
 
 
-def overflow_error(kind, b, arrays, out):
+def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any]) -> ValueError:
     """The error for a result that is not finite although every input is: the inputs overflow the dtype.
 
     Names the batch state (where there are several) and the argument whose
@@ -162,7 +162,8 @@ def large(kind, model, g, rows):
     return np.array(columns).T
 
 
-def run_compiled(comp, states, N, size, dtype, ops):
+def run_compiled(comp: Any, states: Sequence[NDArray[Any]], N: int, size: int, dtype: DTypeLike,
+                 ops: int) -> NDArray[Any]:
     """A compiled kernel of ``ops`` operations on a batch: inputs ``(N, k)`` (gravity ``(3,)``) -> ``(N, size)``.
 
     Raises `rne.numbers.Singular` with the first state whose pivot vanished.
@@ -180,7 +181,8 @@ def run_compiled(comp, states, N, size, dtype, ops):
     return out
 
 
-def reference(kind, c, g, rows, dtype, options=()):
+def reference(kind: str, c: Constants, g: Sequence[float] | None, rows: Sequence[ArrayLike], dtype: DTypeLike,
+              options: tuple[tuple[str, Any], ...] = ()) -> NDArray[Any]:
     """The reference path: the algorithm itself on ``(n, N)`` rows, in bounded chunks.
 
     Parameters
@@ -205,7 +207,8 @@ def reference(kind, c, g, rows, dtype, options=()):
     return chunked(lambda *r: stack(spec.fn(c, ROWS, g, *r, eps=eps, **kw), r[0].shape[-1], dtype), *rows)
 
 
-def on_floats(kind, model, kernel=None, options=()):
+def on_floats(kind: str, model: Model, kernel: bool | None = None,
+              options: tuple[tuple[str, Any], ...] = ()) -> Callable[..., list[float]]:
     """``fn(*lists) -> list``: one kind of one model for repeated one-state calls on floats.
 
     The model's compiled kernel where the compiled tier has it (lists are
@@ -230,7 +233,8 @@ def on_floats(kind, model, kernel=None, options=()):
     return compiled_floats
 
 
-def on_rows(kind, model, size, dtype, kernel=None, options=()):
+def on_rows(kind: str, model: Model, size: int, dtype: DTypeLike, kernel: bool | None = None,
+            options: tuple[tuple[str, Any], ...] = ()) -> Callable[..., NDArray[Any]]:
     """``fn(*rows) -> (size, N)``: one kind for repeated batched calls on ``(n, N)`` rows.
 
     Chosen once, by the policy, for batches of ``size`` states; no argument
@@ -243,7 +247,7 @@ def on_rows(kind, model, size, dtype, kernel=None, options=()):
     return lambda *rows: reference(kind, model.constants, None, [np.asarray(r) for r in rows], dtype, options)
 
 
-def singular_error(model, q, index=None):
+def singular_error(model: Model, q: ArrayLike, index: int | None = None) -> ValueError:
     """The error for a singular mass matrix at joint positions ``q`` (n,), state ``index`` of a batch."""
     q = np.asarray(q, float)
     M = reference("mass", model.constants, None, [q[:, None]], np.float64)

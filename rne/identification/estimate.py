@@ -6,7 +6,7 @@ import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal, Sequence
+from typing import Any, Literal, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -116,7 +116,7 @@ class Identified:
 
     values: np.ndarray
     std: np.ndarray
-    names: tuple
+    names: tuple[str, ...]
     cond: float
     residual: float
     rms: np.ndarray
@@ -126,10 +126,10 @@ class Identified:
     parameters: np.ndarray
     physical: bool = False
     unconstrained_residual: float = np.nan
-    fixed: dict = field(default_factory=dict)
+    fixed: dict[str, float] = field(default_factory=dict)
     samples: int = 0
     weighting: str = "none"
-    solver: dict | None = None
+    solver: dict[str, Any] | None = None
     _problem: _Problem | None = field(default=None, compare=False)
 
     @property

@@ -32,12 +32,18 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..derivatives import rnea_derivatives
 from ..dynamics import mass_matrix
 from .methods import STABILITY
+
+if TYPE_CHECKING:
+    from ..model import Model
+    from .system import System
 
 __all__ = ["StabilityWarning", "CoulombWarning", "damping_rate", "closed_loop_rates", "check_stability",
            "warn_coulomb", "IMPLICIT_DAMPING_STABILITY", "ESTIMATE_STATES"]
@@ -59,7 +65,7 @@ class CoulombWarning(RuntimeWarning):
     """A method that mistreats Coulomb friction's jump at ``qd = 0`` (joints that should stick creep)."""
 
 
-def damping_rate(model, q):
+def damping_rate(model: Model, q: ArrayLike) -> float:
     """Fastest decay rate of the viscous friction, ``max eig(M(q)^-1 B)`` [1/s].
 
     An explicit method with step ``h`` is stable on the damping only if
@@ -98,7 +104,7 @@ def _rate(M, K, D):
     return float(np.max(np.abs(lam))) if np.all(np.isfinite(lam)) else math.nan
 
 
-def closed_loop_rates(system, q, qd, t=0.0):
+def closed_loop_rates(system: System, q: NDArray[Any], qd: NDArray[Any], t: float = 0.0) -> tuple[float, float]:
     """Stiffest rates of the closed loop at a state, from its linearization [1/s].
 
     Parameters

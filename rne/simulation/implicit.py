@@ -15,7 +15,10 @@ step's small complementarity problem exactly).  First order.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import NDArray
 
 
 __all__ = ["implicit_step", "implicit_state", "solve_stick_slip", "stick_slip_one", "coordinate_descent"]
@@ -83,7 +86,8 @@ def implicit_step(system, t, x, h, out):
     return True
 
 
-def solve_stick_slip(A, r, cp, cm, sign=None):
+def solve_stick_slip(A: NDArray[Any], r: NDArray[Any], cp: NDArray[Any], cm: NDArray[Any],
+                     sign: NDArray[Any] | None = None) -> tuple[NDArray[Any], NDArray[Any]]:
     """Velocities of a step with Coulomb friction: ``A v = r - f``, ``f`` set-valued.
 
     ``f_i = cp_i`` if ``v_i > 0``, ``-cm_i`` if ``v_i < 0`` and ``-cm_i <= f_i

@@ -28,6 +28,10 @@ import logging
 import math
 import sys
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 
 __all__ = ["Progress", "Pace", "Watch", "LimitError", "limit_error", "notice", "report", "logger", "NOTICE_SECONDS"]
 
@@ -77,7 +81,7 @@ class LimitError(RuntimeError):
         The motion up to ``t`` (its samples so far), when there is one.
     """
 
-    def __init__(self, message, t, limit, trajectory=None):
+    def __init__(self, message: str, t: float, limit: str, trajectory: Trajectory | None = None) -> None:
         super().__init__(message)
         self.t, self.limit, self.trajectory = float(t), limit, trajectory
 

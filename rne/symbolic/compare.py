@@ -31,7 +31,7 @@ class Comparison:
 
     ok: bool
     errors: list[dict[str, Any]]
-    names: dict | None = None
+    names: dict[Any, Any] | None = None
 
     def __bool__(self) -> bool:
         return self.ok

@@ -308,7 +308,7 @@ class Cartesian:
     J: sp.Matrix
     Jd: sp.Matrix
     frame: int
-    rows: tuple
+    rows: tuple[int, ...]
 
 
 def derive(links: Sequence[Link], convention: Literal["mdh", "dh"] = "mdh",
@@ -400,13 +400,13 @@ class Steps:
     prismatic : tuple of bool
     """
 
-    q: tuple
-    qd: tuple
-    qdd: tuple
-    outward: list
-    inward: list
+    q: tuple[sp.Symbol, ...]
+    qd: tuple[sp.Symbol, ...]
+    qdd: tuple[sp.Symbol, ...]
+    outward: list[dict[str, sp.Matrix]]
+    inward: list[dict[str, Any]]
     tau: sp.Matrix
-    prismatic: tuple
+    prismatic: tuple[bool, ...]
 
     def book_symbols(self) -> dict[sp.Symbol, sp.Symbol]:
         """``{q1: θ1, qd1: θ̇1, ...}`` (``d_i`` for a sliding joint), as `Dynamics.book_symbols`."""
