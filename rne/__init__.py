@@ -30,7 +30,7 @@ from ._version import __version__
 
 #: Submodules imported on first access, so ``import rne; rne.plot.joints(...)``
 #: works without importing matplotlib (or the exercises, or dask) up front.
-_LAZY_SUBMODULES = ("distributed", "exercises", "plot", "symbolic", "urdf")
+_LAZY_SUBMODULES = ("distributed", "exercises", "plot", "symbolic", "urdf", "view")
 
 
 def __getattr__(name: str) -> ModuleType:

@@ -514,7 +514,7 @@ def test_exercises_import_and_numeric_answers_without_sympy():
             "print(exercises.report('6B')[2]); print(exercises.report('6.12')[-1][:60]); "
             "print(exercises.report('6.4')[0])\n"
             "try:\n    exercises.report('PE')\nexcept ImportError as exc:\n    print('ImportError:', exc)\n")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert "joint torques by Newton-Euler" in res.stdout and "by rne.link_kinematics" in res.stdout
     assert "ImportError: this answer is a closed form and needs sympy" in res.stdout

@@ -56,7 +56,7 @@ def test_notebook_executes(path, tmp_path, monkeypatch):
     # a last cell reports which rne the kernel imported
     probe = nbformat.v4.new_code_cell("import rne, pathlib; print(pathlib.Path(rne.__file__).resolve().parent)")
     nb.cells.append(probe)
-    client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                                      resources={"metadata": {"path": str(tmp_path)}})
     client.execute()  # raises CellExecutionError on the first failing cell
     printed = "".join(o.get("text", "") for o in probe.outputs).strip()

@@ -74,6 +74,7 @@ def test_python_blocks_run_in_order(tmp_path):
     _run_blocks(python_blocks(), tmp_path)
 
 
+@pytest.mark.slow          # the docs' examples run with the docs build, in the slow tier
 @pytest.mark.parametrize("page", [p.relative_to(DOCS).as_posix() for p in PAGES
                                   if p.name not in FRAGMENTS and python_blocks(p.read_text())])
 def test_docs_python_blocks_run_in_order(page, tmp_path):
@@ -111,6 +112,7 @@ def test_the_readme_is_a_landing_page():
             assert re.search(rf"^{page.stem}$", toc, flags=re.M), page.name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("line", command_lines())
 def test_command_lines_run_as_written(line, tmp_path):
     missing = _missing(line.replace("rne simulate panda", "rne.models.load").replace("exercise 6.14", "symbolic"))
