@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1] / "rne"
 #: Layer of each module or package, lowest first.  A module may import from
 #: its own layer or below.
 LAYERS = [
-    ("math", ["rne._vec", "rne.inertia", "rne.numbers"]),
+    ("math", ["rne._typing", "rne._vec", "rne.inertia", "rne.numbers"]),
     ("model", ["rne.model", "rne._checks", "rne._dask", "rne.reduce", "rne.transform"]),
     ("algorithms", ["rne.algorithms"]),
     ("builders", ["rne.urdf", "rne.models"]),
@@ -49,10 +49,16 @@ def layer(module):
 
 
 def imports(name, path, known):
-    """The rne modules ``name`` imports (anywhere in the file)."""
+    """The rne modules ``name`` imports (anywhere in the file but under ``if TYPE_CHECKING:``, which never runs)."""
     package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    typing_only = {id(n) for node in ast.walk(tree)
+                   if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+                   for stmt in node.body for n in ast.walk(stmt)}
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name.split(".")[0] == "rne")
         elif isinstance(node, ast.ImportFrom):
