@@ -301,11 +301,12 @@ def test_needs_numba_and_the_tier(monkeypatch):
 
 def test_a_long_compile_is_announced_once(caplog):
     model = rne.models.craig3().replace(gravity=(0.0, 0.0, -9.80665 + 1e-3 * np.random.default_rng().random()))
-    with caplog.at_level(logging.INFO, logger="rne"):
+    with caplog.at_level(logging.DEBUG, logger="rne"):
         rne.jit(model, kinds=["rnea"])                           # a model no cache has: compiled
-    before = [r.getMessage() for r in caplog.records if r.name == "rne" and "compiling" in r.getMessage()]
-    assert len(before) == 1
-    assert "rnea" in before[0] and "craig3" in before[0] and "about" in before[0] and "kernels" in before[0]
+    before = [r for r in caplog.records if r.name == "rne" and "compiling" in r.getMessage()]
+    assert len(before) == 1 and before[0].levelno == logging.INFO    # announced: the estimate is over a second
+    assert all(word in before[0].getMessage() for word in ("rnea", "craig3", "about", "kernels"))
+    # its time reported after (at INFO if it took a second or more, else at DEBUG: the machine decides)
     assert any("ready in" in r.getMessage() for r in caplog.records if r.name == "rne")
     caplog.clear()
     with caplog.at_level(logging.INFO, logger="rne"):
