@@ -15,6 +15,7 @@ import difflib
 import os
 import sys
 import warnings
+from typing import TYPE_CHECKING, Sequence, TextIO
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from ._version import __version__
 from .exercises import CRAIG3_TESTS, programming_exercise, verdicts
 from .models.robots import ROBOTS, robot_name
 from .simulation import ADAPTIVE, EVENT_DRIVEN, METHODS, method_name, simulate
+
+if TYPE_CHECKING:
+    from .simulation.trajectory import Trajectory
 
 __all__ = ["main", "demo", "exercise", "PIPE_CLOSED"]
 
@@ -57,7 +61,7 @@ def plot_craig3(runs, path):
     return f"plot written to {os.path.abspath(path)}"
 
 
-def demo(plot="craig3_demo.png", out=None, scale=1.0):
+def demo(plot: str | None = "craig3_demo.png", out: TextIO | None = None, scale: float = 1.0) -> dict[str, Trajectory]:
     """Craig's Programming Exercise 6, tests (a), (b), (c), as the exercise asks.
 
     Prints the state every 0.1 s (Euler, 1 ms steps), a verdict per test, and
@@ -291,7 +295,7 @@ def _simulate_scene(args, out):
     return traj
 
 
-def exercise(args, parser, out=None):
+def exercise(args: argparse.Namespace, parser: argparse.ArgumentParser, out: TextIO | None = None) -> None:
     """``rne exercise ID`` / ``rne exercise --list``: print an answer, or the list of exercises."""
     out = sys.stdout if out is None else out
     if args.list:
@@ -393,7 +397,7 @@ def _silence_stdout():
         pass
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """The ``rne`` command: ``rne demo``, ``rne exercise``, ``rne simulate``, ``rne --version``.
 
     Parameters

@@ -151,7 +151,8 @@ class Geometry:
         segments of axes and triads are fractions of it.
     """
 
-    def __init__(self, model, Q, tool=None, frames=False):
+    def __init__(self, model: Model, Q: NDArray[np.float64], tool: tuple[int, NDArray[np.float64], bool] | None = None,
+                 frames: bool = False) -> None:
         self.model, self.N = model, Q.shape[0]
         joint, link = poses(model, Q)
         self.joint, self.link = joint, link
@@ -178,12 +179,12 @@ class Geometry:
             if oriented:
                 self.tool_triad = _triads(T[:, None], TRIAD * self.size)[:, 0]
 
-    def points(self):
+    def points(self) -> NDArray[np.float64]:
         """Every point drawn, ``(M, 3)`` [m]: what the axis limits must hold."""
         parts = [self.links, self.axes, self.triads, self.tool, self.tool_triad]
         return np.concatenate([p.reshape(-1, 3) for p in parts if p is not None])
 
-    def chain(self, k):
+    def chain(self, k: int) -> NDArray[np.float64]:
         """One polyline of link-frame origins for configuration ``k``, ``(M, 3)``.
 
         The base origin, then link frames 1..n, then the tool point; a body
