@@ -19,7 +19,13 @@ Each kernel becomes a small generated module (`_MODULE`) with
 * ``c_one`` -- ``one`` behind a C signature (float64 only), for the one-call
   entry point `rne.codegen.entry`;
 * ``rows`` / ``rows_parallel`` -- a batch laid out state by state ``(N, k)``
-  (the user's own layout, no transposes), serial or over the cores.
+  (the user's own layout, no transposes), serial or over the cores;
+* ``lanes`` / ``lanes_parallel`` -- the same batch vectorized across states:
+  the graph emitted once more on LLVM vectors (`lanes_intrinsic`), `WIDTH`
+  states per instruction, branch-free (a vanishing pivot is a bit per state
+  reported after the block), additions and multiplications fused; compiled
+  on first use, where the batches seen have paid for it
+  (`rne.codegen.policy.lanes_pay`).
 
 Compile cost is handled like a real tool:
 
@@ -151,20 +157,28 @@ def _sincos_constants():
 SINCOS_LIMIT = 5.0e5
 
 
-def sincos(builder, x, fp):
+def sincos(builder, x, fp, far=None):
     """Emit ``(sin x, cos x)`` for a double ``x``: reduction to ``|r| <= pi/4``, two polynomials, the quadrant.
 
     Both from one reduction, inline, so the straight-line kernel around it
     keeps its registers (a library call clobbers them all); ``|x| >
     SINCOS_LIMIT`` (never a joint angle) takes ``llvm.sin`` / ``llvm.cos``.
+
+    ``fp`` is ``double`` or a vector of doubles (`lanes_intrinsic`), and
+    then the body is branch-free and call-free: the quadrant's bits are read
+    from the float ``n + 1.5 * 2**52`` (AVX2 converts no double vector to
+    integers) and a far angle's lane is not computed here but flagged: its
+    mask (i1 per lane) is appended to the list ``far`` and the caller runs
+    that state through the scalar kernel.
     """
     from llvmlite import ir
 
     inv, (p1, p2, p3), sine, cosine = _SINCOS
-    const = lambda v: ir.Constant(fp, v)                                   # noqa: E731
-    i64 = ir.IntType(64)
-    rint = builder.module.declare_intrinsic("llvm.rint", [fp])
-    fabs = builder.module.declare_intrinsic("llvm.fabs", [fp])
+    const = lambda v: _splat(fp, v)                                        # noqa: E731
+    vector = isinstance(fp, ir.VectorType)
+    i64 = ir.VectorType(ir.IntType(64), fp.count) if vector else ir.IntType(64)
+    rint = _intrinsic(builder.module, "llvm.rint", fp)
+    fabs = _intrinsic(builder.module, "llvm.fabs", fp)
     big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(SINCOS_LIMIT))
     n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(inv))]))
     r = builder.fsub(builder.fsub(builder.fsub(x, builder.fmul(n, const(p1))), builder.fmul(n, const(p2))),
@@ -180,17 +194,23 @@ def sincos(builder, x, fp):
     s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(sine)))
     c = builder.fadd(builder.fsub(const(1.0), builder.fmul(const(0.5), z)),
                      builder.fmul(builder.fmul(z, z), horner(cosine)))
-    k = builder.fptosi(n, i64)
-    odd = builder.icmp_unsigned("!=", builder.and_(k, ir.Constant(i64, 1)), ir.Constant(i64, 0))
-    neg = builder.icmp_unsigned("!=", builder.and_(k, ir.Constant(i64, 2)), ir.Constant(i64, 0))
+    if vector:                                       # |n| < 2**20: its low bits in the mantissa of n + 1.5 2**52
+        k = builder.bitcast(builder.fadd(n, const(6755399441055744.0)), i64)
+    else:
+        k = builder.fptosi(n, i64)
+    odd = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 1)), _splat(i64, 0))
+    neg = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 2)), _splat(i64, 0))
     s, c = builder.select(odd, c, s), builder.select(odd, builder.fneg(s), c)
     s, c = builder.select(neg, builder.fneg(s), s), builder.select(neg, builder.fneg(c), c)
+    if vector:
+        far.append(big)
+        return s, c
     here, far = builder.block, builder.append_basic_block("sincos_far")
     join = builder.append_basic_block("sincos_join")
     builder.cbranch(big, far, join)
     builder.position_at_end(far)
-    s_far = builder.call(builder.module.declare_intrinsic("llvm.sin", [fp]), [x])
-    c_far = builder.call(builder.module.declare_intrinsic("llvm.cos", [fp]), [x])
+    s_far = builder.call(_intrinsic(builder.module, "llvm.sin", fp), [x])
+    c_far = builder.call(_intrinsic(builder.module, "llvm.cos", fp), [x])
     builder.branch(join)
     builder.position_at_end(join)
     out = []
@@ -202,12 +222,34 @@ def sincos(builder, x, fp):
     return tuple(out)
 
 
+def _intrinsic(module, name, fp):
+    """The one-operand LLVM intrinsic ``name`` (``'llvm.fabs'`` ...) on ``fp``, a scalar or vector type."""
+    from llvmlite import ir
+
+    if not isinstance(fp, ir.VectorType):
+        return module.declare_intrinsic(name, [fp])
+    symbol = f"{name}.v{fp.count}{'f64' if fp.element == ir.DoubleType() else 'f32'}"
+    try:
+        return module.get_global(symbol)
+    except KeyError:
+        return ir.Function(module, ir.FunctionType(fp, [fp]), name=symbol)
+
+
+def _splat(ty, v):
+    """The constant ``v`` of type ``ty``: a scalar, or ``v`` in every lane of a vector type."""
+    from llvmlite import ir
+
+    if isinstance(ty, ir.VectorType):
+        return ir.Constant(ty, [v] * ty.count)
+    return ir.Constant(ty, v)
+
+
 _SINCOS = _sincos_constants()
 
 
 # ------------------------------------------------------------------ LLVM emission
-def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None):
-    """Write the live graph as LLVM instructions; return the all-pivots-positive flag (i1).
+def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None, flags=(), far=None):
+    """Write the live graph as LLVM instructions; return the all-pivots-positive flag (i1, or i1 per lane).
 
     Parameters
     ----------
@@ -219,11 +261,18 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
     store : callable
         ``store(j, value)``: write output ``j``.
     fp : llvmlite.ir.Type
-        The floating-point type.
+        The floating-point type, or a vector of it: one state per lane (`lanes`).
     callees : dict, optional
         ``{name: (graph, outputs, signature)}`` of the kernels the graph
         invokes (`rne.codegen.trace.Graph.invoke`); each becomes an internal
-        function of the module, defined once, called with stack buffers.
+        function of the module, defined once, called with stack buffers
+        (scalar ``fp`` only).
+    flags : tuple of str
+        Fast-math flags of the additions and multiplications (``'contract'``:
+        LLVM may fuse them, a rounding step less).
+    far : list, optional
+        Vector ``fp``: receives the masks of the lanes whose angle is beyond
+        `SINCOS_LIMIT` (their results are not computed; see `sincos`).
     """
     from llvmlite import ir
 
@@ -234,35 +283,46 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
     module = builder.module
 
     def declare(name):
-        return module.declare_intrinsic(name, [fp])
+        return _intrinsic(module, name, fp)
 
     live = live_nodes(graph, outputs)
-    vals, ok, pairs = {}, ir.Constant(i1, 1), {}
+    vector = isinstance(fp, ir.VectorType)
+    if vector:
+        i1 = ir.VectorType(i1, fp.count)
+    vals, ok, pairs = {}, _splat(i1, 1), {}
     group = {g: k for k, g in enumerate(signature)}
-    zero, one = ir.Constant(fp, 0.0), ir.Constant(fp, 1.0)
+    zero, one = _splat(fp, 0.0), _splat(fp, 1.0)
+    double = ir.DoubleType()
 
     def ref(a):
         if isinstance(a, Sym):
             v = vals[a.index]
             return builder.fneg(v) if a.sign < 0 else v
-        return ir.Constant(fp, float(a))
+        return _splat(fp, float(a))
+
+    def trig(x):
+        """(sin x, cos x): `sincos` on doubles; float lanes widened to doubles and back."""
+        if fp == double or (vector and fp.element == double):
+            return sincos(builder, x, fp, far)
+        wide = ir.VectorType(double, fp.count)
+        return tuple(builder.fptrunc(v, fp) for v in sincos(builder, builder.fpext(x, wide), wide, far))
 
     for k in sorted(live):
         op, args = graph.nodes[k]
         if op == "input":
             vals[k] = load(group[args[0]], args[1])
         elif op in ("add", "offset"):
-            vals[k] = builder.fadd(ref(args[0]), ref(args[1]))
+            vals[k] = builder.fadd(ref(args[0]), ref(args[1]), flags=flags)
         elif op == "sub":
-            vals[k] = builder.fsub(ref(args[0]), ref(args[1]))
+            vals[k] = builder.fsub(ref(args[0]), ref(args[1]), flags=flags)
         elif op in ("mul", "scale"):
-            vals[k] = builder.fmul(ref(args[0]), ref(args[1]))
+            vals[k] = builder.fmul(ref(args[0]), ref(args[1]), flags=flags)
         elif op in ("div", "rdiv"):
             vals[k] = builder.fdiv(ref(args[0]), ref(args[1]))
-        elif op in ("cos", "sin") and isinstance(fp, ir.DoubleType):
+        elif op in ("cos", "sin") and (vector or isinstance(fp, ir.DoubleType)):
             key = (args[0].index, args[0].sign) if isinstance(args[0], Sym) else float(args[0])
             if key not in pairs:                                   # the sine and cosine of an angle: once
-                pairs[key] = sincos(builder, ref(args[0]), fp)
+                pairs[key] = trig(ref(args[0]))
             vals[k] = pairs[key][op == "cos"]
         elif op in ("cos", "sin"):
             vals[k] = builder.call(declare(f"llvm.{op}"), [ref(args[0])])
@@ -280,7 +340,7 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
             d = ref(args[0])
             ok = builder.and_(ok, builder.fcmp_ordered(">", d, ref(args[1])))
             vals[k] = d
-        elif op == "invoke":
+        elif op == "invoke" and not vector:
             (name, sizes, nout, _), flat = args[0], [ref(a) for a in args[1:]]
             fn = _callee(module, name, callees[name], fp)
             buffers, at = [], 0
@@ -378,6 +438,87 @@ def intrinsic(key, ninputs):
     return numba_intrinsic(ns["k"])
 
 
+#: States per vector instruction of the `lanes` form, by dtype: a 256-bit register (AVX2) of float64 or
+#: float32 lanes, twice over -- two independent vectors per operation hide the latency of the fused
+#: multiply-adds (measured with ``benchmarks/bench_roofline.py``).
+WIDTH = {"float64": 8, "float32": 16}
+
+
+def lanes_intrinsic(key, ninputs, width):
+    """The numba intrinsic ``k(*inputs, OUT, j) -> int64`` of the kernel under ``key``, ``width`` states at once.
+
+    The kernel's graph emitted once more, on vectors of ``width`` lanes: state
+    ``j + l`` in lane ``l``.  Inputs are ``(N, size)`` arrays (one row per
+    state, gathered into lanes) or ``(size,)`` arrays and plain numbers
+    shared by the batch (gravity, broadcast to every lane); the results of
+    states ``j .. j + width - 1`` are scattered into the rows of ``OUT``.
+    The body is branch-free over the lanes: a vanishing pivot does not
+    stop it, it sets its lane's bit of the mask returned (bit ``l``), and a
+    joint angle beyond `SINCOS_LIMIT` sets bit ``width + l`` (that state's
+    results are left to the scalar kernel); 0: every state done.  Additions
+    and multiplications may be fused (``contract``).
+    """
+    from llvmlite import ir
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic as numba_intrinsic
+
+    def typer(typingctx, *arrays):
+        def codegen(context, builder, signature, args):
+            graph, outputs, sig, _ = _GRAPHS[key]()
+            kinds = signature.args[:-1]
+            arrs = [context.make_array(t)(context, builder, v) if isinstance(t, types.Array) else v
+                    for t, v in zip(kinds, args)]
+            j = args[-1]
+            intp = context.get_value_type(types.intp)
+            out = len(arrs) - 1
+            element = ir.FloatType() if kinds[out].dtype == types.float32 else ir.DoubleType()
+            fp = ir.VectorType(element, width)
+            rows = [builder.add(j, ir.Constant(intp, lane)) for lane in range(width)]
+
+            def pointer(k, lane, i):
+                index = [rows[lane], ir.Constant(intp, i)] if kinds[k].ndim == 2 else [ir.Constant(intp, i)]
+                return cgutils.get_item_pointer(context, builder, kinds[k], arrs[k], index)
+
+            def load(k, i):
+                if not isinstance(kinds[k], types.Array) or kinds[k].ndim == 1:
+                    x = builder.load(pointer(k, 0, i)) if isinstance(kinds[k], types.Array) else arrs[k]
+                    return _broadcast(builder, x, fp)
+                v = ir.Constant(fp, ir.Undefined)
+                for lane in range(width):
+                    v = builder.insert_element(v, builder.load(pointer(k, lane, i)), ir.Constant(ir.IntType(32), lane))
+                return v
+
+            def store(i, v):
+                for lane in range(width):
+                    builder.store(builder.extract_element(v, ir.Constant(ir.IntType(32), lane)), pointer(out, lane, i))
+
+            far = []
+            ok = _emit_llvm(builder, graph, outputs, sig, load, store, fp, flags=("contract",), far=far)
+            bits, i64 = ir.IntType(width), ir.IntType(64)
+            failed = builder.zext(builder.xor(builder.bitcast(ok, bits), ir.Constant(bits, (1 << width) - 1)), i64)
+            for mask in far:
+                failed = builder.or_(failed, builder.shl(builder.zext(builder.bitcast(mask, bits), i64),
+                                                         ir.Constant(i64, width)))
+            return failed
+
+        return types.int64(*arrays), codegen
+
+    params = ", ".join(f"a{k}" for k in range(ninputs + 2))
+    ns = {"typer": typer}
+    exec(f"def k(typingctx, {params}):\n    return typer(typingctx, {params})\n", ns)
+    return numba_intrinsic(ns["k"])
+
+
+def _broadcast(builder, x, fp):
+    """The scalar ``x`` in every lane of the vector type ``fp``."""
+    from llvmlite import ir
+
+    v = builder.insert_element(ir.Constant(fp, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(fp, ir.Undefined), ir.Constant(ir.VectorType(ir.IntType(32), fp.count),
+                                                                                  [0] * fp.count))
+
+
 #: The most generated modules the default policy loads into one process (``RNE_MAX_MODULES``).  numba
 #: keeps a module's machine code for the life of the process (about 7 MiB a kernel, also after its model
 #: is dropped), so beyond this the policy compiles nothing more and the pure path serves, with one
@@ -425,9 +566,11 @@ _MODULE = '''"""rne compiled kernel {key}.  Generated; safe to delete."""
 import numpy as np
 from numba import njit, cfunc, carray, prange, boolean, int32, int64, {ty}
 from numba.types import CPointer
-from rne.codegen.compiled import intrinsic
+from rne.codegen.compiled import intrinsic, lanes_intrinsic
 
 _k = intrinsic("{key}", {ninputs})
+_v = lanes_intrinsic("{key}", {ninputs}, {width})
+W = {width}
 A, A2, M = {ty}[:], {ty}[:, :], {ty}[:, ::1]
 
 
@@ -465,6 +608,69 @@ def rows_parallel({rows_args}, OUT):
     for j in range(OUT.shape[0]):
         if not ok[j]:
             return j
+    return -1
+
+
+@njit(cache={cache}, nogil=True)
+def _first(failed, j):
+    while not failed & 1:
+        failed >>= 1
+        j += 1
+    return j
+
+
+@njit(cache={cache}, nogil=True, inline="always")
+def _lanes({rows_args}, OUT, j):
+    """States j .. j + W - 1: the bits of the lanes whose pivot vanished (a last, partial block padded)."""
+    n = OUT.shape[0] - j
+    if n >= W:
+        {lane_args}, Y, at = {rows_args}, OUT, j
+    else:
+{tail_copies}        Y, at = np.empty((W, OUT.shape[1]), OUT.dtype), np.intp(0)
+    failed = _v({lane_args}, Y, at)
+    if n < W:
+        for lane in range(n):
+            for i in range(OUT.shape[1]):
+                OUT[j + lane, i] = Y[lane, i]
+        failed &= ((1 << n) - 1) * ((1 << W) + 1)
+    if failed >> W:
+        failed = _far({rows_args}, OUT, j, failed)
+    return failed
+
+
+@njit(cache={cache}, nogil=True)
+def _far({rows_args}, OUT, j, failed):
+    """The states of a block with a far joint angle through the scalar kernel: the block's pivot bits."""
+    far = failed >> W
+    failed &= (1 << W) - 1
+    for lane in range(W):
+        if far >> lane & 1:
+            at = j + lane
+            if state({rows_at}, OUT[at]):
+                failed &= ~(1 << lane)
+            else:
+                failed |= 1 << lane
+    return failed
+
+
+@njit(cache={cache}, nogil=True)
+def lanes({rows_args}, OUT):
+    for j in range(0, OUT.shape[0], W):
+        failed = _lanes({rows_args}, OUT, j)
+        if failed:
+            return _first(failed, j)
+    return -1
+
+
+@njit(cache={cache}, nogil=True, parallel=True)
+def lanes_parallel({rows_args}, OUT):
+    blocks = (OUT.shape[0] + W - 1) // W
+    failed = np.zeros(blocks, np.int64)
+    for b in prange(blocks):
+        failed[b] = _lanes({rows_args}, OUT, b * W)
+    for b in range(blocks):
+        if failed[b]:
+            return _first(failed[b], b * W)
     return -1
 {entry}'''
 
@@ -507,12 +713,12 @@ class Compiled:
         arrays ``(N, size)`` (any layout), results into ``out`` ``(N,
         nout)``; False for any row `one` refuses or a mismatch in ``N``;
         without type dispatch, as `one_checked`.
-    rows : callable
-        ``rows(*states, out) -> int``: a batch, each input ``(N, size)``
-        (gravity, when an input, ``(3,)``), results into ``out`` ``(N,
-        nout)``; the first state whose pivot vanished, or -1.
-    rows_parallel : callable
-        The same over the cores.
+    scalar_rows : callable
+        ``scalar_rows(*states, out) -> int``: a batch state by state, each
+        input ``(N, size)`` (gravity, when an input, ``(3,)``), results into
+        ``out`` ``(N, nout)``; the first state whose pivot vanished, or -1.
+        (`rows` and `rows_parallel` are methods: a batch through this or the
+        vectorized `lanes`.)
     c_one : numba CFunc or None
         ``int c_one(double **inputs, double *out)``: `one` for C callers,
         0 also for a result that overflowed (not finite); its address
@@ -529,17 +735,97 @@ class Compiled:
         self.one = module.one
         # the machine code behind the dispatchers, without their type resolution: only for callers that
         # have checked the arguments themselves (float64 arrays of the right dimension)
-        self.one_checked, self.few_checked, self.rows = (machine_code(module.one), machine_code(module.few),
-                                                         machine_code(module.rows))
+        self.one_checked, self.few_checked, self.scalar_rows = (machine_code(module.one), machine_code(module.few),
+                                                                machine_code(module.rows))
         self.key = module.__name__.removeprefix("rne_kernel_")
+        self.ops, self.promote, self._lanes, self._spent = 0, None, None, 0.0
+
+    def rows(self, *arrays):
+        """A batch, ``rows(*states, out) -> int``: `lanes` from `rne.codegen.policy.LANES_MIN` states on, where
+        it has paid its compile (`rne.codegen.policy.lanes_pay`), else `scalar_rows`."""
+        if arrays[-1].shape[0] >= LANES_MIN() and self.use_lanes(arrays[-1].shape[0]):
+            return self.lanes(*arrays)
+        return self.scalar_rows(*arrays)
+
+    def has_lanes(self):
+        """Whether the vectorized form is compiled (or loaded) in this process."""
+        return self._lanes is not None
+
+    def use_lanes(self, N):
+        """Whether a batch of ``N`` states takes the vectorized form: compiled, or compiling it pays now."""
+        if self._lanes is not None:
+            return True
+        from . import policy
+
+        self._spent += N * self.ops * policy.SAVED_PER_OP
+        if not policy.lanes_pay(self._spent, self.ops, _in_numba_cache(self.module.lanes)):
+            return False
+        self.lanes_compile()
+        return True
+
+    def lanes_compile(self):
+        """Compile (or load) the vectorized form now; returns the seconds it took."""
+        import time
+
+        start = time.perf_counter()
+        if self._lanes is None:
+            self._lanes = self._lazy(self.module.lanes, self.module.rows.signatures[0])
+            if self.promote is not None:
+                self.promote()
+        return time.perf_counter() - start
 
     def rows_parallel(self, *arrays):
-        """`rows` over the cores; compiled on first use, after which the cache entry is sealed anew."""
+        """`rows` over the cores (`lanes_parallel` where `rows` takes `lanes`); compiled on first use, after which
+        the cache entry is sealed anew."""
+        if arrays[-1].shape[0] >= LANES_MIN() and self.use_lanes(arrays[-1].shape[0]):
+            return self.lanes_parallel(*arrays)
         fresh = not self.module.rows_parallel.signatures
         result = self.module.rows_parallel(*arrays)
         if fresh:
             seal(self.key)
         return result
+
+    def lanes(self, *arrays):
+        """`rows` vectorized across states: `WIDTH` states per instruction (the `lanes_intrinsic` form).
+
+        The same arguments and result as `rows`; the results agree with it to
+        rounding (fused multiply-adds), the state named for a vanishing pivot
+        is the same.  Compiled on first use (the types of `rows`), after
+        which the cache entry is sealed anew.
+        """
+        if self._lanes is None:
+            self.lanes_compile()
+        return self._lanes(*arrays)
+
+    def lanes_parallel(self, *arrays):
+        """`lanes` over the cores, blocks of `WIDTH` states per task; compiled on first use."""
+        fresh = not self.module.lanes_parallel.signatures
+        result = self.module.lanes_parallel(*arrays)
+        if fresh:
+            seal(self.key)
+        return result
+
+    def _lazy(self, dispatcher, signature):
+        fresh = not dispatcher.signatures
+        dispatcher.compile(signature)
+        if fresh:
+            seal(self.key)
+        return machine_code(dispatcher)
+
+
+def LANES_MIN():
+    """`rne.codegen.policy.LANES_MIN`, read at the call (a test or benchmark may move it)."""
+    from . import policy
+
+    return policy.LANES_MIN
+
+
+def _in_numba_cache(dispatcher):
+    """Whether numba's disk cache holds machine code of ``dispatcher`` (loading it then costs milliseconds)."""
+    try:
+        return Path(dispatcher._cache._cache_file._index_path).exists()
+    except (AttributeError, TypeError):
+        return False
 
 
 def machine_code(dispatcher):
@@ -611,6 +897,13 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
         few_checks="".join(f"    if {n}.shape[0] != OUT.shape[0]:\n        return False\n"
                            for n, s in zip(rows_names, per_state) if s),
         rows_each=", ".join(f"{n}[j]" if s else n for n, s in zip(rows_names, per_state)),
+        width=WIDTH[ty],
+        tail_copies="".join(f"        {n}_ = np.empty((W, {n}.shape[1]), {n}.dtype)\n        for lane in range(W):\n"
+                            f"            for i in range({n}.shape[1]):\n"
+                            f"                {n}_[lane, i] = {n}[j + min(lane, n - 1), i]\n"
+                            if s else f"        {n}_ = {n}\n" for n, s in zip(rows_names, per_state)),
+        lane_args=", ".join(f"{n}_" for n in rows_names),
+        rows_at=", ".join(f"{n}[at]" if s else n for n, s in zip(rows_names, per_state)),
         checks="".join(f"    if {n}.shape[0] != {m}:\n        return False\n    for x in {n}:\n"
                        f"        if not np.isfinite(x):\n            return False\n" for n, m in zip(names, sizes))
         + f"    if out.shape[0] != {kernel.size}:\n        return False\n")
@@ -623,5 +916,5 @@ def compile_kernel(kernel, key, per_state, sizes, dtype, label):
                                                                        **fields))
         _LOADED[0] += fresh
         compiled = Compiled(module, cached, sizes)
-        compiled.label = label
+        compiled.label, compiled.ops = label, kernel.ops
         return compiled

@@ -42,7 +42,8 @@ import warnings
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP",
+__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "LANES_MIN", "lanes_pay",
+           "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP",
            "BACKEND", "pays", "compile_cost"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
@@ -125,6 +126,35 @@ COMPILE_BASE, COMPILE_PER_OP, NUMBA_IMPORT = 0.25, 1e-4, 0.5
 #: Estimated time per operation and state of the pure path [s]: Python floats
 #: (one state), NumPy rows (a batch).
 PURE_PER_OP = {"floats": 15e-9, "rows": 1.2e-9}
+
+
+#: Compiled batches of at least this many states take the kernel's vectorized form
+#: (`rne.codegen.compiled.Compiled.lanes`, `WIDTH` states per instruction) once it is compiled;
+#: smaller ones the one-state entry point, state by state.  Measured with
+#: ``benchmarks/bench_roofline.py --crossover`` (the public ``rne.rnea`` on the UR5, both paths in one
+#: process): the vectorized form wins from about this size on.
+LANES_MIN = 64
+
+#: Estimated cost of compiling a kernel's vectorized form [s]: a fixed part plus a part per operation
+#: (measured by ``benchmarks/bench_roofline.py``: UR5 rnea, 424 operations, 2-7 s on a loaded 2-core
+#: machine), and the time it saves per operation and state of a batch [s] (the scalar batch form runs
+#: at about 0.28 ns per operation, the vectorized one at about a third of that).
+LANES_BASE, LANES_PER_OP, SAVED_PER_OP = 2.0, 1e-3, 0.18e-9
+
+
+def lanes_pay(saved, ops, on_disk):
+    """Whether to compile (or load) a kernel's vectorized form now: the ski-rental rule of `pays`.
+
+    Parameters
+    ----------
+    saved : float
+        Estimated seconds the vectorized form would have saved on the batches so far, this one included.
+    ops : int
+        The kernel's operations.
+    on_disk : bool
+        Its machine code is in the disk cache.
+    """
+    return on_disk or saved >= LANES_BASE + LANES_PER_OP * ops
 
 
 def compile_cost(ops, numba_loaded):

@@ -1,0 +1,323 @@
+"""Roofline of the compiled batch kernels: operations per state, ns per state, GFLOP/s and the fraction of peak.
+
+    python benchmarks/bench_roofline.py               # full run, writes benchmarks/results/roofline.md
+    python benchmarks/bench_roofline.py --check       # a reduced run: figures finite, the two forms agree
+    python benchmarks/bench_roofline.py --crossover   # the batch size from which the vectorized form wins
+
+The machine's peak is measured, not looked up: a loop of independent fused
+multiply-adds on 256-bit vectors (``llvm.fma``, twelve accumulators, enough
+to cover the latency of two FMA pipes), compiled by numba, on one core and
+on all cores (``prange``), float64 and float32.  Each kernel kind (``rnea``,
+``mass_matrix`` = ``mass``, ``forward_dynamics`` = ``fd``) of each model is
+timed in its two compiled batch forms -- the scalar one (a state per loop
+trip, what every batch ran before) and the vectorized one (`lanes`, several
+states per instruction) -- interleaved round by round in one process,
+minimum over the rounds.  The operation count is the kernel graph's
+(``+ - * /``, a sine or cosine each); GFLOP/s is operations per state over
+the time per state, and the fraction of peak that over the measured FMA
+peak (a fused multiply-add counted as two operations, so a kernel without
+any FMA can reach at most half of it).  Compile times are measured cold in
+a cache directory of the run's own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
+from common import RESULTS, best, machine, run_with_own_cache, table, threads, tier, write  # noqa: E402
+
+import rne  # noqa: E402
+from rne.codegen import cache, compiled, policy  # noqa: E402
+
+KINDS = {"rnea": "rnea", "mass_matrix": "mass", "forward_dynamics": "fd"}
+MODELS = ["planar3", "ur5", "panda", "talos_full"]
+CORES = os.cpu_count() or 1
+DTYPES = (np.float64, np.float32)
+
+
+# ------------------------------------------------------------------ the peak
+def fma_peak():
+    """``(loop(iterations), parallel(iterations, threads), flops per iteration)`` per dtype: an FMA-bound loop."""
+    import numba
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+
+    def make(fp_name, lanes, accumulators=12):
+        @intrinsic
+        def fma_loop(typingctx, n, mul, add):
+            def codegen(context, builder, signature, args):
+                element = ir.DoubleType() if fp_name == "f64" else ir.FloatType()
+                vec = ir.VectorType(element, lanes)
+                symbol = f"llvm.fma.v{lanes}{fp_name}"
+                try:
+                    fma = builder.module.get_global(symbol)
+                except KeyError:
+                    fma = ir.Function(builder.module, ir.FunctionType(vec, [vec, vec, vec]), name=symbol)
+
+                def splat(x):                                # a run-time value in every lane: nothing folds
+                    x = x if element == ir.DoubleType() else builder.fptrunc(x, element)
+                    v = builder.insert_element(ir.Constant(vec, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+                    return builder.shuffle_vector(v, ir.Constant(vec, ir.Undefined),
+                                                  ir.Constant(ir.VectorType(ir.IntType(32), lanes), [0] * lanes))
+                m, a0 = splat(args[1]), splat(args[2])
+                starts = [builder.fadd(a0, ir.Constant(vec, [1e-3 * k] * lanes)) for k in range(accumulators)]
+                pre, loop, done = builder.block, builder.append_basic_block("fma_loop"), \
+                    builder.append_basic_block("fma_done")
+                builder.branch(loop)
+                builder.position_at_end(loop)
+                i = builder.phi(args[0].type)
+                accs = [builder.phi(vec) for _ in range(accumulators)]
+                i.add_incoming(ir.Constant(args[0].type, 0), pre)
+                for acc, start in zip(accs, starts):
+                    acc.add_incoming(start, pre)
+                new = [builder.call(fma, [acc, m, a0]) for acc in accs]
+                nxt = builder.add(i, ir.Constant(args[0].type, 1))
+                i.add_incoming(nxt, loop)
+                for acc, b in zip(accs, new):
+                    acc.add_incoming(b, loop)
+                builder.cbranch(builder.icmp_signed("<", nxt, args[0]), loop, done)
+                builder.position_at_end(done)
+                total = new[0]
+                for b in new[1:]:
+                    total = builder.fadd(total, b)
+                s = builder.extract_element(total, ir.Constant(ir.IntType(32), 0))
+                return s if element == ir.DoubleType() else builder.fpext(s, ir.DoubleType())
+            return types.float64(n, mul, add), codegen
+
+        @numba.njit(nogil=True)
+        def one(n):
+            return fma_loop(n, 0.9999999, 1e-7)
+
+        @numba.njit(nogil=True, parallel=True)
+        def parallel(n, k):
+            out = np.empty(k)
+            for t in numba.prange(k):
+                out[t] = fma_loop(n, 0.9999999, 1e-7)
+            return out.sum()
+
+        return one, parallel, 2 * lanes * accumulators
+
+    return {np.float64: make("f64", 4), np.float32: make("f32", 8)}
+
+
+def measure_peak(quick):
+    """Peak GFLOP/s by dtype and cores: ``{(dtype, cores): gflops}``."""
+    n = 200_000 if quick else 5_000_000
+    out = {}
+    for dtype, (one, parallel, flops) in fma_peak().items():
+        one(10), parallel(10, CORES)
+        t = min(_timed(one, n) for _ in range(3 if quick else 7))
+        out[dtype, 1] = n * flops / t / 1e9
+        with threads(CORES):
+            t = min(_timed(parallel, n, CORES) for _ in range(3 if quick else 7))
+        out[dtype, CORES] = CORES * n * flops / t / 1e9
+    return out
+
+
+def _timed(fn, *args):
+    t = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t
+
+
+# ------------------------------------------------------------------ the kernels
+def load(name):
+    if name == "planar3":
+        return rne.models.planar3()
+    from rne.models import robots
+
+    if name not in robots.available():
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return rne.models.load(name)
+
+
+def states(model, N, dtype, seed=0):
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(-2, 2, (N, model.n)).astype(dtype) for _ in range(3)]
+
+
+def kernel_runs(model, kind, dtype, N, repeat):
+    """Time one kernel's scalar and vectorized batch forms, one core and all cores; check that they agree.
+
+    Returns a dict: ops, compile seconds (the kernel, its vectorized form), ns per state by (form, cores),
+    and the largest relative difference of the two forms' results.
+    """
+    store = cache.of(model)
+    t0 = time.perf_counter()
+    comp = store.compiled(kind, dtype, force=True)
+    scalar_compile = time.perf_counter() - t0
+    lanes_compile = comp.lanes_compile()
+    kern = store.get(kind, dtype)
+    args = states(model, N, dtype)[:1 if kind == "mass" else 3]
+    out = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
+    assert comp.scalar_rows(*args, out["scalar"]) == -1 and comp.lanes(*args, out["lanes"]) == -1
+    scale = max(float(np.abs(out["scalar"]).max()), 1.0)
+    diff = float(np.abs(out["lanes"].astype(float) - out["scalar"]).max()) / scale
+    par = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
+    fns = {("scalar", 1): lambda: comp.scalar_rows(*args, out["scalar"]),
+           ("lanes", 1): lambda: comp.lanes(*args, out["lanes"]),
+           ("scalar", CORES): lambda: comp.module.rows_parallel(*args, par["scalar"]),
+           ("lanes", CORES): lambda: comp.module.lanes_parallel(*args, par["lanes"])}
+    with threads(CORES):
+        comp.module.rows_parallel(*args, par["scalar"]), comp.module.lanes_parallel(*args, par["lanes"])
+        diff = max(diff, float(np.abs(par["lanes"].astype(float) - out["lanes"]).max()) / scale)
+        times = best(list(fns.values()), number=50, repeat=repeat, budget=0.02)
+    return {"ops": kern.ops, "compile": (scalar_compile, lanes_compile), "diff": diff,
+            "ns": {key: t / N * 1e9 for key, t in zip(fns, times)}}
+
+
+def crossover(model, sizes, repeat):
+    """The public ``rne.rnea`` on batches of ``sizes`` states: today's paths against the vectorized form."""
+    store = cache.of(model)
+    rne.compile(model, ["rnea"])
+    comp = store.compiled("rnea")
+    comp.lanes_compile()
+    saved = policy.LANES_MIN
+    rows = []
+    try:
+        for N in sizes:
+            q, qd, qdd = states(model, N, np.float64)
+            fns = []
+            for lanes_min in (10**9, 1):
+                def call(lanes_min=lanes_min):
+                    policy.LANES_MIN = lanes_min
+                    return rne.rnea(model, q, qd, qdd)
+
+                fns.append(call)
+            times = []
+            for lanes_min, fn in zip((10**9, 1), fns):                  # each its own runner, rebuilt once
+                policy.LANES_MIN = lanes_min
+                store._renew("rnea", ())
+                times.append(best([fn], number=200, repeat=repeat, budget=5e-3)[0])
+            rows.append([N, f"{times[0] / N * 1e9:.1f}", f"{times[1] / N * 1e9:.1f}", f"{times[0] / times[1]:.2f}x"])
+    finally:
+        policy.LANES_MIN = saved
+        store._renew("rnea", ())
+    return rows
+
+
+# ------------------------------------------------------------------ the report
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", "--quick", dest="quick", action="store_true",
+                    help="a reduced run (planar3 and the UR5's rnea, small batches): figures finite, forms agree")
+    ap.add_argument("--crossover", action="store_true",
+                    help="only the public rnea on the UR5 at growing batch sizes, scalar paths against lanes")
+    ap.add_argument("--models", nargs="*", default=None, help=f"models (default: {' '.join(MODELS)})")
+    ap.add_argument("--out", default=str(RESULTS))
+    args = ap.parse_args(argv)
+    print("\n".join(machine()))
+    if not tier():
+        print("the compiled tier is off (numba missing or RNE_BACKEND=numpy): nothing to measure")
+        return 0
+    repeat = 3 if args.quick else 9
+    if args.crossover:
+        rows = crossover(load("ur5") or rne.models.puma560(), [8, 16, 24, 32, 48, 64, 96, 128, 256, 512, 1024], repeat)
+        print(table(["states", "today [ns/state]", "lanes [ns/state]", "speed-up"], rows))
+        return 0
+    peak = measure_peak(args.quick)
+    names = args.models or (["planar3", "ur5"] if args.quick else MODELS)
+    rows, targets, compiles, worst = [], {}, [], 0.0
+    for name in names:
+        model = load(name)
+        if model is None:
+            print(f"{name}: not installed (example-robot-data), skipped")
+            continue
+        N = 256 if args.quick else (1024 if model.n > 20 else 8192)
+        for public, kind in KINDS.items():
+            if args.quick and name != "planar3" and kind != "rnea":
+                continue
+            for dtype in DTYPES:
+                r = kernel_runs(model, kind, dtype, N, repeat)
+                worst = max(worst, r["diff"] / (1e-12 if dtype == np.float64 else 1e-4))
+                dname = np.dtype(dtype).name
+                compiles.append([name, public, dname, r["ops"], f"{r['compile'][0]:.2f}", f"{r['compile'][1]:.2f}"])
+                for cores in sorted({1, CORES}):
+                    old, new = r["ns"]["scalar", cores], r["ns"]["lanes", cores]
+                    p = peak[dtype, cores]
+                    rows.append([name, model.n, public, dname, cores, r["ops"], f"{old:.1f}", f"{new:.1f}",
+                                 f"{old / new:.2f}x", f"{r['ops'] / old:.3g}", f"{r['ops'] / new:.3g}",
+                                 f"{100 * r['ops'] / old / p:.1f} %", f"{100 * r['ops'] / new / p:.1f} %"])
+                    targets[name, kind, dname, cores] = (old, new)
+                print(rows[-1], flush=True)
+        write("roofline.md", report(peak, rows, targets, compiles, N, args.quick), args.out)   # model by model
+    if worst >= 1.0:
+        raise SystemExit(f"the vectorized and scalar forms disagree beyond rounding ({worst:.2g} x the tolerance)")
+    text = report(peak, rows, targets, compiles, N, args.quick)
+    path = write("roofline.md", text, args.out)
+    print(text)
+    print(f"written: {path}")
+    return 0
+
+
+def report(peak, rows, targets, compiles, N, quick):
+    p64, p32 = peak[np.float64, 1], peak[np.float32, 1]
+    lines = ["# Roofline of the compiled batch kernels: scalar and vectorized across states", "",
+             f"Measured {time.strftime('%Y-%m-%d')}" + (" (a --check run: reduced sizes)" if quick else "") + ".", "",
+             *(f"- {line}" for line in machine()), "",
+             "Reproduce: `python benchmarks/bench_roofline.py` (`--check` for a reduced run, `--crossover` for the "
+             "batch size from which the vectorized form wins).", "",
+             "## Measured peak (an FMA-bound loop compiled by numba, 256-bit vectors)", "",
+             table(["dtype", "1 core [GFLOP/s]", f"{CORES} cores [GFLOP/s]"],
+                   [[np.dtype(d).name, f"{peak[d, 1]:.1f}", f"{peak[d, CORES]:.1f}"] for d in DTYPES]), "",
+             f"float64 one core: {p64:.1f} GFLOP/s, float32: {p32:.1f} GFLOP/s (a fused multiply-add counts as two).",
+             "", "## Per kernel", "",
+             "Batches of 8192 states (1024 for models of more than 20 joints), inputs `(N, n)` as the public calls "
+             "take them; `scalar` is the batch form of one state per loop trip (what every compiled batch ran "
+             f"before), `lanes` the form vectorized across states ({compiled.WIDTH['float64']} float64 / "
+             f"{compiled.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.", "",
+             table(["model", "n", "kind", "dtype", "cores", "ops/state", "scalar [ns/state]", "lanes [ns/state]",
+                    "speed-up", "scalar GFLOP/s", "lanes GFLOP/s", "scalar % peak", "lanes % peak"], rows), ""]
+    goal = []
+
+    def check(label, old, new, need, unit="x"):
+        value = old / new if unit == "x" else new
+        met = value >= need
+        goal.append([label, f"{old:.1f}" if unit == "x" else "-", f"{new:.1f}" if unit == "x" else "-",
+                     f"{value:.2f}x" if unit == "x" else f"{value:.1f} %", f">= {need}{unit if unit == 'x' else ' %'}",
+                     "yes" if met else "no"])
+
+    t = targets
+    if ("ur5", "rnea", "float64", 1) in t:
+        old, new = t["ur5", "rnea", "float64", 1]
+        check("UR5 rnea float64, 1 core: lanes / scalar", old, new, 3)
+        for kind in ("rnea", "mass"):
+            if ("ur5", kind, "float64", 1) in t:
+                old, new = t["ur5", kind, "float64", 1]
+                ops = next(int(r[5]) for r in rows if r[0] == "ur5" and r[2] == {"rnea": "rnea", "mass": "mass_matrix"}[
+                    kind] and r[3] == "float64")
+                check(f"UR5 {kind} float64, 1 core: % of FMA peak", old, new, 25.0, unit="%")
+                goal[-1][4] = ">= 25 %"
+                goal[-1][3] = f"{100 * ops / new / p64:.1f} %"
+                goal[-1][5] = "yes" if 100 * ops / new / p64 >= 25 else "no"
+        if ("ur5", "fd", "float64", 1) in t:
+            check("UR5 forward_dynamics float64, 1 core: lanes / scalar", *t["ur5", "fd", "float64", 1], 2)
+        if ("ur5", "rnea", "float32", 1) in t:
+            new64, new32 = t["ur5", "rnea", "float64", 1][1], t["ur5", "rnea", "float32", 1][1]
+            check("UR5 rnea lanes, 1 core: float32 / float64", new64, new32, 1.6)
+    if ("talos_full", "rnea", "float64", 1) in t:
+        for kind in ("rnea", "mass", "fd"):
+            check(f"Talos (44 joints) {kind} float64, 1 core: lanes / scalar", *t["talos_full", kind, "float64", 1], 2)
+    if goal:
+        lines += ["## Targets", "", table(["target", "old [ns/state]", "new [ns/state]", "reached", "target", "met"],
+                                          goal), ""]
+    lines += ["## Compile times [s] (cold, this run's own cache; the machine shared with other work)", "",
+              table(["model", "kind", "dtype", "ops", "kernel (scalar forms)", "vectorized form, extra"], compiles), "",
+              "The vectorized form is compiled on first use by a batch, where the batches seen have paid for it "
+              "(`rne.codegen.policy.lanes_pay`), and cached on disk like the rest of the kernel.", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    run_with_own_cache(main)
