@@ -19,7 +19,8 @@ LinkRef: TypeAlias = Union[int, str, None]
 #: The axes a Jacobian or Cartesian quantity is written in: the base, the tool, or a link frame.
 Frame: TypeAlias = Union[Literal["base", "tool"], int, str]
 
-#: Joint torques for a simulation: None (zero), a constant array, or ``torque(t, q, qd) -> tau``.
+#: A simulation input (the joint torques, ``f_tool``, ``f_ext``): None (zero), a constant array, or a function of
+#: the state, ``torque(t, q, qd) -> tau``.
 Torque: TypeAlias = Union[ArrayLike, Callable[[float, NDArray[Any], NDArray[Any]], ArrayLike], None]
 
 #: A number, or a sympy expression where `rne.symbolic` takes symbols.

@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib import rcParams
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter, writers
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 from PIL import Image
 
 __all__ = ["RobotAnimation"]
@@ -46,6 +47,10 @@ class RobotAnimation(FuncAnimation):
     fps : float
         Frames per second `save` writes by default [1/s].
     """
+
+    figure: Figure
+    count: int
+    fps: float
 
     def __init__(self, fig, update, count, artists, interval, blit):
         self.figure, self.count, self.moving = fig, count, list(artists)

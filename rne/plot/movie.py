@@ -14,9 +14,8 @@ from .geometry import Geometry, check_flag, check_q, check_tool, plane_of
 from .views import Scene2D, Scene3D, new_axes3d
 
 if TYPE_CHECKING:
-    from matplotlib.animation import FuncAnimation
-
     from ..simulation.trajectory import Trajectory
+    from ._saving import RobotAnimation
 
 __all__ = ["animate"]
 
@@ -49,7 +48,7 @@ def _samples(traj):
 
 def animate(traj: Trajectory, plane: str | None = None, tool: ArrayLike | str | None = None,
             interval: float | None = None, *, view: Literal["2d", "3d"] | None = None, frames: bool = False,
-            fps: float | None = None, blit: bool | None = None) -> FuncAnimation:
+            fps: float | None = None, blit: bool | None = None) -> RobotAnimation:
     """A matplotlib animation of a trajectory: ``anim.save('arm.gif')``, or show it in Jupyter.
 
     A planar arm (revolute axes all parallel to one base axis, prismatic

@@ -384,7 +384,7 @@ def update(model: Model, tau: ArrayLike, period: float, theta: ArrayLike, thetad
 
 def simulate(model: Model, q0: ArrayLike, qd0: ArrayLike, duration: float, torque: Torque = None, dt: float = 1e-3,
              method: str = "rk4", every: float | None = None, rtol: float = 1e-9, atol: float = 1e-12, *,
-             f_tool: ArrayLike | None = None, f_ext: ArrayLike | None = None, tool: ArrayLike | None = None,
+             f_tool: Torque = None, f_ext: Torque = None, tool: ArrayLike | None = None,
              progress: bool = False, max_steps: int | None = None, max_seconds: float | None = None) -> Trajectory:
     """Simulate the arm from ``(q0, qd0)`` for ``duration`` seconds.
 
