@@ -3,7 +3,10 @@ kinematics, Corke's dynamic parameters with motor inertia, gearing and friction)
 
 from __future__ import annotations
 
+from typing import Callable, Protocol, cast
+
 import numpy as np
+from numpy.typing import NDArray
 
 from ..model import Link, Model
 
@@ -25,6 +28,22 @@ _ROWS = [
 ]
 
 
+class Puma560(Protocol):
+    """The type of `puma560`: the function, with Corke's poses ``qn`` and ``qz`` as attributes."""
+
+    qn: NDArray[np.float64]
+    qz: NDArray[np.float64]
+
+    def __call__(self, friction: bool = True) -> Model: ...
+
+
+def _with_poses(fn: Callable[[bool], Model]) -> Puma560:
+    """``fn`` with the nominal pose ``qn`` and the zero pose ``qz`` as attributes."""
+    fn.qn, fn.qz = QN, QZ  # type: ignore[attr-defined]
+    return cast(Puma560, fn)
+
+
+@_with_poses
 def puma560(friction: bool = True) -> Model:
     """The Puma 560 with Corke's dynamic parameters.
 
@@ -56,7 +75,3 @@ def puma560(friction: bool = True) -> Model:
             qlim=np.radians(lim), name=f"link{i}",
         ))
     return Model.from_dh(links, gravity=(0.0, 0.0, -9.81), name="puma560", check_inertia=False)
-
-
-puma560.qn = QN  # type: ignore[attr-defined]
-puma560.qz = QZ  # type: ignore[attr-defined]
