@@ -923,19 +923,19 @@ class Constants:
         Gravity in the base frame [m/s^2].
     """
 
-    parent: tuple
-    revolute: tuple
-    R: tuple
-    p: tuple
-    frame: tuple
-    mass: tuple
-    h: tuple
-    Io: tuple
-    com: tuple
-    Ic: tuple
-    armature: tuple
-    viscous: tuple
-    coulomb: tuple
+    parent: tuple[int, ...]
+    revolute: tuple[bool, ...]
+    R: tuple[Any, ...]
+    p: tuple[Any, ...]
+    frame: tuple[Any, ...]
+    mass: tuple[Any, ...]
+    h: tuple[Vec, ...]
+    Io: tuple[Any, ...]
+    com: tuple[Any, ...] | None
+    Ic: tuple[Any, ...] | None
+    armature: tuple[Any, ...]
+    viscous: tuple[Any, ...]
+    coulomb: tuple[tuple[Any, Any], ...]
     gravity: Vec
 
     @classmethod

@@ -9,7 +9,7 @@ from functools import cached_property
 from typing import Any, Literal, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import Batch, check_model
 from ..model import Model, _real
@@ -114,16 +114,16 @@ class Identified:
         Of the semidefinite program: ``solver``, ``status``, ``seconds``.
     """
 
-    values: np.ndarray
-    std: np.ndarray
+    values: NDArray[np.float64]
+    std: NDArray[np.float64]
     names: tuple[str, ...]
     cond: float
     residual: float
-    rms: np.ndarray
-    covariance: np.ndarray
+    rms: NDArray[np.float64]
+    covariance: NDArray[np.float64]
     base: BaseParameters
     source: Model
-    parameters: np.ndarray
+    parameters: NDArray[np.float64]
     physical: bool = False
     unconstrained_residual: float = np.nan
     fixed: dict[str, float] = field(default_factory=dict)

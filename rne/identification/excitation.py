@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .._checks import check_model
 from ._blas import blas_threads
@@ -70,17 +70,17 @@ class Excitation:
         The limits of ``|qd|`` and ``|qdd|`` kept.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    coefficients: np.ndarray
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    coefficients: NDArray[np.float64]
     cond: float
     initial_cond: float
     base_frequency: float
-    limits: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
+    limits: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    acceleration: NDArray[np.float64]
 
     @property
     def harmonics(self) -> int:
