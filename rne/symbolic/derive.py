@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable, Literal, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Literal, Mapping, Protocol, Sequence, cast
 
 import sympy as sp
 from numpy.typing import ArrayLike, NDArray
@@ -17,9 +17,20 @@ from .numbers import SYMPY, constants, vec3
 from .simplify import abbreviate, exact, tidy, tidy_ratio
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from ..model import Constants
 
 __all__ = ["g", "derive", "Dynamics", "Cartesian", "to_function", "newton_euler_steps", "Steps"]
+
+class Lambdified(Protocol):
+    """The type of `Dynamics.lambdify`'s functions: ``f(q, qd, qdd, *params)``, and ``f.params``."""
+
+    params: tuple[sp.Symbol, ...]
+
+    def __call__(self, q: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike | None = None,
+                 *args: float) -> NDArray[np.float64]: ...
+
 
 _CONVENTIONS = ("mdh", "dh")
 _METHODS = ("newton_euler", "lagrange")
@@ -175,7 +186,7 @@ class Dynamics:
                 lines.append(f"{name} = {X[i, j]}")
         return "\n".join(lines)
 
-    def lambdify(self, what: str = "tau", values: Mapping[Any, float] | None = None) -> Callable[..., NDArray[Any]]:
+    def lambdify(self, what: str = "tau", values: Mapping[Any, float] | None = None) -> Lambdified:
         """A fast NumPy function of the derived expressions.
 
         Parameters
@@ -221,7 +232,7 @@ class Dynamics:
 
         f.params = params  # type: ignore[attr-defined]
         f.__doc__ = f"{what}(q, qd, qdd, *{[str(p) for p in params]}) from rne.symbolic"
-        return f
+        return cast(Lambdified, f)
 
     def cartesian(self, frame: int = 0, axes: str | Sequence[str] = "xy", tool: ArrayLike | None = None,
                   simplify: bool | None = None) -> Cartesian:
@@ -369,8 +380,7 @@ def derive(links: Sequence[Link], convention: Literal["mdh", "dh"] = "mdh",
                     time.perf_counter() - t0)
 
 
-def to_function(dyn: Dynamics, what: str = "tau",
-                values: Mapping[Any, float] | None = None) -> Callable[..., NDArray[Any]]:
+def to_function(dyn: Dynamics, what: str = "tau", values: Mapping[Any, float] | None = None) -> Lambdified:
     """``dyn.lambdify(what, values)``: a fast NumPy function (see `Dynamics.lambdify`)."""
     if not isinstance(dyn, Dynamics):
         raise TypeError(f"dyn must be a Dynamics from derive(), got {type(dyn).__name__}")
