@@ -35,7 +35,7 @@ sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve
 from common import RESULTS, best, machine, run_with_own_cache, table, threads, tier, write  # noqa: E402
 
 import rne  # noqa: E402
-from rne.codegen import cache, compiled, policy  # noqa: E402
+from rne.codegen import cache, compiled  # noqa: E402
 
 KINDS = {"rnea": "rnea", "mass_matrix": "mass", "forward_dynamics": "fd"}
 MODELS = ["planar3", "ur5", "panda", "talos_full"]
@@ -178,32 +178,18 @@ def kernel_runs(model, kind, dtype, N, repeat):
 
 
 def crossover(model, sizes, repeat):
-    """The public ``rne.rnea`` on batches of ``sizes`` states: today's paths against the vectorized form."""
-    store = cache.of(model)
+    """The scalar and vectorized batch forms of ``rnea`` called directly on ``sizes`` states, interleaved."""
     rne.compile(model, ["rnea"])
-    comp = store.compiled("rnea")
+    comp = cache.of(model).compiled("rnea")
     comp.lanes_compile()
-    saved = policy.LANES_MIN
     rows = []
-    try:
-        for N in sizes:
-            q, qd, qdd = states(model, N, np.float64)
-            fns = []
-            for lanes_min in (10**9, 1):
-                def call(lanes_min=lanes_min):
-                    policy.LANES_MIN = lanes_min
-                    return rne.rnea(model, q, qd, qdd)
-
-                fns.append(call)
-            times = []
-            for lanes_min, fn in zip((10**9, 1), fns):                  # each its own runner, rebuilt once
-                policy.LANES_MIN = lanes_min
-                store._renew("rnea", ())
-                times.append(best([fn], number=200, repeat=repeat, budget=5e-3)[0])
-            rows.append([N, f"{times[0] / N * 1e9:.1f}", f"{times[1] / N * 1e9:.1f}", f"{times[0] / times[1]:.2f}x"])
-    finally:
-        policy.LANES_MIN = saved
-        store._renew("rnea", ())
+    for N in sizes:
+        args = states(model, N, np.float64)
+        a, b = np.empty((N, model.n)), np.empty((N, model.n))
+        t_old, t_new = best([lambda: comp.scalar_rows(*args, a), lambda: comp.lanes(*args, b)], number=2000,
+                            repeat=repeat, budget=5e-3)
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+        rows.append([N, f"{t_old * 1e6:.2f}", f"{t_new * 1e6:.2f}", f"{t_old / t_new:.2f}x"])
     return rows
 
 
@@ -213,7 +199,7 @@ def main(argv=None):
     ap.add_argument("--check", "--quick", dest="quick", action="store_true",
                     help="a reduced run (planar3 and the UR5's rnea, small batches): figures finite, forms agree")
     ap.add_argument("--crossover", action="store_true",
-                    help="only the public rnea on the UR5 at growing batch sizes, scalar paths against lanes")
+                    help="only the UR5's rnea at growing batch sizes: the scalar batch form against lanes")
     ap.add_argument("--models", nargs="*", default=None, help=f"models (default: {' '.join(MODELS)})")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
@@ -223,8 +209,8 @@ def main(argv=None):
         return 0
     repeat = 3 if args.quick else 9
     if args.crossover:
-        rows = crossover(load("ur5") or rne.models.puma560(), [8, 16, 24, 32, 48, 64, 96, 128, 256, 512, 1024], repeat)
-        print(table(["states", "today [ns/state]", "lanes [ns/state]", "speed-up"], rows))
+        rows = crossover(load("ur5") or rne.models.puma560(), [1, 2, 4, 7, 8, 9, 16, 24, 32, 64, 256], repeat)
+        print(table(["states", "scalar [us/call]", "lanes [us/call]", "speed-up"], rows))
         return 0
     peak = measure_peak(args.quick)
     names = args.models or (["planar3", "ur5"] if args.quick else MODELS)

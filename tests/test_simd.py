@@ -176,7 +176,7 @@ def test_llvm_vectorized_the_kernel():
 
 
 def test_public_batches_take_the_vectorized_form_where_it_pays(rng, monkeypatch):
-    """Once compiling the vectorized form pays, public batches from LANES_MIN states on use it; results as before."""
+    """Once compiling the vectorized form pays, public batches on the batch path use it; results as before."""
     m = rne.models.craig3(viscous=5.0).replace()
     rne.compile(m, ["rnea"])
     comp = cache.of(m).compiled("rnea")
@@ -192,7 +192,7 @@ def test_public_batches_take_the_vectorized_form_where_it_pays(rng, monkeypatch)
     ref = rne.rnea(m, q, qd, qdd, kernel=False)
     assert np.abs(after - ref).max() < 1e-13 * np.abs(ref).max()
     assert np.abs(before - ref).max() < 1e-13 * np.abs(ref).max()
-    small = rne.rnea(m, q[:5], qd[:5], qdd[:5])                      # below LANES_MIN: the one-state entry point
+    small = rne.rnea(m, q[:5], qd[:5], qdd[:5])                      # a few states: the one-state entry point
     assert np.abs(small - before[:5]).max() < 1e-13 * np.abs(before).max()
     with pytest.raises(ValueError, match="NaN or inf"):
         bad = q.copy()

@@ -138,17 +138,11 @@ class ModelKernels:
                          "cached on disk" if comp.cached else "in memory")
                 self._compiled[key] = comp
                 if key[1:3] == ("d", "model"):                 # the one-state path takes it from the next call
-                    comp.promote = lambda: self._renew(kind, options)
-                    self._renew(kind, options)
+                    self._fast.pop((kind, options) if options else kind, None)
+                    self.generation += 1
+                    if not options:
+                        fast(kind).pop(self.id, None)
         return comp
-
-    def _renew(self, kind, options):
-        """Replace the one-state runner of ``(kind, options)`` at its next call (a kernel or its vectorized form
-        compiled: the runner's limits move)."""
-        self._fast.pop((kind, options) if options else kind, None)
-        self.generation += 1
-        if not options:
-            fast(kind).pop(self.id, None)
 
     def modules(self):
         """The generated modules this model's compiled kernels and simulation steps use."""
@@ -291,8 +285,6 @@ def _one_state(fn, n, shape_out, promote):
 def _one_compiled(comp, shape_out, ops):
     """The one-state runner of a compiled kernel: its C-level entry point, else numba's dispatch."""
     most = policy.PARALLEL_OPS // max(ops, 1)           # beyond: the batch path, over all cores
-    if comp.has_lanes():                                # or vectorized across states
-        most = min(most, policy.LANES_MIN - 1)
     if comp.c_one is not None:
         run = entry.bind(comp.c_one.address, comp.sizes, shape_out, most)
         if run is not None:

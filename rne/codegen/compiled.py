@@ -738,7 +738,7 @@ class Compiled:
         self.one_checked, self.few_checked, self.scalar_rows = (machine_code(module.one), machine_code(module.few),
                                                                 machine_code(module.rows))
         self.key = module.__name__.removeprefix("rne_kernel_")
-        self.ops, self.promote, self._lanes, self._spent = 0, None, None, 0.0
+        self.ops, self._lanes, self._spent = 0, None, 0.0
 
     def rows(self, *arrays):
         """A batch, ``rows(*states, out) -> int``: `lanes` from `rne.codegen.policy.LANES_MIN` states on, where
@@ -770,8 +770,6 @@ class Compiled:
         start = time.perf_counter()
         if self._lanes is None:
             self._lanes = self._lazy(self.module.lanes, self.module.rows.signatures[0])
-            if self.promote is not None:
-                self.promote()
         return time.perf_counter() - start
 
     def rows_parallel(self, *arrays):
