@@ -9,7 +9,7 @@ sympy symbols: the result is then a sympy Matrix (as `rne.symbolic` uses them).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -31,12 +31,12 @@ __all__ = [
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 
-def _symbolic(value):
+def _symbolic(value: Any) -> bool:
     """A sympy expression (the solids' formulas also serve `rne.symbolic`)."""
     return hasattr(value, "free_symbols") and not isinstance(value, (int, float))
 
 
-def _diag(values):
+def _diag(values: Sequence[Real]) -> Tensor3:
     """``diag(values)``: a sympy Matrix if any entry is symbolic, else an ndarray [kg m^2]."""
     if any(_symbolic(v) for v in values):
         import sympy as sp
@@ -44,7 +44,7 @@ def _diag(values):
     return np.diag(np.asarray(values, dtype=float))
 
 
-def _positive(name, value, allow_zero=True):
+def _positive(name: str, value: Any, allow_zero: bool = True) -> Real:
     if _symbolic(value):
         return value
     if isinstance(value, bool) or not np.isscalar(value) or not np.isreal(value):
@@ -56,13 +56,13 @@ def _positive(name, value, allow_zero=True):
     return value
 
 
-def _axis(axis):
+def _axis(axis: str) -> int:
     if axis not in _AXES:
         raise ValueError(f"axis must be one of 'x', 'y', 'z', got {axis!r}")
     return _AXES[axis]
 
 
-def _axisymmetric(along, across, axis):
+def _axisymmetric(along: Real, across: Real, axis: str) -> Tensor3:
     k = _axis(axis)
     diag = [across] * 3
     diag[k] = along
@@ -200,7 +200,7 @@ def rotate(inertia: ArrayLike, R: ArrayLike) -> NDArray[np.float64]:
     return R @ inertia @ R.T
 
 
-def _tensor(inertia, name="inertia"):
+def _tensor(inertia: ArrayLike, name: str = "inertia") -> NDArray[np.float64]:
     I = np.asarray(inertia)
     if I.dtype == object or not np.issubdtype(I.dtype, np.number) or np.iscomplexobj(I):
         raise TypeError(f"{name} must be a real 3x3 array")
