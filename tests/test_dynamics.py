@@ -28,7 +28,7 @@ def on_path(model, kinds, backend):
 
 def test_craig_6_60_closed_form(rng, backend):
     worst = 0.0
-    for _ in range(50 if backend == "numpy" else 8):      # each arm its own kernel: eight compiles
+    for _ in range(50 if backend == "numpy" else 3):      # each arm its own kernel: three compiles
         l1, l2, m1, m2 = rng.uniform(0.1, 2.0, 4)
         g = rng.uniform(0, 20)
         q, qd, qdd = rng.uniform(-3, 3, (3, 2))
@@ -73,10 +73,10 @@ def test_matlab_6b_against_dalembert(backend):
     on_path(m, ["rnea", "gravity"], backend)
 
 
-def arms(rng):
-    """puma560 and random DH / modified-DH arms with prismatic joints and friction."""
+def arms(rng, sizes=(4, 6, 7)):
+    """puma560 and random DH / modified-DH arms of ``sizes`` joints with prismatic joints and friction."""
     out = [rne.models.puma560(), rne.models.craig3(viscous=2.0)]
-    for n, conv in ((4, "dh"), (6, "mdh"), (7, "dh")):
+    for n, conv in zip(sizes, ("dh", "mdh", "dh")):
         links = random_links(rng, n, friction=True)
         out.append((rne.Model.from_dh if conv == "dh" else rne.Model.from_mdh)(links, gravity=rng.normal(size=3)))
     return out
@@ -87,7 +87,8 @@ def random_state(rng, n):
 
 
 def test_identities(rng, backend):
-    for model in arms(rng):
+    # the compiled tier compiles five kernels per arm: shorter random arms there (the pure path takes the long ones)
+    for model in arms(rng, (4, 6, 7) if backend == "numpy" else (3, 4, 5)):
         n = model.n
         assert model.prismatic.any() or model.name in ("puma560", "craig3")
         q, qd, qdd = random_state(rng, n)

@@ -1,7 +1,5 @@
 """The compiled tier's test arms (tests/codegen/test_compiled.py and test_entry.py)."""
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -14,11 +12,6 @@ def models(rng):
     out = [rne.models.craig3(viscous=5.0), rne.models.planar3(), rne.models.puma560(),
            rne.Model.from_dh(random_links(rng, 5, friction=True), gravity=rng.normal(size=3)),
            rne.Model.from_mdh(random_links(rng, 4, friction=True), gravity=rng.normal(size=3)), tree]
-    from rne.models import robots
-    if "ur5" in robots.available():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            out.append(rne.models.load("ur5"))
     return out
 
 

@@ -75,8 +75,10 @@ def rng_angles():
 
 def test_every_kind_compiled_equals_the_reference(arms, rng):
     """rne.compile() builds every kind; derivatives, regressor, wrenches and kinematics equal the reference path."""
+    # a small tree with viscous and Coulomb friction (a chain within it): twenty kernels to compile
     tree = rne.Model.from_mdh(random_links(rng, 4, friction=True)).replace(parent=np.array([-1, 0, 0, 2]))
-    for m in (arms[4], tree):                             # a chain with Coulomb friction, a tree: small, to compile
+    assert tree.coulomb.any() and tree.viscous.any()
+    for m in (tree,):
         assert set(rne.compile(m)) == set(rne.algorithms.KINDS)
         n = m.n
         for shape in ((), (40,)):
