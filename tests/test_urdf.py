@@ -2,6 +2,7 @@
 
 import re
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -851,3 +852,16 @@ def test_the_mass_matrix_diagonal_in_linear_time(rng):
         q = rng.uniform(-2, 2, model.n)
         M = rne.mass_matrix(model, q, kernel=False) - np.diag(model.armature_inertia)
         np.testing.assert_allclose(mass_matrix_diagonal(model, q), np.diag(M), rtol=0, atol=1e-13 * np.abs(M).max())
+
+
+def test_the_docs_give_the_docstrings_pinocchio_recipe():
+    """The page for Pinocchio users shows the recipe the test above runs, line for line (its arm is their model)."""
+    page = (Path(__file__).resolve().parents[1] / "docs" / "coming_from.md").read_text()
+    block = page[page.index("data = pm.createData()"):]
+    block = block[:block.index("```")].replace("model", "arm").rstrip()
+    recipe = _rnea_recipe()
+    recipe = recipe[recipe.index("data = pm.createData()"):].rstrip()
+    def code(text):                                    # the statements, without the comments
+        return [c for c in (line.split("#")[0].rstrip() for line in text.splitlines()) if c.strip()]
+
+    assert code(block) == code(recipe)
