@@ -114,6 +114,45 @@ def _shot(driver, path: Path, capsys) -> None:
         print(f"\nscreenshot: {path}")
 
 
+def test_internal_links_resolve(built):
+    """Every relative link of the site reaches a built file, and its #anchor an id on that page."""
+    import html.parser
+    from urllib.parse import unquote, urlsplit
+
+    class Page(html.parser.HTMLParser):
+        def __init__(self):
+            super().__init__()
+            self.links, self.ids = [], set()
+
+        def handle_starttag(self, tag, attrs):
+            attrs = dict(attrs)
+            if attrs.get("id"):
+                self.ids.add(attrs["id"])
+            if tag == "a" and attrs.get("href"):
+                self.links.append(attrs["href"])
+
+    pages = {}
+    for path in built.rglob("*.html"):
+        page = Page()
+        page.feed(path.read_text(encoding="utf-8"))
+        pages[path.resolve()] = page
+    checked, broken = 0, []
+    for path, page in pages.items():
+        for href in page.links:
+            parts = urlsplit(href)
+            if parts.scheme or parts.netloc or href.startswith(("mailto:", "javascript:")):
+                continue
+            target = (path.parent / unquote(parts.path)).resolve() if parts.path else path
+            if target.is_dir():
+                target = target / "index.html"
+            checked += 1
+            if not target.exists():
+                broken.append(f"{path.relative_to(built.resolve())}: {href}")
+            elif parts.fragment and target in pages and unquote(parts.fragment) not in pages[target].ids:
+                broken.append(f"{path.relative_to(built.resolve())}: {href} (no such anchor)")
+    assert checked > 1000 and not broken, broken[:20]
+
+
 def test_index_renders(built, browser, capsys):
     from selenium.webdriver.common.by import By
 
