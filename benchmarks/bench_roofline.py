@@ -201,6 +201,8 @@ def main(argv=None):
     ap.add_argument("--crossover", action="store_true",
                     help="only the UR5's rnea at growing batch sizes: the scalar batch form against lanes")
     ap.add_argument("--models", nargs="*", default=None, help=f"models (default: {' '.join(MODELS)})")
+    ap.add_argument("--large-kinds", nargs="*", default=list(KINDS), choices=list(KINDS),
+                    help="the kinds measured on models of more than 20 joints (default: all)")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
     print("\n".join(machine()))
@@ -222,7 +224,9 @@ def main(argv=None):
             continue
         N = 256 if args.quick else (1024 if model.n > 20 else 8192)
         for public, kind in KINDS.items():
-            if args.quick and name != "planar3" and kind != "rnea":
+            skip = (args.quick and name != "planar3" and kind != "rnea") or (model.n > 20 and public not in
+                                                                             args.large_kinds)
+            if skip:
                 continue
             for dtype in DTYPES:
                 r = kernel_runs(model, kind, dtype, N, repeat)
@@ -292,8 +296,8 @@ def report(peak, rows, targets, compiles, N, quick):
         if ("ur5", "rnea", "float32", 1) in t:
             new64, new32 = t["ur5", "rnea", "float64", 1][1], t["ur5", "rnea", "float32", 1][1]
             check("UR5 rnea lanes, 1 core: float32 / float64", new64, new32, 1.6)
-    if ("talos_full", "rnea", "float64", 1) in t:
-        for kind in ("rnea", "mass", "fd"):
+    for kind in ("rnea", "mass", "fd"):
+        if ("talos_full", kind, "float64", 1) in t:
             check(f"Talos (44 joints) {kind} float64, 1 core: lanes / scalar", *t["talos_full", kind, "float64", 1], 2)
     if goal:
         lines += ["## Targets", "", table(["target", "old [ns/state]", "new [ns/state]", "reached", "target", "met"],

@@ -129,14 +129,14 @@ PURE_PER_OP = {"floats": 15e-9, "rows": 1.2e-9}
 
 
 #: Compiled batches of at least this many states take the kernel's vectorized form
-#: (`rne.codegen.compiled.Compiled.lanes`) once it is compiled, smaller ones the scalar batch form:
-#: one block of 8 float64 states.  Measured with ``benchmarks/bench_roofline.py --crossover`` (both
-#: forms called directly, interleaved, UR5 rnea on the 2-core AMD EPYC of benchmarks/results/roofline.md):
-#: 8 states 0.9 us against 1.5 us, and the vectorized form ahead at every size from there on; below a
-#: block its padding costs a whole block.  (Public calls of up to `PARALLEL_OPS` operations reach
-#: neither: the one-state entry point runs them state by state, cheaper than the checked batch path's
-#: tens of microseconds of Python at those sizes.)
-LANES_MIN = 8
+#: (`rne.codegen.compiled.Compiled.lanes`) once it is compiled, smaller ones the scalar batch form.
+#: Measured with ``benchmarks/bench_roofline.py --crossover`` (both forms called directly, interleaved,
+#: UR5 rnea on the shared 2-core AMD EPYC of benchmarks/results/roofline.md): 8 states 1.08 us against
+#: 1.42 us, 9 states 1.82 against 1.59 (a partial block is padded to a whole one), then the vectorized
+#: form ahead at every size measured from 16 states on (1.75x at 16, 2.5-3.5x at 64 and 256).
+#: (Public calls of up to `PARALLEL_OPS` operations reach neither: the one-state entry point runs
+#: them state by state, cheaper than the checked batch path's tens of microseconds of Python.)
+LANES_MIN = 16
 
 #: Estimated cost of compiling a kernel's vectorized form [s]: a fixed part plus a part per operation
 #: (measured by ``benchmarks/bench_roofline.py``: UR5 rnea, 424 operations, 2-7 s on a loaded 2-core
