@@ -266,7 +266,9 @@ def report(peak, rows, targets, compiles, N, quick):
              "Batches of 8192 states (1024 for models of more than 20 joints), inputs `(N, n)` as the public calls "
              "take them; `scalar` is the batch form of one state per loop trip (what every compiled batch ran "
              f"before), `lanes` the form vectorized across states ({compiled.WIDTH['float64']} float64 / "
-             f"{compiled.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.", "",
+             f"{compiled.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.  On a "
+             "machine shared with other work the all-cores figures are the least reliable: a parallel region waits "
+             "for its slowest thread, and one descheduled thread costs the whole region.", "",
              table(["model", "n", "kind", "dtype", "cores", "ops/state", "scalar [ns/state]", "lanes [ns/state]",
                     "speed-up", "scalar GFLOP/s", "lanes GFLOP/s", "scalar % peak", "lanes % peak"], rows), ""]
     goal = []
