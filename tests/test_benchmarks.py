@@ -105,3 +105,12 @@ def test_bench_distributed(tmp_path):
     assert "CPU:" in text and "distributed 20" in text and "LocalCluster: 2 worker processes" in text
     assert "`rnea`" in text and "MATLAB 6C ensemble" in text and "pickle size" in text
     assert "| yes |" in text and "| NO |" not in text          # every cluster run equal to one process
+
+
+def test_bench_roofline(tmp_path):
+    if not cache.TIER:
+        pytest.skip("the compiled tier is off (numba missing or RNE_BACKEND=numpy)")
+    out = run("bench_roofline.py", tmp_path)               # exits non-zero if the two forms disagree
+    text = (tmp_path / "roofline.md").read_text()
+    assert "## Measured peak" in text and "| float64 |" in text and "| planar3 | 3 | rnea | float64 | 1 |" in text
+    assert "| ur5 |" in text or "ur5: not installed" in out
