@@ -11,6 +11,9 @@ import tempfile
 if "RNE_TEST_CACHE_DIR" not in os.environ:
     os.environ["RNE_TEST_CACHE_DIR"] = tempfile.mkdtemp(prefix="rne-test-cache-")
 os.environ["RNE_CACHE_DIR"] = os.environ["RNE_TEST_CACHE_DIR"]
+# a test process compiles hundreds of distinct models on purpose; the default bound on the modules one
+# process loads (RNE_MAX_MODULES, 256) is for a user's process, and tests/codegen/test_policy.py checks it
+os.environ["RNE_MAX_MODULES"] = "100000"
 
 import numpy as np
 import pytest

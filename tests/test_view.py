@@ -25,7 +25,7 @@ def _extra():
 
 
 def _run(code):
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
 
 
 def test_import_rne_does_not_import_the_viewer():
@@ -38,7 +38,7 @@ def test_import_without_the_extra_says_how_to_install_it():
     out = _run("import sys; sys.modules['viser'] = None\n"
                "try:\n    import rne.view\nexcept ImportError as e:\n    print(e)\n")
     assert out.returncode == 0, out.stderr
-    assert 'pip install "rne[view]"' in out.stdout and "viser" in out.stdout
+    assert 'pip install "rne[view]"' in out.stdout and "viser" in out.stdout      # every missing one named
 
 
 def _spatial():

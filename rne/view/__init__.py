@@ -13,13 +13,18 @@ from their kinematic tables (`rne.view.shapes`).  Every link frame is placed by
 ``import rne`` does not import this package (nor viser): ``import rne.view``.
 """
 
-try:
-    import trimesh  # noqa: F401
-    import viser  # noqa: F401
-except ImportError as exc:
-    raise ImportError(f'rne.view needs the view extra ({exc.name} is missing): pip install "rne[view]"') from exc
+import importlib as _importlib
 
-from . import shapes  # noqa: F401  (rne.view.shapes: what the viewer draws, its own API page)
-from .viewer import Viewer, play, show
+_MISSING = []
+for _name in ("viser", "trimesh"):
+    try:
+        _importlib.import_module(_name)
+    except ImportError:
+        _MISSING.append(_name)
+if _MISSING:
+    raise ImportError(f"rne.view needs the view extra ({' and '.join(_MISSING)} missing): pip install \"rne[view]\"")
+
+from . import shapes  # noqa: F401, E402  (rne.view.shapes: what the viewer draws, its own API page)
+from .viewer import Viewer, play, show  # noqa: E402
 
 __all__ = ["show", "play", "Viewer"]

@@ -75,9 +75,10 @@ def both(comp, args, size, dtype):
     return scalar, vector, comp.scalar_rows(*args, scalar), comp.lanes(*args, vector)
 
 
-#: (model, kind, dtype) of the fast tier: Craig's arm in every kind and dtype, one kind each of the others.
-FAST = [("craig3", kind, dtype) for kind in KINDS for dtype in (np.float64, np.float32) if (kind, dtype) != (
-    "mass", np.float32)] + [("dh5", "rnea", np.float64), ("urdf tree", "fd", np.float64)]
+#: (model, kind, dtype) of the fast tier: Craig's arm in every kind in float64 and in the kinds with a recursion
+#: or a factorization in float32, one kind each of the others (the slow tier takes `EVERY`).
+FAST = [("craig3", kind, np.float64) for kind in KINDS] + [("craig3", kind, np.float32) for kind in ("rnea", "fd")] + [
+    ("dh5", "rnea", np.float64), ("urdf tree", "fd", np.float64)]
 EVERY = [(name, kind, dtype) for name in ("craig3", "planar3", "dh5", "mdh4", "urdf tree") for kind in KINDS
          for dtype in (np.float64, np.float32)]
 
@@ -102,10 +103,11 @@ def check_equal(cases, rng, tmp_path):
             np.testing.assert_array_equal(parallel, vector)
 
 
-def test_the_vectorized_batch_equals_the_scalar_batch(rng, tmp_path):
+@pytest.mark.parametrize("case", FAST, ids=lambda c: f"{c[0]}-{c[1]}-{np.dtype(c[2]).name}")
+def test_the_vectorized_batch_equals_the_scalar_batch(case, rng, tmp_path):
     """Craig's arm in every kind, float64 and float32, and a kind each of random chains and a URDF tree; batch
     sizes with and without a partial last block, serial and over the cores."""
-    check_equal(FAST, rng, tmp_path)
+    check_equal([case], rng, tmp_path)
 
 
 @pytest.mark.slow
