@@ -196,7 +196,8 @@ def test_unpickled_models_are_checked_and_read_only():
     state = m._fields()
     state["mass"] = np.array([1.0, -1.0, 1.0])
     fake = pickle.dumps(m).replace(m.digest.encode(), b"0" * 64)       # a wrong digest: not trusted
-    assert pickle.loads(fake) is m                                      # known by its content
+    # known by its content: the process's model of that content (m, or an equal model an earlier test left)
+    assert pickle.loads(fake) is rne.model._register(m)
     with _registry_cleared():                                           # a process that has not seen m
         restored = pickle.loads(fake)
     assert restored is not m and restored.digest == m.digest and not restored.mass.flags.writeable
