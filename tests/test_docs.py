@@ -17,7 +17,9 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow
+# the slow tier; one worker of pytest -n (--dist loadgroup) builds the site once for all these tests (Sphinx
+# writes its generated pages into docs/)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("docs")]
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

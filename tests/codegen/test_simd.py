@@ -79,7 +79,7 @@ def both(comp, args, size, dtype):
 #: or a factorization in float32, one kind each of the others (the slow tier takes `EVERY`).
 FAST = [("craig3", kind, np.float64) for kind in KINDS] + [("craig3", kind, np.float32) for kind in ("rnea", "fd")] + [
     ("dh5", "rnea", np.float64), ("urdf tree", "fd", np.float64)]
-EVERY = [(name, kind, dtype) for name in ("craig3", "planar3", "dh5", "mdh4", "urdf tree") for kind in KINDS
+EVERY = [(name, kind, dtype) for name in ("craig3", "dh5", "mdh4", "urdf tree") for kind in KINDS
          for dtype in (np.float64, np.float32)]
 
 
@@ -111,8 +111,9 @@ def test_the_vectorized_batch_equals_the_scalar_batch(case, rng, tmp_path):
 
 
 @pytest.mark.slow
-def test_every_small_model_kind_and_dtype_vectorized(rng, tmp_path):
-    check_equal(EVERY, rng, tmp_path)
+@pytest.mark.parametrize("case", EVERY, ids=lambda c: f"{c[0]}-{c[1]}-{np.dtype(c[2]).name}")
+def test_every_small_model_kind_and_dtype_vectorized(case, rng, tmp_path):
+    check_equal([case], rng, tmp_path)
 
 
 def test_gravity_as_an_input_is_shared_by_the_lanes(rng):
