@@ -2,8 +2,8 @@
 
 No viser here.  A `Shape` is a cylinder, box, sphere or mesh rigidly attached
 to a body's link frame (the frame `rne.fkine` reports) or to the base frame;
-`body_poses` places the link frames by `rne.fkine`, so a drawing is exactly
-where the kinematics puts it.
+`body_poses` places the link frames as `rne.fkine` does (all links in one pass),
+so a drawing is exactly where the kinematics puts it.
 
 `link_shapes` builds simple link geometry for any model from its normal form
 (``placement`` and ``frame``), which for a DH table is the table itself: for
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import check_model
-from ..kinematics import fkine
+from ..plot.geometry import poses
 
 __all__ = ["Shape", "link_shapes", "urdf_shapes", "resolve_mesh", "body_poses", "placed", "shape_poses",
            "reach", "LINK_COLOR"]
@@ -218,7 +218,7 @@ def placed(shape, q):
 
 
 def body_poses(model, q):
-    """The link frames of every body in the base frame, by `rne.fkine`.
+    """The link frames of every body in the base frame, as `rne.fkine` gives them, all in one pass.
 
     Parameters
     ----------
@@ -232,7 +232,9 @@ def body_poses(model, q):
         ``[..., i, :, :]`` is ``rne.fkine(model, q, link=i + 1)``: the frame
         of link ``i + 1`` (body ``i``).
     """
-    return np.stack([fkine(model, q, link=i + 1, kernel=False) for i in range(model.n)], axis=-3)
+    q = np.asarray(q, float)
+    _, links = poses(model, q.reshape(-1, model.n))             # every link frame in one pass of the algorithm
+    return links.reshape(q.shape[:-1] + (model.n, 4, 4))
 
 
 def shape_poses(model, shapes, q):
