@@ -109,7 +109,7 @@ def model_travel(model, repeat):
     dumps = best(lambda: pickle.dumps(model), repeat * 100)
     loads = best(lambda: pickle.loads(data), repeat * 100)
     fields = model._fields()
-    fresh = best(lambda: rne.model._restore(rne.Model, f"{time.perf_counter_ns():064d}", fields), repeat * 10)
+    fresh = best(lambda: rne.model.identity._restore(rne.Model, f"{time.perf_counter_ns():064d}", fields), repeat * 10)
     kernel = best(lambda: Kernel(model.constants, "rnea"), max(repeat, 1))
     return len(data), dumps, loads, fresh, kernel
 

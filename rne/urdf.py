@@ -42,7 +42,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import inertia as _inertia
-from .model import Model, _pose
+from .model import Model
+from .model.links import _pose
 
 if TYPE_CHECKING:
     from xml.etree import ElementTree

@@ -183,12 +183,12 @@ def test_a_model_pickles_small_and_unpickles_to_one_object_per_content():
 @contextlib.contextmanager
 def _registry_cleared():
     """The process's model registry emptied for a while (as in a process that has not met the models)."""
-    saved = dict(rne.model._MODELS)
-    rne.model._MODELS.clear()
+    saved = dict(rne.model.identity._MODELS)
+    rne.model.identity._MODELS.clear()
     try:
         yield
     finally:
-        rne.model._MODELS.update(saved)
+        rne.model.identity._MODELS.update(saved)
 
 
 def test_unpickled_models_are_checked_and_read_only():
@@ -197,12 +197,12 @@ def test_unpickled_models_are_checked_and_read_only():
     state["mass"] = np.array([1.0, -1.0, 1.0])
     fake = pickle.dumps(m).replace(m.digest.encode(), b"0" * 64)       # a wrong digest: not trusted
     # known by its content: the process's model of that content (m, or an equal model an earlier test left)
-    assert pickle.loads(fake) is rne.model._register(m)
+    assert pickle.loads(fake) is rne.model.identity._register(m)
     with _registry_cleared():                                           # a process that has not seen m
         restored = pickle.loads(fake)
     assert restored is not m and restored.digest == m.digest and not restored.mass.flags.writeable
     with pytest.raises(ValueError, match="mass must be >= 0"):
-        rne.model._restore(rne.Model, "1" * 64, state)
+        rne.model.identity._restore(rne.Model, "1" * 64, state)
 
 
 def test_dask_names_a_model_by_its_content():

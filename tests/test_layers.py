@@ -26,7 +26,7 @@ LAYERS = [
 ]
 
 #: The one upward reference: the builders' shortcuts on the model class.
-ALLOWED = {("rne.model", "rne.urdf")}
+ALLOWED = {("rne.model.record", "rne.urdf")}
 
 
 def modules():

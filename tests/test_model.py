@@ -193,7 +193,7 @@ def test_an_unpickled_model_is_known_by_its_content_not_by_the_digest_it_carries
     """A pickle that carries a genuine model's digest with other masses is its own model, never the genuine one."""
     import pickle
 
-    from rne.model import _restore
+    from rne.model.identity import _restore
 
     genuine = rne.models.puma560()
     twin = pickle.loads(pickle.dumps(genuine))

@@ -12,7 +12,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._checks import Batch, check_model
-from ..model import Model, _real
+from ..model import Model
+from ..model.validation import _real
 from . import physical as _physical
 from ._blas import blas_threads
 from .base import BaseParameters, base_parameters

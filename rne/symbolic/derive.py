@@ -51,22 +51,14 @@ def _book_symbols(q, qd, qdd, revolute):
 
 def _arm(links, convention, gravity):
     """Checked links -> (constants, q, qd, qdd, gravity) of a symbolic arm."""
-    if isinstance(links, Link):
-        links = [links]
-    try:
-        links = list(links)
-    except TypeError:
-        raise TypeError(f"links must be a sequence of rne.Link, got {type(links).__name__}") from None
-    if not links:
-        raise ValueError("links must hold at least one Link")
     if convention not in _CONVENTIONS:
         raise ValueError(f"convention must be 'mdh' or 'dh', got {convention!r}")
     gravity = vec3((0, -g, 0) if gravity is None else gravity, "gravity")
-    n = len(links)
-    q = sp.symbols(f"q1:{n + 1}", real=True)
-    qd = sp.symbols(f"qd1:{n + 1}", real=True)
-    qdd = sp.symbols(f"qdd1:{n + 1}", real=True)
-    return constants(links, convention, gravity), q, qd, qdd, gravity
+    c = constants(links, convention, gravity)
+    q = sp.symbols(f"q1:{c.n + 1}", real=True)
+    qd = sp.symbols(f"qd1:{c.n + 1}", real=True)
+    qdd = sp.symbols(f"qdd1:{c.n + 1}", real=True)
+    return c, q, qd, qdd, gravity
 
 
 def _lagrange(c, X, q, qd, qdd, gravity):

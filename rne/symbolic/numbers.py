@@ -5,7 +5,8 @@ from __future__ import annotations
 import sympy as sp
 
 from .._vec import Vec, congruence, mat_vec
-from ..model import Constants, Link, dh_frames
+from ..model import Constants
+from ..model.links import dh_bodies
 from ..numbers import Numbers
 
 __all__ = ["SYMPY", "sym", "vec3", "mat3", "constants"]
@@ -90,34 +91,45 @@ def mat3(x, name):
     return tuple(tuple(sym(v, name) for v in r) for r in rows)
 
 
+class _SympyLinks:
+    """`rne.model.links.LinkReader` of sympy expressions: the fields of symbolic `rne.Link` rows."""
+
+    num = SYMPY
+
+    def scalar(self, name, value):
+        return sym(value, name)
+
+    def vector(self, name, value):
+        return vec3(value, name)
+
+    def inertia(self, name, value):
+        return mat3(value, name)
+
+    def coulomb(self, name, value):
+        pair = tuple(value) if isinstance(value, (tuple, list)) else (value, value)
+        if len(pair) != 2:
+            raise ValueError(f"{name} must be a number or a pair (qd > 0, qd < 0)")
+        return tuple(sym(v, name) for v in pair)
+
+    def qlim(self, name, value):
+        return None                     # limits are not part of the dynamics
+
+    def to_joint_frame(self, frame, com, inertia):
+        R, p = frame
+        return mat_vec(R, com) + p, congruence(R, inertia)
+
+
 def constants(links, convention, gravity):
     """The `rne.model.Constants` of a serial arm whose DH rows and data may be symbols.
 
-    The same conversion as `rne.Model.from_mdh` / `from_dh`
-    (`rne.model.dh_frames`): joint frames move about their own z axis; the
-    link data, given in the link frame, are moved into the joint frame.
+    The conversion of `rne.Model.from_mdh` / `from_dh` itself
+    (`rne.model.links.dh_bodies`), over sympy expressions: joint frames move
+    about their own z axis; the link data, given in the link frame, are moved
+    into the joint frame.
     """
-    rows, data = [], []
-    for i, link in enumerate(links, start=1):
-        if not isinstance(link, Link):
-            raise TypeError(f"links[{i - 1}] must be an rne.Link, got {type(link).__name__}")
-        kind = str(link.joint).upper()
-        if kind not in ("R", "P"):
-            raise ValueError(f"link {i}: joint must be 'R' or 'P', got {link.joint!r}")
-        rows.append(tuple(sym(getattr(link, k), f"link {i}: {k}") for k in ("a", "alpha", "d", "theta")))
-        cf = link.coulomb
-        cf = tuple(cf) if isinstance(cf, (tuple, list)) else (cf, cf)
-        if len(cf) != 2:
-            raise ValueError(f"link {i}: coulomb must be a number or a pair (qd > 0, qd < 0)")
-        data.append((kind == "P", sym(link.mass, f"link {i}: mass"), vec3(link.com, f"link {i}: com"),
-                     mat3(link.inertia, f"link {i}: inertia"),
-                     sym(link.gear_ratio, f"link {i}: gear_ratio") ** 2 * sym(link.armature, f"link {i}: armature"),
-                     sym(link.viscous, f"link {i}: viscous"), tuple(sym(v, f"link {i}: coulomb") for v in cf)))
-    frames = dh_frames(rows, convention == "mdh", SYMPY)
-    com = [mat_vec(F[0], d[2]) + F[1] for (_, F), d in zip(frames, data)]
-    inertia = [congruence(F[0], d[3]) for (_, F), d in zip(frames, data)]
-    n = len(links)
+    bodies = dh_bodies(links, convention == "mdh", _SympyLinks())
     return Constants.build(
-        range(-1, n - 1), [not d[0] for d in data], [P[0] for P, _ in frames], [P[1] for P, _ in frames],
-        [F for _, F in frames], [d[1] for d in data], com, inertia, [d[4] for d in data], [d[5] for d in data],
-        [d[6] for d in data], gravity)
+        range(-1, len(bodies) - 1), [not b.prismatic for b in bodies], [b.placement[0] for b in bodies],
+        [b.placement[1] for b in bodies], [b.frame for b in bodies], [b.mass for b in bodies],
+        [b.com for b in bodies], [b.inertia for b in bodies], [b.gear_ratio ** 2 * b.armature for b in bodies],
+        [b.viscous for b in bodies], [b.coulomb for b in bodies], gravity)

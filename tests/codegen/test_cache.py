@@ -31,12 +31,12 @@ def test_models_pickle_without_derived_data():
     _ = m.constants                                          # build the derived data first
     data = pickle.dumps(m)
     assert pickle.loads(data) is m and len(data) < 8000        # one model per content in a process
-    saved = dict(rne.model._MODELS)
-    rne.model._MODELS.clear()                                   # what another process builds from the bytes
+    saved = dict(rne.model.identity._MODELS)
+    rne.model.identity._MODELS.clear()                          # what another process builds from the bytes
     try:
         m2 = pickle.loads(data)
     finally:
-        rne.model._MODELS.update(saved)
+        rne.model.identity._MODELS.update(saved)
     assert m2 is not m and m2._constants is None and m2.digest == m.digest
     np.testing.assert_array_equal(rne.forward_dynamics(m2, q, q, q), before)
 
