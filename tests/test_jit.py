@@ -316,9 +316,9 @@ def test_a_long_compile_is_announced_once(caplog):
 
 # ------------------------------------------------------------------ controllers in simulate
 def test_a_numba_controller_calling_k_rnea_runs_the_compiled_loop_at_once(monkeypatch, caplog):
-    import rne.simulation as simulation
+    import rne.simulation.run as run
 
-    monkeypatch.setattr(simulation, "pays", lambda *a: False)          # the policy would not compile
+    monkeypatch.setattr(run, "pays", lambda *a: False)                 # the policy would not compile
     model = rne.models.craig3(viscous=2.0)
     k = rne.jit(model, kinds=["rnea"])
     rnea = k.rnea
