@@ -75,8 +75,10 @@ def test_names_never_run_and_share_one_kernel(backend, sentinel):
         rne.Link(a=0.3, alpha=0.4, mass=0.7, com=(0.1, 0.05, 0), inertia=np.diag([0.01, 0.02, 0.02]))],
         gravity=(0, -9.81, 0))
     reference = _exercise(base.replace(name="plain"))
+    alive = []                          # the models stay alive: their shared modules are loaded once, not per name
     for name in _payloads(sentinel):
         model = base.replace(name=name)
+        alive.append(model)
         if backend == "numba":
             rne.compile(model)
         for got, want in zip(_exercise(model), reference):

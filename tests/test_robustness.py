@@ -117,6 +117,9 @@ def test_energy_balance_of_a_short_simulation(spec):
     assert abs(E[-1] - E[0] - work) < 1e-6 * scale
 
 
+#: One model for every example: a model built per example would regenerate (or reload) its kernels each time.
+CRAIG3 = rne.models.craig3()
+
 garbage = st.one_of(
     st.none(), st.text(max_size=3), st.booleans(), st.complex_numbers(allow_nan=False),
     st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=5),
@@ -130,7 +133,7 @@ garbage = st.one_of(
 @settings(max_examples=150, **SETTINGS)
 @given(garbage, st.sampled_from(["q", "qd", "qdd", "tau", "gravity"]))
 def test_bad_inputs_raise_value_or_type_errors(bad, slot):
-    model = rne.models.craig3()
+    model = CRAIG3
     good = dict(q=[0.1, 0.2, 0.3], qd=[0.0, 1.0, 0.0], qdd=[0.0, 0.0, 1.0], tau=[1.0, 0.0, 0.0], gravity=None)
     args = {**good, slot: bad}
     calls = [
