@@ -35,7 +35,7 @@ sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve
 from common import RESULTS, best, machine, run_with_own_cache, table, threads, tier, write  # noqa: E402
 
 import rne  # noqa: E402
-from rne.codegen import cache, compiled  # noqa: E402
+from rne.codegen import cache, modules  # noqa: E402
 
 KINDS = {"rnea": "rnea", "mass_matrix": "mass", "forward_dynamics": "fd"}
 MODELS = ["planar3", "ur5", "panda", "talos_full"]
@@ -265,8 +265,8 @@ def report(peak, rows, targets, compiles, N, quick):
              "", "## Per kernel", "",
              "Batches of 8192 states (1024 for models of more than 20 joints), inputs `(N, n)` as the public calls "
              "take them; `scalar` is the batch form of one state per loop trip (what every compiled batch ran "
-             f"before), `lanes` the form vectorized across states ({compiled.WIDTH['float64']} float64 / "
-             f"{compiled.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.  On a "
+             f"before), `lanes` the form vectorized across states ({modules.WIDTH['float64']} float64 / "
+             f"{modules.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.  On a "
              "machine shared with other work the all-cores figures are the least reliable: a parallel region waits "
              "for its slowest thread, and one descheduled thread costs the whole region.", "",
              table(["model", "n", "kind", "dtype", "cores", "ops/state", "scalar [ns/state]", "lanes [ns/state]",

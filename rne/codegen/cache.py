@@ -20,7 +20,7 @@ import numpy as np
 
 from ..algorithms import KINDS
 from ..numbers import Singular
-from . import compiled, entry, policy
+from . import compiled, entry, modules, policy
 from .kernels import LOOP, Kernel
 from .policy import use_kernel
 
@@ -122,7 +122,7 @@ class ModelKernels:
                 plan = self._plans[key] = [0.0, digest, compiled.on_disk(digest)]
             plan[0] += work
             kern = self.get(kind, dtype, gravity, options)
-            if force or (policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]) and compiled.room()):
+            if force or (policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]) and modules.room()):
                 per_state = [g != "g" for g in kern.signature]
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
                 label = f"{kind} of {self.label}"
@@ -345,7 +345,7 @@ def _forget(key):
     for table in _FAST.values():
         table.pop(key, None)
     if store is not None:
-        modules = {m.__name__ for m in store.modules()}
+        names = {m.__name__ for m in store.modules()}
         del store
         in_use = {m.__name__ for other in list(_STORE.values()) for m in other.modules()}
-        compiled.release(modules - in_use)
+        modules.release(names - in_use)

@@ -225,10 +225,10 @@ _COMPILE = """
 
 _NO_COMPILER = """
     import numpy as np, rne
-    from rne.codegen import compiled
+    from rne.codegen import llvm
     def refuse(*a, **k):
         raise AssertionError("compiled again")
-    compiled._emit_llvm = refuse                      # loading from the cache never generates code
+    llvm._emit_llvm = refuse                          # loading from the cache never generates code
     m = rne.models.planar3()
     r = rne.compile(m, ["rnea"])
     assert r["rnea"]["cached"]

@@ -28,7 +28,7 @@ def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypa
     pytest.importorskip("numba")
     import sys
 
-    from rne.codegen import compiled
+    from rne.codegen import modules
 
     monkeypatch.setattr(policy, "BACKEND", "numba")          # the policy would compile at once
     monkeypatch.setattr(cache, "TIER", True)
@@ -42,10 +42,10 @@ def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypa
     del twin
     gc.collect()
     assert name not in sys.modules
-    monkeypatch.setattr(compiled, "MAX_MODULES", compiled._LOADED[0])
-    monkeypatch.setattr(compiled, "_LOADED", [compiled._LOADED[0], False])
+    monkeypatch.setattr(modules, "MAX_MODULES", modules._LOADED[0])
+    monkeypatch.setattr(modules, "_LOADED", [modules._LOADED[0], False])
     b = rne.models.planar3().replace(gravity=(0.0, -9.7532, 0.0))
-    with pytest.warns(compiled.CacheWarning, match="RNE_MAX_MODULES"):
+    with pytest.warns(modules.CacheWarning, match="RNE_MAX_MODULES"):
         assert cache.of(b).compiled("rnea") is None
     np.testing.assert_allclose(rne.rnea(b, np.ones(3), np.ones(3), np.ones(3)),
                                rne.rnea(b, np.ones(3), np.ones(3), np.ones(3), kernel=False), rtol=1e-13)

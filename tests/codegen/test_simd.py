@@ -17,7 +17,7 @@ pytest.importorskip("numba")
 
 import rne  # noqa: E402
 from conftest import random_links  # noqa: E402
-from rne.codegen import cache, compiled, policy  # noqa: E402
+from rne.codegen import cache, compiled, modules, policy  # noqa: E402
 
 pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
 
@@ -90,7 +90,7 @@ def check_equal(cases, rng, tmp_path):
         m, tol = models[name], (1e-13 if dtype == np.float64 else 2e-5)
         store = cache.of(m)
         comp, kern = store.compiled(kind, dtype, force=True), store.get(kind, dtype)
-        width = compiled.WIDTH[np.dtype(dtype).name]
+        width = modules.WIDTH[np.dtype(dtype).name]
         for N in (1, width - 1, width, 2 * width + 3):
             args = batch(comp, kern, m, N, dtype, rng)
             scalar, vector, bad_s, bad_v = both(comp, args, kern.size, dtype)
@@ -135,7 +135,7 @@ def test_a_vanishing_pivot_names_the_same_state(rng):
     m = rne.models.craig3(viscous=5.0)
     store = cache.of(m)
     comp, kern = store.compiled("fd", force=True), store.get("fd")
-    width = compiled.WIDTH["float64"]
+    width = modules.WIDTH["float64"]
     for N, bad in ((3 * width, width + 2), (3 * width, 0), (2 * width + 3, 2 * width + 1), (5, 4)):
         args = batch(comp, kern, m, N, np.float64, rng)
         args[0][bad:, 1] = np.nan                                       # this state and every later one

@@ -1,0 +1,405 @@
+"""The compiled tier's LLVM lowering: a traced graph as LLVM IR inside numba intrinsics.
+
+The traced graph (`rne.codegen.trace`) is emitted as LLVM IR -- one
+instruction per node (`_emit_llvm`) -- inside a numba *intrinsic*
+(`intrinsic`), so numba's compiler only types a few-line wrapper and LLVM
+compiles the straight-line body directly.  The arithmetic is the
+Python-float kernel's, operation for operation; only the sines and cosines
+of the joint angles are the tier's own (`sincos`: inline, a sine and cosine
+pair for the price of one library call, within 2 units in the last place of
+the library's).  `lanes_intrinsic` emits the same graph on LLVM vectors, one
+state per lane.
+
+The graphs come from the registry of generated modules
+(`rne.codegen.modules`), looked up only when numba compiles a caller.
+"""
+
+from __future__ import annotations
+
+from .modules import built
+
+__all__ = ["SINCOS_LIMIT", "sincos", "intrinsic", "lanes_intrinsic"]
+
+
+# ------------------------------------------------------------------ sines and cosines
+def _sincos_constants():
+    """Cody-Waite pieces of pi/2 and Taylor coefficients for `sincos`.
+
+    ``pi/2 = P1 + P2 + P3``: P1 and P2 carry 33 significant bits each, so
+    ``n * P1`` and ``n * P2`` are exact for ``|n| < 2**20``; the reduced
+    angle ``r = x - n pi/2`` is then accurate to a unit in the last place
+    for ``|x| <= SINCOS_LIMIT``.  On ``|r| <= pi/4`` the Taylor series of
+    sine through ``r**15`` and of cosine through ``r**16`` leave truncation
+    errors below 7e-17, under half a unit in the last place.
+    """
+    from decimal import Decimal, getcontext
+    from math import factorial, ldexp
+
+    getcontext().prec = 60
+    half_pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494") / 2
+    p1 = ldexp(int(half_pi * 2**32), -32)
+    p2 = ldexp(int((half_pi - Decimal(p1)) * 2**65), -65)
+    p3 = float(half_pi - Decimal(p1) - Decimal(p2))
+    sine = [(-1) ** k / factorial(2 * k + 1) for k in range(1, 8)]          # r^3 ... r^15
+    cosine = [(-1) ** k / factorial(2 * k) for k in range(2, 9)]           # r^4 ... r^16
+    return float(1 / half_pi), (p1, p2, p3), sine, cosine
+
+
+#: Beyond this angle [rad] `sincos` calls the C library (n would pass 2**19).
+SINCOS_LIMIT = 5.0e5
+
+
+def sincos(builder, x, fp, far=None):
+    """Emit ``(sin x, cos x)`` for a double ``x``: reduction to ``|r| <= pi/4``, two polynomials, the quadrant.
+
+    Both from one reduction, inline, so the straight-line kernel around it
+    keeps its registers (a library call clobbers them all); ``|x| >
+    SINCOS_LIMIT`` (never a joint angle) takes ``llvm.sin`` / ``llvm.cos``.
+
+    ``fp`` is ``double`` or a vector of doubles (`lanes_intrinsic`), and
+    then the body is branch-free and call-free: the quadrant's bits are read
+    from the float ``n + 1.5 * 2**52`` (AVX2 converts no double vector to
+    integers) and a far angle's lane is not computed here but flagged: its
+    mask (i1 per lane) is appended to the list ``far`` and the caller runs
+    that state through the scalar kernel.
+    """
+    from llvmlite import ir
+
+    inv, (p1, p2, p3), sine, cosine = _SINCOS
+    const = lambda v: _splat(fp, v)                                        # noqa: E731
+    vector = isinstance(fp, ir.VectorType)
+    i64 = ir.VectorType(ir.IntType(64), fp.count) if vector else ir.IntType(64)
+    rint = _intrinsic(builder.module, "llvm.rint", fp)
+    fabs = _intrinsic(builder.module, "llvm.fabs", fp)
+    big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(SINCOS_LIMIT))
+    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(inv))]))
+    r = builder.fsub(builder.fsub(builder.fsub(x, builder.fmul(n, const(p1))), builder.fmul(n, const(p2))),
+                     builder.fmul(n, const(p3)))
+    z = builder.fmul(r, r)
+
+    def horner(coefficients):
+        acc = const(coefficients[-1])
+        for c in reversed(coefficients[:-1]):
+            acc = builder.fadd(const(c), builder.fmul(z, acc))
+        return acc
+
+    s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(sine)))
+    c = builder.fadd(builder.fsub(const(1.0), builder.fmul(const(0.5), z)),
+                     builder.fmul(builder.fmul(z, z), horner(cosine)))
+    if vector:                                       # |n| < 2**20: its low bits in the mantissa of n + 1.5 2**52
+        k = builder.bitcast(builder.fadd(n, const(6755399441055744.0)), i64)
+    else:
+        k = builder.fptosi(n, i64)
+    odd = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 1)), _splat(i64, 0))
+    neg = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 2)), _splat(i64, 0))
+    s, c = builder.select(odd, c, s), builder.select(odd, builder.fneg(s), c)
+    s, c = builder.select(neg, builder.fneg(s), s), builder.select(neg, builder.fneg(c), c)
+    if vector:
+        far.append(big)
+        return s, c
+    here, far = builder.block, builder.append_basic_block("sincos_far")
+    join = builder.append_basic_block("sincos_join")
+    builder.cbranch(big, far, join)
+    builder.position_at_end(far)
+    s_far = builder.call(_intrinsic(builder.module, "llvm.sin", fp), [x])
+    c_far = builder.call(_intrinsic(builder.module, "llvm.cos", fp), [x])
+    builder.branch(join)
+    builder.position_at_end(join)
+    out = []
+    for near, away in ((s, s_far), (c, c_far)):
+        phi = builder.phi(fp)
+        phi.add_incoming(near, here)
+        phi.add_incoming(away, far)
+        out.append(phi)
+    return tuple(out)
+
+
+def _intrinsic(module, name, fp):
+    """The one-operand LLVM intrinsic ``name`` (``'llvm.fabs'`` ...) on ``fp``, a scalar or vector type."""
+    from llvmlite import ir
+
+    if not isinstance(fp, ir.VectorType):
+        return module.declare_intrinsic(name, [fp])
+    symbol = f"{name}.v{fp.count}{'f64' if fp.element == ir.DoubleType() else 'f32'}"
+    try:
+        return module.get_global(symbol)
+    except KeyError:
+        return ir.Function(module, ir.FunctionType(fp, [fp]), name=symbol)
+
+
+def _splat(ty, v):
+    """The constant ``v`` of type ``ty``: a scalar, or ``v`` in every lane of a vector type."""
+    from llvmlite import ir
+
+    if isinstance(ty, ir.VectorType):
+        return ir.Constant(ty, [v] * ty.count)
+    return ir.Constant(ty, v)
+
+
+_SINCOS = _sincos_constants()
+
+
+# ------------------------------------------------------------------ LLVM emission
+def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None, flags=(), far=None):
+    """Write the live graph as LLVM instructions; return the all-pivots-positive flag (i1, or i1 per lane).
+
+    Parameters
+    ----------
+    builder : llvmlite.ir.IRBuilder
+    graph, outputs, signature
+        The kernel (`rne.codegen.trace`).
+    load : callable
+        ``load(group, i)``: the value of input scalar ``i`` of a group.
+    store : callable
+        ``store(j, value)``: write output ``j``.
+    fp : llvmlite.ir.Type
+        The floating-point type, or a vector of it: one state per lane (`lanes`).
+    callees : dict, optional
+        ``{name: (graph, outputs, signature)}`` of the kernels the graph
+        invokes (`rne.codegen.trace.Graph.invoke`); each becomes an internal
+        function of the module, defined once, called with stack buffers
+        (scalar ``fp`` only).
+    flags : tuple of str
+        Fast-math flags of the additions and multiplications (``'contract'``:
+        LLVM may fuse them, a rounding step less).
+    far : list, optional
+        Vector ``fp``: receives the masks of the lanes whose angle is beyond
+        `SINCOS_LIMIT` (their results are not computed; see `sincos`).
+    """
+    from llvmlite import ir
+
+    from .emit import live_nodes
+    from .trace import Sym
+
+    i1 = ir.IntType(1)
+    module = builder.module
+
+    def declare(name):
+        return _intrinsic(module, name, fp)
+
+    live = live_nodes(graph, outputs)
+    vector = isinstance(fp, ir.VectorType)
+    if vector:
+        i1 = ir.VectorType(i1, fp.count)
+    vals, ok, pairs = {}, _splat(i1, 1), {}
+    group = {g: k for k, g in enumerate(signature)}
+    zero, one = _splat(fp, 0.0), _splat(fp, 1.0)
+    double = ir.DoubleType()
+
+    def ref(a):
+        if isinstance(a, Sym):
+            v = vals[a.index]
+            return builder.fneg(v) if a.sign < 0 else v
+        return _splat(fp, float(a))
+
+    def trig(x):
+        """(sin x, cos x): `sincos` on doubles; float lanes widened to doubles and back."""
+        if fp == double or (vector and fp.element == double):
+            return sincos(builder, x, fp, far)
+        wide = ir.VectorType(double, fp.count)
+        return tuple(builder.fptrunc(v, fp) for v in sincos(builder, builder.fpext(x, wide), wide, far))
+
+    for k in sorted(live):
+        op, args = graph.nodes[k]
+        if op == "input":
+            vals[k] = load(group[args[0]], args[1])
+        elif op in ("add", "offset"):
+            vals[k] = builder.fadd(ref(args[0]), ref(args[1]), flags=flags)
+        elif op == "sub":
+            vals[k] = builder.fsub(ref(args[0]), ref(args[1]), flags=flags)
+        elif op in ("mul", "scale"):
+            vals[k] = builder.fmul(ref(args[0]), ref(args[1]), flags=flags)
+        elif op in ("div", "rdiv"):
+            vals[k] = builder.fdiv(ref(args[0]), ref(args[1]))
+        elif op in ("cos", "sin") and (vector or isinstance(fp, ir.DoubleType)):
+            key = (args[0].index, args[0].sign) if isinstance(args[0], Sym) else float(args[0])
+            if key not in pairs:                                   # the sine and cosine of an angle: once
+                pairs[key] = trig(ref(args[0]))
+            vals[k] = pairs[key][op == "cos"]
+        elif op in ("cos", "sin"):
+            vals[k] = builder.call(declare(f"llvm.{op}"), [ref(args[0])])
+        elif op in ("gt0", "lt0"):
+            c = builder.fcmp_ordered(">" if op == "gt0" else "<", ref(args[0]), zero)
+            vals[k] = builder.select(c, one, zero)
+        elif op == "absmax":
+            fabs = declare("llvm.fabs")
+            acc = builder.call(fabs, [ref(args[0])])
+            for a in args[1:]:
+                b = builder.call(fabs, [ref(a)])
+                acc = builder.select(builder.fcmp_ordered(">", b, acc), b, acc)
+            vals[k] = acc
+        elif op == "pivot":
+            d = ref(args[0])
+            ok = builder.and_(ok, builder.fcmp_ordered(">", d, ref(args[1])))
+            vals[k] = d
+        elif op == "invoke" and not vector:
+            (name, sizes, nout, _), flat = args[0], [ref(a) for a in args[1:]]
+            fn = _callee(module, name, callees[name], fp)
+            buffers, at = [], 0
+            for size in (*sizes, nout):
+                buf = _entry_alloca(builder, ir.ArrayType(fp, size))
+                buffers.append(buf)
+                if len(buffers) <= len(sizes):
+                    for i in range(size):
+                        builder.store(flat[at + i], builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
+                                                                      ir.Constant(ir.IntType(32), i)]))
+                    at += size
+            ptr = ir.PointerType(fp)
+            ok = builder.and_(ok, builder.call(fn, [builder.bitcast(b, ptr) for b in buffers]))
+            vals[k] = buffers[-1]
+        elif op == "result":
+            buf = vals[args[0].index]
+            vals[k] = builder.load(builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
+                                                     ir.Constant(ir.IntType(32), args[1])]))
+        else:  # pragma: no cover - every traced operation is listed above
+            raise ValueError(f"cannot emit operation {op!r}")
+    for j, v in enumerate(outputs):
+        store(j, ref(v))
+    return ok
+
+
+def _entry_alloca(builder, ty):
+    """A stack buffer allocated in the function's entry block (once per function, not per loop trip)."""
+    from numba.core import cgutils
+
+    return cgutils.alloca_once(builder, ty)
+
+
+def _callee(module, name, kernel, fp):
+    """The internal function ``i1 name(fp* inputs..., fp* out)`` of a kernel, defined once in ``module``."""
+    from llvmlite import ir
+
+    graph, outputs, signature = kernel
+    symbol = f"rne_{name}_{id(graph):x}"
+    try:
+        return module.get_global(symbol)
+    except KeyError:
+        pass
+    ptr = ir.PointerType(fp)
+    fn = ir.Function(module, ir.FunctionType(ir.IntType(1), [ptr] * (len(signature) + 1)), name=symbol)
+    fn.linkage = "internal"
+    builder = ir.IRBuilder(fn.append_basic_block("entry"))
+    args = fn.args
+
+    def load(g, i):
+        return builder.load(builder.gep(args[g], [ir.Constant(ir.IntType(64), i)]))
+
+    def store(j, v):
+        builder.store(v, builder.gep(args[-1], [ir.Constant(ir.IntType(64), j)]))
+
+    builder.ret(_emit_llvm(builder, graph, outputs, signature, load, store, fp))
+    return fn
+
+
+def intrinsic(key, ninputs):
+    """The numba intrinsic ``k(*inputs, out) -> bool`` of the kernel registered under ``key``.
+
+    Inputs are arrays (a group of scalars each) or plain numbers (a group
+    of one).  The code is generated from the graph only when numba compiles
+    a caller -- never when the caller's machine code is loaded from the cache.
+    """
+    from llvmlite import ir
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic as numba_intrinsic
+
+    def typer(typingctx, *arrays):
+        def codegen(context, builder, signature, args):
+            graph, outputs, sig, callees = built(key)
+            kinds = signature.args
+            arrs = [context.make_array(t)(context, builder, v) if isinstance(t, types.Array) else v
+                    for t, v in zip(kinds, args)]
+            intp = context.get_value_type(types.intp)
+
+            def pointer(k, i):                           # element i of array k, any layout
+                return cgutils.get_item_pointer(context, builder, kinds[k], arrs[k], [ir.Constant(intp, i)])
+
+            def load(k, i):
+                return builder.load(pointer(k, i)) if isinstance(kinds[k], types.Array) else arrs[k]
+
+            out = len(arrs) - 1
+            fp = ir.FloatType() if kinds[out].dtype == types.float32 else ir.DoubleType()
+            return _emit_llvm(builder, graph, outputs, sig, load, lambda j, v: builder.store(v, pointer(out, j)), fp,
+                              callees)
+
+        return types.boolean(*arrays), codegen
+
+    params = ", ".join(f"a{k}" for k in range(ninputs + 1))
+    ns = {"typer": typer}
+    exec(f"def k(typingctx, {params}):\n    return typer(typingctx, {params})\n", ns)   # numba wants named parameters
+    return numba_intrinsic(ns["k"])
+
+
+def lanes_intrinsic(key, ninputs, width):
+    """The numba intrinsic ``k(*inputs, OUT, j) -> int64`` of the kernel under ``key``, ``width`` states at once.
+
+    The kernel's graph emitted once more, on vectors of ``width`` lanes: state
+    ``j + l`` in lane ``l``.  Inputs are ``(N, size)`` arrays (one row per
+    state, gathered into lanes) or ``(size,)`` arrays and plain numbers
+    shared by the batch (gravity, broadcast to every lane); the results of
+    states ``j .. j + width - 1`` are scattered into the rows of ``OUT``.
+    The body is branch-free over the lanes: a vanishing pivot does not
+    stop it, it sets its lane's bit of the mask returned (bit ``l``), and a
+    joint angle beyond `SINCOS_LIMIT` sets bit ``width + l`` (that state's
+    results are left to the scalar kernel); 0: every state done.  Additions
+    and multiplications may be fused (``contract``).
+    """
+    from llvmlite import ir
+    from numba import types
+    from numba.core import cgutils
+    from numba.extending import intrinsic as numba_intrinsic
+
+    def typer(typingctx, *arrays):
+        def codegen(context, builder, signature, args):
+            graph, outputs, sig, _ = built(key)
+            kinds = signature.args[:-1]
+            arrs = [context.make_array(t)(context, builder, v) if isinstance(t, types.Array) else v
+                    for t, v in zip(kinds, args)]
+            j = args[-1]
+            intp = context.get_value_type(types.intp)
+            out = len(arrs) - 1
+            element = ir.FloatType() if kinds[out].dtype == types.float32 else ir.DoubleType()
+            fp = ir.VectorType(element, width)
+            rows = [builder.add(j, ir.Constant(intp, lane)) for lane in range(width)]
+
+            def pointer(k, lane, i):
+                index = [rows[lane], ir.Constant(intp, i)] if kinds[k].ndim == 2 else [ir.Constant(intp, i)]
+                return cgutils.get_item_pointer(context, builder, kinds[k], arrs[k], index)
+
+            def load(k, i):
+                if not isinstance(kinds[k], types.Array) or kinds[k].ndim == 1:
+                    x = builder.load(pointer(k, 0, i)) if isinstance(kinds[k], types.Array) else arrs[k]
+                    return _broadcast(builder, x, fp)
+                v = ir.Constant(fp, ir.Undefined)
+                for lane in range(width):
+                    v = builder.insert_element(v, builder.load(pointer(k, lane, i)), ir.Constant(ir.IntType(32), lane))
+                return v
+
+            def store(i, v):
+                for lane in range(width):
+                    builder.store(builder.extract_element(v, ir.Constant(ir.IntType(32), lane)), pointer(out, lane, i))
+
+            far = []
+            ok = _emit_llvm(builder, graph, outputs, sig, load, store, fp, flags=("contract",), far=far)
+            bits, i64 = ir.IntType(width), ir.IntType(64)
+            failed = builder.zext(builder.xor(builder.bitcast(ok, bits), ir.Constant(bits, (1 << width) - 1)), i64)
+            for mask in far:
+                failed = builder.or_(failed, builder.shl(builder.zext(builder.bitcast(mask, bits), i64),
+                                                         ir.Constant(i64, width)))
+            return failed
+
+        return types.int64(*arrays), codegen
+
+    params = ", ".join(f"a{k}" for k in range(ninputs + 2))
+    ns = {"typer": typer}
+    exec(f"def k(typingctx, {params}):\n    return typer(typingctx, {params})\n", ns)
+    return numba_intrinsic(ns["k"])
+
+
+def _broadcast(builder, x, fp):
+    """The scalar ``x`` in every lane of the vector type ``fp``."""
+    from llvmlite import ir
+
+    v = builder.insert_element(ir.Constant(fp, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(fp, ir.Undefined), ir.Constant(ir.VectorType(ir.IntType(32), fp.count),
+                                                                                  [0] * fp.count))
