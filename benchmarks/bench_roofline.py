@@ -168,9 +168,9 @@ def kernel_runs(model, kind, dtype, N, repeat):
     fns = {("scalar", 1): lambda: comp.scalar_rows(*args, out["scalar"]),
            ("lanes", 1): lambda: comp.lanes(*args, out["lanes"]),
            ("scalar", CORES): lambda: comp.module.rows_parallel(*args, par["scalar"]),
-           ("lanes", CORES): lambda: comp.module.lanes_parallel(*args, par["lanes"])}
+           ("lanes", CORES): lambda: comp.lanes_parallel(*args, par["lanes"])}
     with threads(CORES):
-        comp.module.rows_parallel(*args, par["scalar"]), comp.module.lanes_parallel(*args, par["lanes"])
+        comp.module.rows_parallel(*args, par["scalar"]), comp.lanes_parallel(*args, par["lanes"])
         diff = max(diff, float(np.abs(par["lanes"].astype(float) - out["lanes"]).max()) / scale)
         times = best(list(fns.values()), number=50, repeat=repeat, budget=0.02)
     return {"ops": kern.ops, "compile": (scalar_compile, lanes_compile), "diff": diff,

@@ -55,8 +55,21 @@ PARALLEL_LOCK = threading.Lock()
 _FORKED = []
 
 
+_POOL = []
+
+
 def _forked():
     _FORKED.append(True)
+    _POOL.clear()                      # the parent's threads are not in the child: a pool of its own on first use
+
+
+def _pool():
+    """The threads of `Compiled.lanes_parallel` (one per core), started on first use."""
+    if not _POOL:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL.append(ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="rne-lanes"))
+    return _POOL[0]
 
 
 if hasattr(os, "register_at_fork"):
@@ -222,12 +235,33 @@ class Compiled:
         return self._lanes(*arrays)
 
     def lanes_parallel(self, *arrays):
-        """`lanes` over the cores, blocks of `rne.codegen.modules.WIDTH` states per task; compiled on first use."""
-        fresh = not self.module.lanes_parallel.signatures
-        result = self.module.lanes_parallel(*arrays)
-        if fresh:
-            seal(self.key)
-        return result
+        """`lanes` over the cores: the batch cut into one slice of whole blocks per thread (numba's thread count),
+        each slice through `lanes` on a thread of its own (the machine code releases the GIL).
+
+        The same arguments and result as `lanes`.  Python threads, not a
+        numba ``prange``: a parallel loop over the vectorized body costs
+        three to four times its compile again, a thread pool nothing.
+        """
+        if self._lanes is None:
+            self.lanes_compile()
+        from numba import get_num_threads
+
+        out, lanes = arrays[-1], self._lanes
+        N, width = out.shape[0], self.module.W
+        step = -(-max(N, 1) // get_num_threads())
+        step = -(-step // width) * width                     # whole blocks: only the last slice has a partial one
+
+        def part(start):
+            stop = min(start + step, N)
+            bad = lanes(*(x[start:stop] if x.ndim == 2 else x for x in arrays[:-1]), out[start:stop])
+            return bad if bad < 0 else start + bad
+
+        starts = range(0, N, step)
+        if len(starts) < 2:
+            return part(0)
+        rest = [_pool().submit(part, start) for start in starts[1:]]
+        bad = [part(0)] + [task.result() for task in rest]
+        return next((b for b in bad if b >= 0), -1)
 
     def _lazy(self, dispatcher, signature):
         fresh = not dispatcher.signatures

@@ -9,12 +9,13 @@ Each kernel becomes a small generated module (`source`, from `_MODULE`) with
   entry point `rne.codegen.entry`;
 * ``rows`` / ``rows_parallel`` -- a batch laid out state by state ``(N, k)``
   (the user's own layout, no transposes), serial or over the cores;
-* ``lanes`` / ``lanes_parallel`` -- the same batch vectorized across states:
+* ``lanes`` -- the same batch vectorized across states:
   the graph emitted once more on LLVM vectors
   (`rne.codegen.llvm.lanes_intrinsic`), `WIDTH` states per instruction,
   branch-free (a vanishing pivot is a bit per state reported after the
   block), additions and multiplications fused; compiled on first use, where
-  the batches seen have paid for it (`rne.codegen.policy.lanes_pay`).
+  the batches seen have paid for it (`rne.codegen.policy.lanes_pay`); over
+  the cores in slices, one thread each (`rne.codegen.compiled.Compiled.lanes_parallel`).
 
 The bodies are numba intrinsics (`rne.codegen.llvm`) that generate their
 code from a graph registered here (`register`, `built`) only when numba
@@ -213,16 +214,6 @@ def lanes({rows_args}, OUT):
     return -1
 
 
-@njit(cache={cache}, nogil=True, parallel=True)
-def lanes_parallel({rows_args}, OUT):
-    blocks = (OUT.shape[0] + W - 1) // W
-    failed = np.zeros(blocks, np.int64)
-    for b in prange(blocks):
-        failed[b] = _lanes({rows_args}, OUT, b * W)
-    for b in range(blocks):
-        if failed[b]:
-            return _first(failed[b], b * W)
-    return -1
 {entry}'''
 
 #: float64 modules also give `one` a C entry, for `rne.codegen.entry`: 1 when ``out`` was written and is
