@@ -36,6 +36,7 @@ from common import RESULTS, best, machine, run_with_own_cache, table, threads, t
 
 import rne  # noqa: E402
 from rne.codegen import cache, modules  # noqa: E402
+from rne.codegen.compiled import over_cores  # noqa: E402
 
 KINDS = {"rnea": "rnea", "mass_matrix": "mass", "forward_dynamics": "fd"}
 MODELS = ["planar3", "ur5", "panda", "talos_full"]
@@ -167,10 +168,10 @@ def kernel_runs(model, kind, dtype, N, repeat):
     par = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
     fns = {("scalar", 1): lambda: comp.scalar_rows(*args, out["scalar"]),
            ("lanes", 1): lambda: comp.lanes(*args, out["lanes"]),
-           ("scalar", CORES): lambda: comp.module.rows_parallel(*args, par["scalar"]),
+           ("scalar", CORES): lambda: over_cores(comp.scalar_rows, (*args, par["scalar"]), 1),
            ("lanes", CORES): lambda: comp.lanes_parallel(*args, par["lanes"])}
     with threads(CORES):
-        comp.module.rows_parallel(*args, par["scalar"]), comp.lanes_parallel(*args, par["lanes"])
+        over_cores(comp.scalar_rows, (*args, par["scalar"]), 1), comp.lanes_parallel(*args, par["lanes"])
         diff = max(diff, float(np.abs(par["lanes"].astype(float) - out["lanes"]).max()) / scale)
         times = best(list(fns.values()), number=50, repeat=repeat, budget=0.02)
     return {"ops": kern.ops, "compile": (scalar_compile, lanes_compile), "diff": diff,

@@ -241,7 +241,7 @@ SUBPACKAGES = [
     ("rne.codegen.cache", "Each model's kernels", None),
     ("rne.codegen.policy", "Which path a call takes", ["use_kernel", "pays", "compile_cost"]),
     ("rne.codegen.compiled", "The compiled tier (numba)", ["available", "loaded", "on_disk", "cache_dir",
-                                                           "CacheWarning", "parallel_ok"]),
+                                                           "CacheWarning", "over_cores"]),
 ]
 # any other module that rne.__all__ exports gets its page too, titled by its docstring's first line
 SUBPACKAGES += [(f"rne.{n}", (getattr(rne, n).__doc__ or n).strip().splitlines()[0].rstrip("."), None)

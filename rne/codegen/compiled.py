@@ -23,11 +23,8 @@ Compile cost is handled like a real tool:
   a model's name is not part of it and never enters the generated text), so
   a second process loads them without compiling: `rne.codegen.diskcache`
   (private, verified against a manifest of digests, bounded);
-* after a ``fork`` (``multiprocessing``'s default on Linux) batches in the
-  child run on one core (`parallel_ok`): numba's OpenMP threading layer does
-  not survive a fork, and a child that started parallel work would hang.
-  ``NUMBA_THREADING_LAYER=workqueue`` (or ``tbb``), or the ``spawn`` /
-  ``forkserver`` start methods, keep the child's batches parallel.
+* batches go over the cores on Python threads (`over_cores`), which a
+  child forked by ``multiprocessing`` starts anew: its batches stay parallel.
 """
 
 from __future__ import annotations
@@ -48,23 +45,19 @@ from .llvm import intrinsic as intrinsic
 from .modules import register as register
 
 __all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",
-           "digest", "parallel_ok"]
+           "digest", "over_cores"]
 
-#: Parallel calls go one at a time: numba's default thread pool is not re-entrant.
+#: Parallel batches go one at a time (two would share the same cores); a batch that finds it taken runs serially.
 PARALLEL_LOCK = threading.Lock()
-_FORKED = []
-
-
 _POOL = []
 
 
 def _forked():
-    _FORKED.append(True)
     _POOL.clear()                      # the parent's threads are not in the child: a pool of its own on first use
 
 
 def _pool():
-    """The threads of `Compiled.lanes_parallel` (one per core), started on first use."""
+    """The threads of `over_cores` (one per core), started on first use."""
     if not _POOL:
         from concurrent.futures import ThreadPoolExecutor
 
@@ -74,13 +67,6 @@ def _pool():
 
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forked)
-
-
-def parallel_ok():
-    """Whether batches may run over the cores: not in a child forked from this process (see above)."""
-    if not _FORKED:
-        return True
-    return os.environ.get("NUMBA_THREADING_LAYER", "").strip().lower() in ("workqueue", "tbb")
 
 
 def available():
@@ -211,15 +197,11 @@ class Compiled:
         return time.perf_counter() - start
 
     def rows_parallel(self, *arrays):
-        """`rows` over the cores (`lanes_parallel` where `rows` takes `lanes`); compiled on first use, after which
-        the cache entry is sealed anew."""
+        """`rows` over the cores: `lanes_parallel` where `rows` takes `lanes`, else `scalar_rows` in slices, one
+        thread each (`over_cores`)."""
         if arrays[-1].shape[0] >= LANES_MIN() and self.use_lanes(arrays[-1].shape[0]):
             return self.lanes_parallel(*arrays)
-        fresh = not self.module.rows_parallel.signatures
-        result = self.module.rows_parallel(*arrays)
-        if fresh:
-            seal(self.key)
-        return result
+        return over_cores(self.scalar_rows, arrays, 1)
 
     def lanes(self, *arrays):
         """`rows` vectorized across states: `rne.codegen.modules.WIDTH` states per instruction
@@ -235,33 +217,11 @@ class Compiled:
         return self._lanes(*arrays)
 
     def lanes_parallel(self, *arrays):
-        """`lanes` over the cores: the batch cut into one slice of whole blocks per thread (numba's thread count),
-        each slice through `lanes` on a thread of its own (the machine code releases the GIL).
-
-        The same arguments and result as `lanes`.  Python threads, not a
-        numba ``prange``: a parallel loop over the vectorized body costs
-        three to four times its compile again, a thread pool nothing.
-        """
+        """`lanes` over the cores: slices of whole blocks of `rne.codegen.modules.WIDTH` states, one thread each
+        (`over_cores`)."""
         if self._lanes is None:
             self.lanes_compile()
-        from numba import get_num_threads
-
-        out, lanes = arrays[-1], self._lanes
-        N, width = out.shape[0], self.module.W
-        step = -(-max(N, 1) // get_num_threads())
-        step = -(-step // width) * width                     # whole blocks: only the last slice has a partial one
-
-        def part(start):
-            stop = min(start + step, N)
-            bad = lanes(*(x[start:stop] if x.ndim == 2 else x for x in arrays[:-1]), out[start:stop])
-            return bad if bad < 0 else start + bad
-
-        starts = range(0, N, step)
-        if len(starts) < 2:
-            return part(0)
-        rest = [_pool().submit(part, start) for start in starts[1:]]
-        bad = [part(0)] + [task.result() for task in rest]
-        return next((b for b in bad if b >= 0), -1)
+        return over_cores(self._lanes, arrays, self.module.W)
 
     def _lazy(self, dispatcher, signature):
         fresh = not dispatcher.signatures
@@ -269,6 +229,54 @@ class Compiled:
         if fresh:
             seal(self.key)
         return machine_code(dispatcher)
+
+
+def over_cores(rows, arrays, block):
+    """``rows(*arrays)`` over the cores: the batch cut into one slice per thread, each on a thread of its own.
+
+    Parameters
+    ----------
+    rows : callable
+        ``rows(*states, out) -> int``, machine code that releases the GIL
+        (`Compiled.scalar_rows`, `Compiled.lanes`): the first state whose
+        pivot vanished, or -1.
+    arrays : sequence of ndarray
+        The states ``(N, k)`` (an input shared by the batch, gravity, 1-D),
+        then ``out`` ``(N, size)``, all C-contiguous.
+    block : int
+        Slices hold whole multiples of ``block`` states (the vectorized
+        form's width): only the last has a partial block.
+
+    Returns
+    -------
+    int
+        The first state whose pivot vanished, or -1 (as ``rows``).
+
+    Notes
+    -----
+    Python threads (`numba.get_num_threads` of them), not a numba
+    ``prange``: a parallel loop compiles the kernel's body once more (over
+    the vectorized body, three to four times its own compile), and
+    numba's OpenMP threads do not survive a ``fork``; a forked child starts
+    threads of its own.
+    """
+    from numba import get_num_threads
+
+    N = arrays[-1].shape[0]
+    step = -(-max(N, 1) // max(get_num_threads(), 1))
+    step = -(-step // block) * block
+
+    def part(start):
+        stop = min(start + step, N)
+        bad = rows(*(x[start:stop] if x.ndim == 2 else x for x in arrays[:-1]), arrays[-1][start:stop])
+        return bad if bad < 0 else start + bad
+
+    starts = range(0, N, step)
+    if len(starts) < 2:
+        return part(0)
+    rest = [_pool().submit(part, start) for start in starts[1:]]
+    found = [part(0)] + [task.result() for task in rest]
+    return next((bad for bad in found if bad >= 0), -1)
 
 
 def LANES_MIN():

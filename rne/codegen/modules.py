@@ -116,7 +116,7 @@ def load(key, build, text):
 # ------------------------------------------------------------------ the generated module
 _MODULE = '''"""rne compiled kernel {key}.  Generated; safe to delete."""
 import numpy as np
-from numba import njit, cfunc, carray, prange, boolean, int32, int64, {ty}
+from numba import njit, cfunc, carray, boolean, int32, int64, {ty}
 from numba.types import CPointer
 from rne.codegen.llvm import intrinsic, lanes_intrinsic
 
@@ -148,17 +148,6 @@ def few({rows_args}, OUT):
 def rows({rows_args}, OUT):
     for j in range(OUT.shape[0]):
         if not state({rows_each}, OUT[j]):
-            return j
-    return -1
-
-
-@njit(cache={cache}, nogil=True, parallel=True)
-def rows_parallel({rows_args}, OUT):
-    ok = np.empty(OUT.shape[0], np.bool_)
-    for j in prange(OUT.shape[0]):
-        ok[j] = state({rows_each}, OUT[j])
-    for j in range(OUT.shape[0]):
-        if not ok[j]:
             return j
     return -1
 

@@ -192,7 +192,7 @@ def test_an_interrupted_compile_leaves_no_module(monkeypatch):
 
 
 def test_forked_children_run_batches(tmp_path):
-    """After a parallel batch, children forked by multiprocessing run parallel-sized batches (serially)."""
+    """After a parallel batch, children forked by multiprocessing run parallel batches, on threads of their own."""
     code = """
     import multiprocessing as mp, numpy as np, rne
     from rne.codegen import compiled
@@ -200,9 +200,12 @@ def test_forked_children_run_batches(tmp_path):
     rne.compile(m, ["rnea"])
     Q = np.random.default_rng(0).uniform(-1, 1, (4000, m.n))
     want = rne.rnea(m, Q, Q, Q)                                   # over the cores
+    assert compiled._POOL                                          # the parent's batch went over threads
     def child(k):
-        assert not compiled.parallel_ok()
-        return float(np.abs(rne.rnea(m, Q, Q, Q) - want).max())
+        err = float(np.abs(rne.rnea(m, Q, Q, Q) - want).max())
+        threads = compiled._POOL[0]._threads                       # the child's batch, over live threads of its own
+        assert threads and all(t.is_alive() for t in threads)     # (the parent's are not running in a child)
+        return err
     with mp.get_context("fork").Pool(2) as pool:
         print(max(pool.map_async(child, range(4)).get(timeout=300)))
     """
