@@ -7,15 +7,16 @@ Each kernel becomes a small generated module (`source`, from `_MODULE`) with
 * ``one`` -- one state, checked finite, results written into ``out``;
 * ``c_one`` -- ``one`` behind a C signature (float64 only), for the one-call
   entry point `rne.codegen.entry`;
-* ``rows`` / ``rows_parallel`` -- a batch laid out state by state ``(N, k)``
-  (the user's own layout, no transposes), serial or over the cores;
+* ``rows`` -- a batch laid out state by state ``(N, k)`` (the user's own
+  layout, no transposes); over the cores in slices, one thread each
+  (`rne.codegen.compiled.over_cores`);
 * ``lanes`` -- the same batch vectorized across states:
   the graph emitted once more on LLVM vectors
   (`rne.codegen.llvm.lanes_intrinsic`), `WIDTH` states per instruction,
   branch-free (a vanishing pivot is a bit per state reported after the
   block), additions and multiplications fused; compiled on first use, where
   the batches seen have paid for it (`rne.codegen.policy.lanes_pay`); over
-  the cores in slices, one thread each (`rne.codegen.compiled.Compiled.lanes_parallel`).
+  the cores as ``rows``.
 
 The bodies are numba intrinsics (`rne.codegen.llvm`) that generate their
 code from a graph registered here (`register`, `built`) only when numba
