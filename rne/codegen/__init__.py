@@ -2,6 +2,7 @@
 
 * `trace` -- run an algorithm of `rne.algorithms` on symbols, keep a graph;
 * `emit` -- write a graph out for a target (Python floats, NumPy rows, numba);
+* `ops` -- the operations of a graph, one row each with every target's way of writing it;
 * `kernels` -- one kind of one model, traced, emitted and compiled;
 * `cache` -- the kernels of each model, kept apart from the model;
 * `policy` -- which path a call takes.

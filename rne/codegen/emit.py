@@ -1,14 +1,14 @@
 """Emitting: a traced `rne.codegen.trace.Graph` written out as source code.
 
-One graph, several targets, each a small table of how to write an operation
-(`Target`):
+One graph, several targets (`Target`), each writing every operation by its
+column of the operation table (`rne.codegen.ops.OPS`):
 
 * `PYTHON` -- one state on Python floats: a function of lists that returns a
   tuple, with no NumPy call at all (the one-state fast path);
 * `ROWS` -- a batch on NumPy rows ``(N,)``: the same arithmetic, with
   ``np.cos`` and array-valued helpers;
 * `NUMBA` -- one state on array elements, writing its outputs into an array:
-  the body the compiled tier (`rne.codegen.compiled`) jits.
+  a body numba can jit (the simulations' compiled steps).
 
 Only the live part of the graph is written; temporaries used once are written
 into their one consumer (fewer stores and loads), with bounded nesting.
@@ -18,33 +18,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .ops import ARITHMETIC, OPS
 from .trace import Sym
 
 __all__ = ["Target", "PYTHON", "ROWS", "NUMBA", "TARGETS", "emit", "live_ops", "live_nodes", "literal"]
 
-#: Arithmetic operations (counted by `live_ops`).
-ARITHMETIC = ("add", "sub", "mul", "scale", "offset", "div", "rdiv", "cos", "sin")
-
-_INFIX = {"add": "{0} + {1}", "sub": "{0} - {1}", "mul": "{0} * {1}", "scale": "{0} * {1}", "div": "{0} / {1}",
-          "rdiv": "{0} / {1}", "cos": "cos({0})", "sin": "sin({0})"}
-
 
 @dataclass(frozen=True)
 class Target:
-    """How one target writes what is not plain arithmetic.
+    """How one target writes a function.
 
     Attributes
     ----------
     name : str
-    gt0, lt0 : str
-        Format of the indicator ``1 if x > 0 else 0`` (``< 0``) of ``{0}``.
-    absmax : str
-        Format of ``max |args|`` given ``{args}`` (comma-joined), or None to
-        write ``max(abs(a), abs(b), ...)``.
-    pivot : str
-        How pivot ``{0}`` is checked against tolerance ``{1}``: a statement
-        (``if ...``, then the pivot is ``{0}`` itself) or an expression with
-        the pivot's value.
+    column : str
+        Which source lowering of each operation it takes (`rne.codegen.ops.Op.source`): ``'python'`` (scalars)
+        or ``'rows'`` (NumPy rows).
+    fail : str or None
+        What a scalar target's failed pivot check does (``raise Singular()``); None where the ``rows``
+        lowering checks.
     unpack : str
         How a group's scalars are read: ``'tuple'`` (``q0, q1, = q``) or
         ``'index'`` (``q0 = q[0]``).
@@ -53,19 +45,15 @@ class Target:
     """
 
     name: str
-    gt0: str
-    lt0: str
-    absmax: str | None
-    pivot: str
+    column: str
+    fail: str | None
     unpack: str
     result: str
 
 
-PYTHON = Target("python", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else 0.0)", None,
-                "if not {0} > {1}: raise Singular()", "tuple", "return")
-ROWS = Target("rows", "gt0({0})", "lt0({0})", "absmax({args})", "pivot({0}, {1})", "tuple", "return")
-NUMBA = Target("numba", "(1.0 if {0} > 0.0 else 0.0)", "(1.0 if {0} < 0.0 else 0.0)", None,
-               "if not {0} > {1}: return False", "index", "out")
+PYTHON = Target("python", "python", "raise Singular()", "tuple", "return")
+ROWS = Target("rows", "rows", None, "tuple", "return")
+NUMBA = Target("numba", "python", "return False", "index", "out")
 TARGETS = {t.name: t for t in (PYTHON, ROWS, NUMBA)}
 
 
@@ -92,15 +80,44 @@ def live_nodes(graph, outputs):
         if k in live:
             continue
         live.add(k)
-        op, args = graph.nodes[k]
-        if op != "input":
-            stack.extend(a.index for a in args if isinstance(a, Sym))
+        stack.extend(a.index for a in graph.nodes[k][1] if isinstance(a, Sym))
     return live
 
 
 def live_ops(graph, outputs):
     """Number of arithmetic operations (``+ - * /``, cos, sin) the outputs need."""
     return sum(graph.nodes[k][0] in ARITHMETIC for k in live_nodes(graph, outputs))
+
+
+class _Writer:
+    """The function being written: what an operation's source lowering (`rne.codegen.ops.Op`) works with.
+
+    Attributes
+    ----------
+    target : Target
+    names : dict
+        The name of each node written so far (or its operand's, for a checked pivot), by index.
+    body : list of str
+        The statements so far.
+    pending, depths : dict
+        The nodes written into their one consumer: their expression and its nesting, by index.
+    depth : int
+        The deepest nesting among the operands `ref` gave the node being written.
+    """
+
+    def __init__(self, target):
+        self.target, self.names, self.body, self.pending, self.depths, self.depth = target, {}, [], {}, {}, 0
+
+    def ref(self, a):
+        """The code of operand ``a`` (a plain float, a name, or an inlined expression)."""
+        if not isinstance(a, Sym):
+            return literal(a)
+        k = a.index
+        code, d = (self.pending.pop(k), self.depths[k]) if k in self.pending else (self.names[k], 0)
+        self.depth = max(self.depth, d)
+        if a.sign < 0:
+            return f"(-{code})"
+        return code
 
 
 def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalars=(), params=()):
@@ -143,91 +160,33 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalar
     stmt_args = set()
     for k in order:
         op, args = graph.nodes[k]
-        if op == "input":
-            continue
         for a in args:
             if isinstance(a, Sym):
                 uses[a.index] += 1
-                if op in ("pivot", "invoke"):
+                if OPS[op].statement:
                     stmt_args.add(a.index)
     for v in outputs:
         if isinstance(v, Sym):
             uses[v.index] += 2                    # an output is always named
-    names, pending, depth = {}, {}, {}
-    body = []
-
-    def ref(a):
-        """The code of operand ``a`` (a plain float, a name, or an inlined expression)."""
-        if not isinstance(a, Sym):
-            return literal(a)
-        k = a.index
-        code, d = (pending.pop(k), depth[k]) if k in pending else (names[k], 0)
-        ref.depth = max(ref.depth, d)
-        if a.sign < 0:
-            return f"(-{code})"
-        return code
-
+    w = _Writer(target)
     for k in order:
         op, args = graph.nodes[k]
-        if op == "input":
-            names[k] = f"{args[0]}{args[1]}"
-            continue
-        ref.depth = 0
-        if op == "pivot":
-            d, tol = ref(args[0]), ref(args[1])
-            if target.pivot.startswith("if "):          # a check, then the pivot is its operand
-                body.append(target.pivot.format(d, tol))
-                names[k] = d
-            else:
-                body.append(f"t{k} = {target.pivot.format(d, tol)}")
-                names[k] = f"t{k}"
-            continue
-        if op == "invoke":
-            (callee, sizes, nout, style), flat = args[0], [ref(a) for a in args[1:]]
-            groups, at = [], 0
-            for size in sizes:
-                groups.append(flat[at:at + size])
-                at += size
-            pack = (lambda g: f"[{', '.join(g)}]") if target.unpack == "tuple" else \
-                (lambda g: f"np.array(({', '.join(g)},))")
-            if style == "function":
-                call = f"{callee}({groups[0][0]}, {', '.join(pack(g) for g in groups[1:])})"
-                body.append(f"t{k} = {call}")
-            elif target.result == "out":
-                body += [f"t{k} = np.empty({nout})",
-                         f"if not {callee}({', '.join(pack(g) for g in groups)}, t{k}): return False"]
-            else:
-                body.append(f"t{k} = {callee}({', '.join(pack(g) for g in groups)})")
-            names[k] = f"t{k}"
-            continue
-        if op == "result":
-            code = f"{names[args[0].index]}[{args[1]}]"
-        elif op == "offset":
-            x, c = ref(args[0]), float(args[1])
-            code = f"{x} + {literal(c)}" if c > 0 else f"{x} - {literal(-c)}"
-        elif op in ("scale", "rdiv"):
-            code = _INFIX[op].format(literal(args[0]), ref(args[1]))
-        elif op == "div" and not isinstance(args[1], Sym):
-            code = f"{ref(args[0])} / {literal(args[1])}"
-        elif op in ("gt0", "lt0"):
-            code = getattr(target, op).format(ref(args[0]))
-        elif op == "absmax":
-            refs = [ref(a) for a in args]
-            if target.absmax is not None:
-                code = target.absmax.format(args=", ".join(refs))
-            else:
-                code = f"max({', '.join(f'abs({r})' for r in refs)})" if len(refs) > 1 else f"abs({refs[0]})"
+        row, w.depth = OPS[op], 0
+        lower = row.source(target.column)
+        if isinstance(lower, str):
+            codes = [w.ref(a) for a in args]
+            code = lower.format(*codes, args=", ".join(codes))
         else:
-            code = _INFIX[op].format(*(ref(a) for a in args))
-        d = ref.depth
-        if uses[k] == 1 and k not in stmt_args and d < depth_limit:
-            pending[k], depth[k] = f"({code})", d + 1
+            code = lower(w, k, args)
+        if code is None:                          # the lowering wrote its statements and named the node
+            continue
+        if not row.statement and uses[k] == 1 and k not in stmt_args and w.depth < depth_limit:
+            w.pending[k], w.depths[k] = f"({code})", w.depth + 1
         else:
-            names[k] = f"t{k}"
-            body.append(f"t{k} = {code}")
-    assert not pending, "an inlined temporary was never consumed"
-    ref.depth = 0
-    results = [ref(v) for v in outputs]
+            w.names[k] = f"t{k}"
+            w.body.append(f"t{k} = {code}")
+    assert not w.pending, "an inlined temporary was never consumed"
+    results = [w.ref(v) for v in outputs]
     head = [f"def {name}({', '.join(list(signature) + list(params) + (['out'] if target.result == 'out' else []))}):"]
     for group in signature:
         syms = graph.inputs.get(group, [])
@@ -240,7 +199,7 @@ def emit(graph, outputs, signature, target, name="kernel", depth_limit=6, scalar
             head.append(f"    {', '.join(used)}, = {group}")
         else:
             head += [f"    {u} = {group}[{i}]" for i, u in enumerate(used) if u != "_"]
-    lines = head + [f"    {line}" for line in body]
+    lines = head + [f"    {line}" for line in w.body]
     if target.result == "return":
         lines.append(f"    return ({', '.join(results)},)")
     else:

@@ -1,14 +1,14 @@
 """The compiled tier's LLVM lowering: a traced graph as LLVM IR inside numba intrinsics.
 
-The traced graph (`rne.codegen.trace`) is emitted as LLVM IR -- one
-instruction per node (`_emit_llvm`) -- inside a numba *intrinsic*
-(`intrinsic`), so numba's compiler only types a few-line wrapper and LLVM
-compiles the straight-line body directly.  The arithmetic is the
-Python-float kernel's, operation for operation; only the sines and cosines
-of the joint angles are the tier's own (`sincos`: inline, a sine and cosine
-pair for the price of one library call, within 2 units in the last place of
-the library's).  `lanes_intrinsic` emits the same graph on LLVM vectors, one
-state per lane.
+The traced graph (`rne.codegen.trace`) is emitted as LLVM IR -- each node
+as its row of `rne.codegen.ops.OPS` lowers it (`_emit_llvm`) -- inside a
+numba *intrinsic* (`intrinsic`), so numba's compiler only types a few-line
+wrapper and LLVM compiles the straight-line body directly.  The arithmetic
+is the Python-float kernel's, operation for operation; only the sines and
+cosines of the joint angles are the tier's own (`sincos`: inline, a sine and
+cosine pair for the price of one library call, within 2 units in the last
+place of the library's).  `lanes_intrinsic` emits the same graph on LLVM
+vectors, one state per lane.
 
 The graphs come from the registry of generated modules
 (`rne.codegen.modules`), looked up only when numba compiles a caller.
@@ -16,7 +16,10 @@ The graphs come from the registry of generated modules
 
 from __future__ import annotations
 
+from .emit import live_nodes
 from .modules import built
+from .ops import OPS
+from .trace import Sym
 
 __all__ = ["SINCOS_LIMIT", "sincos", "intrinsic", "lanes_intrinsic"]
 
@@ -166,96 +169,115 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
         Vector ``fp``: receives the masks of the lanes whose angle is beyond
         `SINCOS_LIMIT` (their results are not computed; see `sincos`).
     """
-    from llvmlite import ir
-
-    from .emit import live_nodes
-    from .trace import Sym
-
-    i1 = ir.IntType(1)
-    module = builder.module
-
-    def declare(name):
-        return _intrinsic(module, name, fp)
-
-    live = live_nodes(graph, outputs)
-    vector = isinstance(fp, ir.VectorType)
-    if vector:
-        i1 = ir.VectorType(i1, fp.count)
-    vals, ok, pairs = {}, _splat(i1, 1), {}
-    group = {g: k for k, g in enumerate(signature)}
-    zero, one = _splat(fp, 0.0), _splat(fp, 1.0)
-    double = ir.DoubleType()
-
-    def ref(a):
-        if isinstance(a, Sym):
-            v = vals[a.index]
-            return builder.fneg(v) if a.sign < 0 else v
-        return _splat(fp, float(a))
-
-    def trig(x):
-        """(sin x, cos x): `sincos` on doubles; float lanes widened to doubles and back."""
-        if fp == double or (vector and fp.element == double):
-            return sincos(builder, x, fp, far)
-        wide = ir.VectorType(double, fp.count)
-        return tuple(builder.fptrunc(v, fp) for v in sincos(builder, builder.fpext(x, wide), wide, far))
-
-    for k in sorted(live):
+    lo = _Lowering(builder, fp, signature, load, callees, flags, far)
+    for k in sorted(live_nodes(graph, outputs)):
         op, args = graph.nodes[k]
-        if op == "input":
-            vals[k] = load(group[args[0]], args[1])
-        elif op in ("add", "offset"):
-            vals[k] = builder.fadd(ref(args[0]), ref(args[1]), flags=flags)
-        elif op == "sub":
-            vals[k] = builder.fsub(ref(args[0]), ref(args[1]), flags=flags)
-        elif op in ("mul", "scale"):
-            vals[k] = builder.fmul(ref(args[0]), ref(args[1]), flags=flags)
-        elif op in ("div", "rdiv"):
-            vals[k] = builder.fdiv(ref(args[0]), ref(args[1]))
-        elif op in ("cos", "sin") and (vector or isinstance(fp, ir.DoubleType)):
-            key = (args[0].index, args[0].sign) if isinstance(args[0], Sym) else float(args[0])
-            if key not in pairs:                                   # the sine and cosine of an angle: once
-                pairs[key] = trig(ref(args[0]))
-            vals[k] = pairs[key][op == "cos"]
-        elif op in ("cos", "sin"):
-            vals[k] = builder.call(declare(f"llvm.{op}"), [ref(args[0])])
-        elif op in ("gt0", "lt0"):
-            c = builder.fcmp_ordered(">" if op == "gt0" else "<", ref(args[0]), zero)
-            vals[k] = builder.select(c, one, zero)
-        elif op == "absmax":
-            fabs = declare("llvm.fabs")
-            acc = builder.call(fabs, [ref(args[0])])
-            for a in args[1:]:
-                b = builder.call(fabs, [ref(a)])
-                acc = builder.select(builder.fcmp_ordered(">", b, acc), b, acc)
-            vals[k] = acc
-        elif op == "pivot":
-            d = ref(args[0])
-            ok = builder.and_(ok, builder.fcmp_ordered(">", d, ref(args[1])))
-            vals[k] = d
-        elif op == "invoke" and not vector:
-            (name, sizes, nout, _), flat = args[0], [ref(a) for a in args[1:]]
-            fn = _callee(module, name, callees[name], fp)
-            buffers, at = [], 0
-            for size in (*sizes, nout):
-                buf = _entry_alloca(builder, ir.ArrayType(fp, size))
-                buffers.append(buf)
-                if len(buffers) <= len(sizes):
-                    for i in range(size):
-                        builder.store(flat[at + i], builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
-                                                                      ir.Constant(ir.IntType(32), i)]))
-                    at += size
-            ptr = ir.PointerType(fp)
-            ok = builder.and_(ok, builder.call(fn, [builder.bitcast(b, ptr) for b in buffers]))
-            vals[k] = buffers[-1]
-        elif op == "result":
-            buf = vals[args[0].index]
-            vals[k] = builder.load(builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
-                                                     ir.Constant(ir.IntType(32), args[1])]))
-        else:  # pragma: no cover - every traced operation is listed above
-            raise ValueError(f"cannot emit operation {op!r}")
+        lo.vals[k] = OPS[op].llvm(lo, args)
     for j, v in enumerate(outputs):
-        store(j, ref(v))
-    return ok
+        store(j, lo.ref(v))
+    return lo.ok
+
+
+class _Lowering:
+    """The function being written: what an operation's LLVM lowering (`rne.codegen.ops.Op.llvm`) works with.
+
+    Attributes
+    ----------
+    builder : llvmlite.ir.IRBuilder
+    fp : llvmlite.ir.Type
+        The floating-point type, or a vector of it.
+    vector : bool
+        ``fp`` is a vector: one state per lane.
+    flags : tuple of str
+        Fast-math flags of the additions and multiplications.
+    vals : dict
+        The value of each node written so far, by index.
+    ok : llvmlite value
+        The all-pivots-positive flag so far (i1, or i1 per lane).
+
+    The other arguments are `_emit_llvm`'s.
+    """
+
+    def __init__(self, builder, fp, signature, load, callees, flags, far):
+        from llvmlite import ir
+
+        self.builder, self.fp, self.flags, self.vals = builder, fp, flags, {}
+        self.vector = isinstance(fp, ir.VectorType)
+        self.ok = _splat(ir.VectorType(ir.IntType(1), fp.count) if self.vector else ir.IntType(1), 1)
+        self._load, self._group, self._callees, self._far, self._pairs = (
+            load, {g: k for k, g in enumerate(signature)}, callees, far, {})
+
+    def ref(self, a):
+        """The value of operand ``a``: a node's (negated for a negative `rne.codegen.trace.Sym`), or a constant."""
+        if isinstance(a, Sym):
+            v = self.vals[a.index]
+            return self.builder.fneg(v) if a.sign < 0 else v
+        return _splat(self.fp, float(a))
+
+    def const(self, v):
+        """The constant ``v`` of type ``fp`` (in every lane)."""
+        return _splat(self.fp, v)
+
+    def intrinsic(self, name):
+        """The one-operand LLVM intrinsic ``name`` on ``fp``."""
+        return _intrinsic(self.builder.module, name, self.fp)
+
+    def check(self, flag):
+        """Join ``flag`` (i1, or i1 per lane) to the all-pivots-positive flag."""
+        self.ok = self.builder.and_(self.ok, flag)
+
+    def input(self, group, i):
+        """Input scalar ``i`` of a group."""
+        return self._load(self._group[group], i)
+
+    def trig(self, op, a):
+        """``cos`` or ``sin`` of operand ``a``: both from one inline `sincos` per angle on doubles (float lanes
+        widened to doubles and back), the library's on float scalars."""
+        from llvmlite import ir
+
+        builder, fp, double = self.builder, self.fp, ir.DoubleType()
+        if not (self.vector or isinstance(fp, ir.DoubleType)):
+            return builder.call(self.intrinsic(f"llvm.{op}"), [self.ref(a)])
+        key = (a.index, a.sign) if isinstance(a, Sym) else float(a)
+        if key not in self._pairs:                                 # the sine and cosine of an angle: once
+            x = self.ref(a)
+            if fp == double or fp.element == double:
+                self._pairs[key] = sincos(builder, x, fp, self._far)
+            else:
+                wide = ir.VectorType(double, fp.count)
+                self._pairs[key] = tuple(builder.fptrunc(v, fp)
+                                         for v in sincos(builder, builder.fpext(x, wide), wide, self._far))
+        return self._pairs[key][op == "cos"]
+
+    def invoke(self, call, *args):
+        """An ``invoke`` of ``call = (name, sizes, nout, style)``: the callee's internal function (`_callee`) called
+        with stack buffers; the results' buffer."""
+        from llvmlite import ir
+
+        if self.vector:
+            raise ValueError("cannot emit operation 'invoke' on vector lanes")
+        builder, fp = self.builder, self.fp
+        (name, sizes, nout, _), flat = call, [self.ref(a) for a in args]
+        fn = _callee(builder.module, name, self._callees[name], fp)
+        buffers, at = [], 0
+        for size in (*sizes, nout):
+            buf = _entry_alloca(builder, ir.ArrayType(fp, size))
+            buffers.append(buf)
+            if len(buffers) <= len(sizes):
+                for i in range(size):
+                    builder.store(flat[at + i], builder.gep(buf, [ir.Constant(ir.IntType(32), 0),
+                                                                  ir.Constant(ir.IntType(32), i)]))
+                at += size
+        ptr = ir.PointerType(fp)
+        self.check(builder.call(fn, [builder.bitcast(b, ptr) for b in buffers]))
+        return buffers[-1]
+
+    def result(self, call, i):
+        """Result ``i`` of the ``invoke`` node ``call``: an element of its results' buffer."""
+        from llvmlite import ir
+
+        return self.builder.load(self.builder.gep(self.vals[call.index], [ir.Constant(ir.IntType(32), 0),
+                                                                          ir.Constant(ir.IntType(32), i)]))
 
 
 def _entry_alloca(builder, ty):

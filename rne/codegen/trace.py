@@ -36,7 +36,8 @@ class Graph:
     nodes : list of (op, args)
         ``op`` is one of ``input, invoke, result, add, sub, mul, scale, offset, div, rdiv,
         cos, sin, gt0, lt0, pivot, absmax`` (``gt0``: 1 where
-        the operand is > 0, else 0; ``lt0`` likewise for < 0); ``args`` holds `Sym` operands,
+        the operand is > 0, else 0; ``lt0`` likewise for < 0), the rows of
+        `rne.codegen.ops.OPS`; ``args`` holds `Sym` operands,
         plain floats and, for ``input``, ``(group, index)``.
     inputs : dict of str to list of Sym
         The input scalars by group (``'q'``: joint positions ...).

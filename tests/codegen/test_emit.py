@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import rne
-from conftest import rel_err as rel
+from conftest import random_links, rel_err as rel
 from rne.codegen import emit
 from rne.codegen.kernels import Kernel
 from rne.codegen.trace import Graph
@@ -47,3 +47,21 @@ def test_live_ops_counts_only_what_the_outputs_need():
     assert emit.live_ops(g, out) == 1
     src = emit.emit(g, out, ["q"], emit.PYTHON)
     assert "*" not in src
+
+
+def test_the_operation_table_is_what_the_tracer_records():
+    """Every operation the kernels and a simulation step record is a row of rne.codegen.ops.OPS with its arity,
+    and every row is recorded by one of them."""
+    from rne.algorithms import KINDS
+    from rne.codegen.ops import OPS
+    from rne.simulation.steps import trace_step
+
+    m = rne.Model.from_mdh(random_links(np.random.default_rng(0), 3, friction=True))
+    graphs = [Kernel(m.constants, kind).graph for kind in KINDS] + [trace_step(m.constants, "rk4", "callback")[0]]
+    seen = set()
+    for g in graphs:
+        for op, args in g.nodes:
+            arity = OPS[op].arity
+            assert len(args) == arity if arity is not None else len(args) >= 1, (op, args)
+            seen.add(op)
+    assert seen == set(OPS)
