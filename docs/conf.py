@@ -240,6 +240,9 @@ SUBPACKAGES = [
     ("rne.codegen", "Generated code and the compiled tier", []),
     ("rne.codegen.cache", "Each model's kernels", None),
     ("rne.codegen.policy", "Which path a call takes", ["use_kernel", "pays", "compile_cost"]),
+    ("rne.engine", "The engine: check, choose, run", ["evaluate", "wrenched", "one_state", "reference",
+                                                       "run_compiled", "on_floats", "on_rows", "singular_error",
+                                                       "overflow_error", "compile_kernels"]),
     ("rne.codegen.compiled", "The compiled tier (numba)", ["available", "loaded", "on_disk", "cache_dir",
                                                            "CacheWarning", "over_cores"]),
 ]

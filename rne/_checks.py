@@ -40,12 +40,13 @@ def _finite(name, arr):
     return arr
 
 
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
+
+
 def result_dtype(*arrays):
     """float32 when every float input is float32 (ints don't count), else float64."""
-    floats = [a.dtype for a in arrays if a.dtype.kind == "f"]
-    if floats and all(d == np.float32 for d in floats):
-        return np.dtype(np.float32)
-    return np.dtype(np.float64)
+    floats = [a.dtype.char for a in arrays if a.dtype.kind == "f"]     # characters: a dtype compared with a
+    return _F32 if floats and all(c == "f" for c in floats) else _F64   # type converts it first (a microsecond)
 
 
 def one_state_again(run, *arrays):
@@ -60,7 +61,7 @@ def one_state_again(run, *arrays):
     conversion does not apply or the runner declines again (the checked path
     then takes the call and raises the clear errors).
     """
-    converted = []
+    converted, floats, single = [], False, True
     for x in arrays:
         if not isinstance(x, (list, tuple, np.ndarray)):   # dask arrays and the like: their own path
             return None
@@ -68,14 +69,20 @@ def one_state_again(run, *arrays):
             a = np.asarray(x)
         except (ValueError, TypeError):
             return None
-        if a.dtype.kind not in "iuf":
+        c = a.dtype.char                                  # one attribute read per array (`result_dtype`'s rule)
+        if c in _FLOAT_CHARS:
+            floats, single = True, single and c == "f"
+        elif c not in _INT_CHARS:
             return None
         converted.append(a)
-    dtype = result_dtype(*converted)
-    out = run(*(np.ascontiguousarray(a, np.float64) for a in converted))
-    if out is None or dtype == np.float64:
+    out = run(*[np.ascontiguousarray(a, _F64) for a in converted])
+    if out is None or not (floats and single):
         return out
-    return out.astype(dtype)
+    return out.astype(_F32)
+
+
+#: The dtype characters of NumPy's floating and integer kinds.
+_FLOAT_CHARS, _INT_CHARS = np.typecodes["Float"], np.typecodes["AllInteger"]
 
 
 class Batch:

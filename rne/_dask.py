@@ -1,31 +1,31 @@
 """Dask arrays in, dask arrays out.
 
-The batched public functions carry the decorator `dask_blocks`.  A call with a
-dask array in one of its per-state arguments (`PER_STATE`: ``q``, ``qd``,
-``qdd``, ``tau``, ``f_tool``, ``f_ext``) returns lazy dask arrays: the
-function itself runs on each block, on NumPy arrays, through the usual path
-(``dask.array.blockwise`` over the batch axes).  The result has the batch
-chunks of the inputs and its own trailing axes in one chunk (``(..., n)``,
-``(..., n, n)``, ``(..., 4, 4)``, ...); a function that returns a tuple
-returns a tuple of dask arrays.
+A call of a batched public function with a dask array in one of its
+per-state arguments (`PER_STATE`: ``q``, ``qd``, ``qdd``, ``tau``,
+``f_tool``, ``f_ext``) returns lazy dask arrays: the computation runs on each
+block, on NumPy arrays, through the usual path (``dask.array.blockwise`` over
+the batch axes).  The result has the batch chunks of the inputs and its own
+trailing axes in one chunk (``(..., n)``, ``(..., n, n)``, ``(..., 4, 4)``,
+...); a function that returns a tuple returns a tuple of dask arrays.
 
 * The batch axes broadcast as in NumPy; NumPy arrays among the arguments are
   cut into the same blocks.  Arguments chunked differently along the batch
   axes are rechunked to the chunks of the first dask argument.
 * A state must be one block: an argument chunked along its joint axis (its
   last axis; the last two for ``f_ext``) is refused with a ValueError.
-* Each block is checked by the function when it runs (NaN, a singular mass
-  matrix, ...: the error names the state's index in its block).  The shapes,
-  the dtype and the other arguments are checked at once, on one state of
-  zeros, which also gives the result's trailing shape and dtype.
+* Each block is checked when it runs (NaN, a singular mass matrix, ...: the
+  error names the state's index in the whole batch).  The shapes, the dtype
+  and the other arguments are checked at once, on one state of zeros, which
+  also gives the result's trailing shape and dtype.
 
-Without dask arrays a call costs one dictionary lookup more (whether
-``dask.array`` was ever imported: no dask array can exist before) and the
-forwarding call, under 0.1 us; rne never imports dask unless it is handed a
-dask array.  Functions with a one-state fast path (`rne.rnea`,
-`rne.forward_dynamics`, ...) take it first, undecorated (it declines anything
-but NumPy arrays), and decorate the checked call behind it, so that their
-one-state calls do not pay even that.
+The adapter is `lazy`.  The functions that run a kernel kind reach it in one
+place, the engine's checked call (`rne.engine.evaluate`), after their
+one-state fast path has declined (it declines anything but NumPy arrays);
+the few batched functions outside the engine (`rne.energy`,
+`rne.coriolis_matrix`, ...) carry the decorator `dask_blocks`.  Without dask
+arrays either costs one dictionary lookup (whether ``dask.array`` was ever
+imported: no dask array can exist before); rne never imports dask unless it
+is handed a dask array.
 
 To make a new batched function lazy on dask arrays, decorate it::
 
@@ -47,14 +47,15 @@ from typing import Any, Callable, TypeVar, overload
 
 import numpy as np
 
-__all__ = ["PER_STATE", "dask_blocks"]
+__all__ = ["PER_STATE", "DASK", "dask_blocks", "lazy", "named"]
 
 #: Per-state arguments of the public functions: the number of trailing axes of
 #: one state (a joint array ``(..., n)``, a wrench ``(..., 6)``, one wrench per
 #: body ``(..., n, 6)``).  The leading axes are the batch.
 PER_STATE = {"q": 1, "qd": 1, "qdd": 1, "tau": 1, "f_tool": 1, "f_ext": 2}
 
-_DASK = "dask.array"
+#: The module whose presence in ``sys.modules`` means a dask array may exist.
+DASK = _DASK = "dask.array"
 
 
 class _Spec:
@@ -127,29 +128,68 @@ def dask_blocks(fn=None, **cores):
 
 # ---------------------------------------------------------------------- the adapter (dask is loaded here)
 def _lazy(spec, arguments):
-    """The lazy result of a call whose arguments hold a dask array, else None."""
-    Array = sys.modules[_DASK].Array
+    """The lazy result of a decorated function's call whose arguments hold a dask array, else None."""
     arguments = dict(arguments)
     if spec.var_keyword:
         arguments.update(arguments.pop(spec.var_keyword))
     arrays = {k: v for k, v in arguments.items() if k in spec.cores and v is not None}
-    for k, v in arguments.items():
-        if k not in arrays and isinstance(v, Array):
+    fixed = {k: v for k, v in arguments.items() if k not in arrays}
+    probe = dict(fixed)
+    if probe.get("kernel", False) is None:
+        probe["kernel"] = False                     # the reference path: no kernel generated for the probe
+    return lazy(functools.partial(spec.public, **fixed), arrays, spec.fn.__name__,
+                probe=functools.partial(spec.public, **probe), cores=spec.cores, others=fixed)
+
+
+def named(kind):
+    """The dask task name of an engine call of ``kind`` (a kernel kind): its public function's name."""
+    return {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques",
+            "gravity": "gravity_torques"}.get(kind.split("_f_")[0], kind)
+
+
+def lazy(fn, arrays, name, *, probe=None, cores=None, others=None):
+    """``fn(**arrays)`` as lazy dask arrays, block by block, when one of ``arrays`` is a dask array; else None.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(**blocks)`` on NumPy blocks of ``arrays``.
+    arrays : dict of array_like or None
+        The per-state arguments by name (None: not given).
+    name : str
+        The dask tasks' name.
+    probe : callable, optional
+        ``probe(**state)`` on one state, computed at once (the arguments'
+        check, the result's shape and dtype); ``fn`` by default.
+    cores : dict of int, optional
+        The number of trailing axes of one state per argument; `PER_STATE` by default.
+    others : dict, optional
+        The call's other arguments by name: a dask array among them is
+        refused (TypeError).
+
+    Returns
+    -------
+    dask.array.Array, tuple of them, or None
+    """
+    Array = sys.modules[_DASK].Array
+    arrays = {k: v for k, v in arrays.items() if v is not None}
+    for k, v in (others or {}).items():
+        if isinstance(v, Array):
             raise TypeError(f"{k} must not be a dask array: only the per-state arguments "
-                            f"({', '.join(spec.cores)}) may be")
+                            f"({', '.join(cores or arrays)}) may be")
     if not any(isinstance(v, Array) for v in arrays.values()):
         return None
-    return _blocks(spec, arrays, {k: v for k, v in arguments.items() if k not in arrays})
+    return _blocks(fn, probe or fn, name, {k: (cores or PER_STATE)[k] for k in arrays}, arrays)
 
 
-def _blocks(spec, arrays, fixed):
+def _blocks(fn, probe, name, cores, arrays):
     import dask.array as da
 
     lazy = {k: isinstance(v, da.Array) for k, v in arrays.items()}
     arrays = {k: v if lazy[k] else np.asarray(v) for k, v in arrays.items()}
     core = {}
     for k, a in arrays.items():
-        c = spec.cores[k]
+        c = cores[k]
         if a.ndim < c:
             raise ValueError(f"{k} must have at least {c} axes (one state), got shape {a.shape}")
         core[k] = a.ndim - c                        # number of batch axes
@@ -161,11 +201,7 @@ def _blocks(spec, arrays, fixed):
             raise ValueError(f"{k} is chunked along {axes} (chunks {a.chunks[core[k]:]}); a state must be one "
                              f"block: chunk the batch axes only, e.g. {k}.rechunk({{{whole}}})")
     # one state of zeros: checks the shapes, dtypes and other arguments now, and gives the result's form
-    probe = dict(fixed)
-    if probe.get("kernel", False) is None:
-        probe["kernel"] = False                     # the reference path: no kernel generated for the probe
-    sample = _probe(spec, probe, {k: a.shape[core[k]:] for k, a in arrays.items()},
-                    {k: a.dtype for k, a in arrays.items()})
+    sample = _probe(probe, {k: a.shape[core[k]:] for k, a in arrays.items()}, {k: a.dtype for k, a in arrays.items()})
     shapes = {k: a.shape[:core[k]] for k, a in arrays.items()}
     try:
         batch = np.broadcast_shapes(*shapes.values())
@@ -193,13 +229,12 @@ def _blocks(spec, arrays, fixed):
     batch_ind = tuple(f"b{d}" for d in range(B))
     pairs = []
     for k, op in zip(arrays, operands):
-        pairs += [op, batch_ind[B - core[k]:] + tuple(f"{k}{i}" for i in range(spec.cores[k]))]
+        pairs += [op, batch_ind[B - core[k]:] + tuple(f"{k}{i}" for i in range(cores[k]))]
     # the states' indices in the whole batch, blocked like the states: an error in a block names the state's
     # index in the batch, not in its block
     if B:
         pairs += [da.arange(int(np.prod(batch)), chunks=-1).reshape(batch).rechunk(tuple(chunks)), batch_ind]
-    kwargs = dict(fn=spec.public, names=tuple(arrays), fixed=fixed, indexed=B > 0)
-    name = spec.fn.__name__
+    kwargs = dict(fn=fn, names=tuple(arrays), indexed=B > 0)
     if not isinstance(sample, tuple):
         out_ind = tuple(f"out{i}" for i in range(sample.ndim))
         return da.blockwise(_block, batch_ind + out_ind, *pairs, new_axes=dict(zip(out_ind, sample.shape)),
@@ -212,7 +247,7 @@ def _blocks(spec, arrays, fixed):
                  for j, o in enumerate(sample))
 
 
-def _block(*blocks, fn, names, fixed, indexed):
+def _block(*blocks, fn, names, indexed):
     """One block: the public function on NumPy arrays (an argument's own axes come as nested one-block lists).
 
     The last block (``indexed``) holds the states' indices in the whole batch: an error
@@ -226,7 +261,7 @@ def _block(*blocks, fn, names, fixed, indexed):
             (b,) = b
         arrays[name] = b
     try:
-        return fn(**fixed, **arrays)
+        return fn(**arrays)
     except ValueError as err:
         text = str(err)
         found = _STATE.search(text)
@@ -244,7 +279,7 @@ def _block(*blocks, fn, names, fixed, indexed):
 _STATE = re.compile(r"state (\d+) of the batch")
 
 
-def _probe(spec, fixed, shapes, dtypes):
+def _probe(probe, shapes, dtypes):
     """The result of one state (its shape and dtype, and the arguments' check), computed now on the client.
 
     The state is zeros; a model singular there (a mass matrix singular at
@@ -253,7 +288,7 @@ def _probe(spec, fixed, shapes, dtypes):
     """
     for value in (0.0, 0.318309886):
         try:
-            return spec.public(**fixed, **{k: np.full(shapes[k], value, dtypes[k]) for k in shapes})
+            return probe(**{k: np.full(shapes[k], value, dtypes[k]) for k in shapes})
         except ValueError as err:
             if "singular" not in str(err) or value:
                 raise

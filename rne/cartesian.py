@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ._checks import Batch, chunked, stack
 from .algorithms.ltdl import solve
-from .dynamics import reference, singular_error
+from .engine import reference, singular_error
 from .kinematics import tool_jacobians
 from .numbers import ROWS, Singular
 from .model import Model

@@ -22,9 +22,8 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
+from . import engine
 from ._checks import one_state_again
-from ._dask import dask_blocks
-from .dynamics import _evaluate, _one_state
 from .model import Model
 from ._typing import FloatArray
 
@@ -71,19 +70,14 @@ def rnea_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, 
     (6, 6)
     """
     if gravity is None and kernel is None:                                          # the one-state fast path
-        run = _one_state(model, "rnea_derivatives")
+        run = engine.one_state(model, "rnea_derivatives")
         out = run(q, qd, qdd)
         if out is None:
             out = one_state_again(run, q, qd, qdd)
         if out is not None:
             return _split(out)
-    return _rnea_derivatives(model, q, qd, qdd, gravity, kernel)
+    return _split(engine.evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
 
-
-@dask_blocks
-def _rnea_derivatives(model, q, qd, qdd, gravity=None, kernel=None):
-    """`rnea_derivatives` past its fast path: the checked call, lazy on dask arrays."""
-    return _split(_evaluate("rnea_derivatives", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd)))
 
 
 def forward_dynamics_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, tau: ArrayLike,
@@ -122,16 +116,11 @@ def forward_dynamics_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, tau:
         If ``M`` is singular at some state (as `rne.forward_dynamics`).
     """
     if gravity is None and kernel is None:                                          # the one-state fast path
-        run = _one_state(model, "fd_derivatives")
+        run = engine.one_state(model, "fd_derivatives")
         out = run(q, qd, tau)
         if out is None:
             out = one_state_again(run, q, qd, tau)
         if out is not None:
             return _split(out)
-    return _forward_dynamics_derivatives(model, q, qd, tau, gravity, kernel)
+    return _split(engine.evaluate("fd_derivatives", model, gravity, kernel, dict(q=q, qd=qd, tau=tau)))
 
-
-@dask_blocks
-def _forward_dynamics_derivatives(model, q, qd, tau, gravity=None, kernel=None):
-    """`forward_dynamics_derivatives` past its fast path: the checked call, lazy on dask arrays."""
-    return _split(_evaluate("fd_derivatives", model, gravity, kernel, dict(q=q, qd=qd, tau=tau)))

@@ -22,12 +22,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import engine
 from ._checks import Batch, one_state_again, tool_pose
 from ._dask import dask_blocks
 from ._vec import IDENTITY, ZERO, Vec
 from .algorithms.kinematics import frame_velocities, jacobian_columns, joint_transforms, world_frames
 from .codegen import cache
-from .dynamics import _evaluate
 from .model import Model
 from .numbers import ROWS
 from ._typing import FloatArray, Frame, LinkRef
@@ -206,13 +206,8 @@ def fkine(model: Model, q: ArrayLike, link: LinkRef = None, tool: ArrayLike | No
             out = one_state_again(run, q)
         if out is not None:
             return out
-    return _fkine(model, q, link, tool, kernel)
+    return engine.evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
 
-
-@dask_blocks
-def _fkine(model, q, link=None, tool=None, kernel=None):
-    """`fkine` past its fast path: the checked call, lazy on dask arrays."""
-    return _evaluate("fkine", model, None, kernel, dict(q=q), kind_options(model, "fkine", link, tool))
 
 
 def jacobian(model: Model, q: ArrayLike, link: LinkRef = None, frame: Frame = "base", tool: ArrayLike | None = None,
@@ -249,13 +244,9 @@ def jacobian(model: Model, q: ArrayLike, link: LinkRef = None, frame: Frame = "b
             out = one_state_again(run, q)
         if out is not None:
             return out
-    return _jacobian(model, q, link, frame, tool, kernel)
+    options = kind_options(model, "jacobian", link, tool, frame)
+    return engine.evaluate("jacobian", model, None, kernel, dict(q=q), options)
 
-
-@dask_blocks
-def _jacobian(model, q, link=None, frame="base", tool=None, kernel=None):
-    """`jacobian` past its fast path: the checked call, lazy on dask arrays."""
-    return _evaluate("jacobian", model, None, kernel, dict(q=q), kind_options(model, "jacobian", link, tool, frame))
 
 
 @dask_blocks

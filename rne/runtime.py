@@ -22,7 +22,7 @@ from numpy.typing import DTypeLike
 
 from .algorithms import KINDS
 from .codegen import cache, compiled, policy
-from .dynamics import compile_kernels
+from .engine import compile_kernels
 from .model import Model
 
 __all__ = ["explain", "compile", "PUBLIC"]

@@ -444,7 +444,7 @@ def test_finite_inputs_that_overflow_are_named(backend):
 
 def test_one_state_in_any_layout_takes_the_fast_path(backend, monkeypatch):
     """Lists, tuples, float32 and strided or Fortran-order views of one state never reach the checked path."""
-    from rne import dynamics
+    from rne import engine
 
     arm = rne.models.planar3()
     q = np.array([0.1, 0.2, 0.3])
@@ -452,8 +452,8 @@ def test_one_state_in_any_layout_takes_the_fast_path(backend, monkeypatch):
             (("rnea", 3), ("forward_dynamics", 3), ("mass_matrix", 1), ("gravity_torques", 1), ("bias_torques", 2))}
     wide = np.tile(q, (4, 1)).T                                # (3, 4): its column 0 is a strided view of q
     layouts = {"list": q.tolist(), "tuple": tuple(q), "strided": wide[:, 0], "fortran": np.asfortranarray(wide)[:, 0]}
-    for private in ("_rnea", "_forward_dynamics", "_mass_matrix", "_gravity_torques", "_bias_torques"):
-        monkeypatch.setattr(dynamics, private, lambda *a, **k: pytest.fail("the checked path was taken"))
+    for checked in ("evaluate", "wrenched"):                  # the engine's checked call
+        monkeypatch.setattr(engine, checked, lambda *a, **k: pytest.fail("the checked path was taken"))
     for name, expected in want.items():
         k = {"rnea": 3, "forward_dynamics": 3, "bias_torques": 2}.get(name, 1)
         for layout, x in layouts.items():
@@ -469,7 +469,7 @@ def test_large_models_take_the_dense_path_for_a_few_states(rng):
     """Beyond MAX_PAIRS, one state's mass matrix and forward dynamics are dense NumPy: equal to the reference path."""
     from rne.algorithms import dense
     from rne.codegen import cache, policy
-    from rne.dynamics import reference
+    from rne.engine import reference
 
     chain = rne.Model.from_mdh(random_links(rng, 40, friction=True))              # 820 pairs
     parent = np.array([-1] + [i - 2 for i in range(1, 60)]).clip(-1)                # two branches

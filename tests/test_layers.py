@@ -19,6 +19,7 @@ LAYERS = [
     ("algorithms", ["rne.algorithms"]),
     ("builders", ["rne.urdf", "rne.models"]),
     ("codegen", ["rne.codegen"]),
+    ("engine", ["rne.engine"]),
     ("api", ["rne.dynamics", "rne.kinematics", "rne.cartesian", "rne.derivatives", "rne.identification"]),
     ("simulation", ["rne.simulation"]),
     ("runtime", ["rne.runtime", "rne.jit"]),

@@ -135,7 +135,7 @@ def test_to_pinocchio_on_icub(name):
 def test_forward_dynamics_accuracy_ill_conditioned():
     """On the iCub (cond(M) ~ 5e7) rne and Pinocchio differ by ~1e-10 in qdd; against
     a long-double evaluation of the same equations rne is the more accurate."""
-    from rne.dynamics import reference as rne_reference
+    from rne.engine import reference as rne_reference
 
     L = np.longdouble
     if np.finfo(L).eps >= np.finfo(float).eps:

@@ -9,9 +9,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import engine
 from .._checks import check_model
-from .._dask import dask_blocks
-from ..dynamics import _evaluate, _one_state
 from ..transform import BODY_PARAMETERS, JOINT_PARAMETERS, parameter_vector
 from .._typing import FloatArray
 
@@ -169,16 +168,11 @@ def regressor(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity
     ``Y[:, :10 n]`` for ``pm = rne.urdf.to_pinocchio(model)``.
     """
     if gravity is None and kernel is None:                                          # the one-state fast path
-        out = _one_state(model, "regressor")(q, qd, qdd)
+        out = engine.one_state(model, "regressor")(q, qd, qdd)
         if out is not None:
             return out
-    return _regressor(model, q, qd, qdd, gravity, kernel)
+    return engine.evaluate("regressor", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
-
-@dask_blocks
-def _regressor(model, q, qd, qdd, gravity=None, kernel=None):
-    """`regressor` past its fast path: the checked call, lazy on dask arrays."""
-    return _evaluate("regressor", model, gravity, kernel, dict(q=q, qd=qd, qdd=qdd))
 
 
 def stacked(model, q, qd, qdd):

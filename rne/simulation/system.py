@@ -17,7 +17,7 @@ from .._checks import named_tool, tool_pose
 from ..algorithms.rnea import friction
 from ..codegen import cache
 from ..codegen.kernels import namespace
-from ..dynamics import on_floats, on_rows, singular_error
+from ..engine import on_floats, on_rows, singular_error
 from ..numbers import FLOATS, ROWS, Singular
 from . import methods
 from .steps import CALLBACK, CONSTANT, step_source, trace_step
@@ -314,7 +314,7 @@ class System:
         constant torque divided by the smallest eigenvalue of ``M`` there
         exceeds ``BLOWN_UP**2`` (a torque of 1e200 is no singular arm).  Else
         the arm's own singularity (ValueError from
-        `rne.dynamics.singular_error`).
+        `rne.engine.singular_error`).
         """
         q = np.asarray(q, float)
         big = float(np.max(np.abs(q)))
