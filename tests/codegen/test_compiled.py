@@ -185,7 +185,7 @@ def test_the_one_state_path_is_promoted_when_it_pays(monkeypatch):
 
 def test_a_promoted_kinematics_kernel_takes_over_the_one_state_calls(monkeypatch):
     """After `fkine`'s kernel is compiled by promotion, its one-state calls run it, not the checked path."""
-    import rne.kinematics as kinematics
+    from rne import engine
     from rne.codegen import policy
 
     m = rne.models.craig3().with_payload(0.0321)        # a model of this test's own
@@ -198,8 +198,8 @@ def test_a_promoted_kinematics_kernel_takes_over_the_one_state_calls(monkeypatch
     for _ in range(60):
         rne.fkine(m, q)
     assert cache.of(m).is_compiled("fkine")
-    checked, evaluate = [], kinematics._evaluate
-    monkeypatch.setattr(kinematics, "_evaluate", lambda *a, **k: checked.append(1) or evaluate(*a, **k))
+    checked, evaluate = [], engine.evaluate
+    monkeypatch.setattr(engine, "evaluate", lambda *a, **k: checked.append(1) or evaluate(*a, **k))
     T = [rne.fkine(m, q) for _ in range(20)]
     assert not checked                                  # the compiled one-state runner took every call
     np.testing.assert_allclose(T[-1], rne.fkine(m, q, kernel=False), rtol=0, atol=1e-14)
