@@ -69,7 +69,7 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
 
     Returns
     -------
-    ndarray, shape (..., *shape(n))
+    ndarray, shape ``(...,) + KINDS[kind].shape(n)``
         ``(..., n)``, ``(..., n, n)``, ``(..., n, p)``: the kind's
         `rne.algorithms.Kind.shape`; a lazy dask array when one of ``arrays``
         is a dask array.
