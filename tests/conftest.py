@@ -67,13 +67,17 @@ def backend(request, monkeypatch):
     """Run a test on the pure path and on the compiled tier, as ``RNE_BACKEND`` would.
 
     ``numpy``: nothing compiles; ``numba``: every kernel compiles (or loads
-    from the cache) on first use.  The models must be built inside the test,
-    so that none carries kernels from another test.
+    from the cache) on first use, skipped where numba is missing or the run
+    has switched the tier off (``RNE_BACKEND=numpy``, the pure tier).  The
+    models must be built inside the test, so that none carries kernels from
+    another test.
     """
     from rne.codegen import cache, compiled, policy
 
     if request.param == "numba" and not compiled.available():
         pytest.skip("numba is not installed")
+    if request.param == "numba" and os.environ.get("RNE_BACKEND", "").strip().lower() == "numpy":
+        pytest.skip("RNE_BACKEND=numpy: this run keeps the compiled tier off (the fast tier runs this case)")
     monkeypatch.setattr(policy, "BACKEND", request.param)
     monkeypatch.setattr(cache, "TIER", request.param == "numba")
     return request.param
