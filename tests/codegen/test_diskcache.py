@@ -20,7 +20,11 @@ import pytest
 
 pytest.importorskip("numba")
 
-from rne.codegen import compiled, diskcache  # noqa: E402
+from rne.codegen import cache, compiled, diskcache  # noqa: E402
+
+# each test runs its own processes with the compiled tier on: a run that keeps the tier off (RNE_BACKEND=numpy,
+# the pure tier) leaves them to the fast tier
+pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
 
 ROOT = Path(__file__).resolve().parents[2]
 
