@@ -7,8 +7,8 @@ wrapper and LLVM compiles the straight-line body directly.  The arithmetic
 is the Python-float kernel's, operation for operation; only the sines and
 cosines of the joint angles are the tier's own (`sincos`: inline, a sine and
 cosine pair for the price of one library call, within 2 units in the last
-place of the library's).  `lanes_intrinsic` emits the same graph on LLVM
-vectors, one state per lane.
+place of the library's; on float32 lanes in float arithmetic).
+`lanes_intrinsic` emits the same graph on LLVM vectors, one state per lane.
 
 The graphs come from the registry of generated modules
 (`rne.codegen.modules`), looked up only when numba compiles a caller.
@@ -16,68 +16,98 @@ The graphs come from the registry of generated modules
 
 from __future__ import annotations
 
+import numpy as np
+
 from .emit import live_nodes
 from .modules import built
 from .ops import OPS
 from .trace import Sym
 
-__all__ = ["SINCOS_LIMIT", "sincos", "intrinsic", "lanes_intrinsic"]
+__all__ = ["SINCOS_LIMIT", "SINCOS_LIMIT_F32", "sincos", "intrinsic", "lanes_intrinsic"]
 
 
 # ------------------------------------------------------------------ sines and cosines
-def _sincos_constants():
-    """Cody-Waite pieces of pi/2 and Taylor coefficients for `sincos`.
+def _sincos_constants(rounded, shifts, sine, cosine, limit):
+    """The constants of `sincos` in one precision: 2/pi, Cody-Waite pieces of pi/2, the polynomials, the limit.
 
-    ``pi/2 = P1 + P2 + P3``: P1 and P2 carry 33 significant bits each, so
-    ``n * P1`` and ``n * P2`` are exact for ``|n| < 2**20``; the reduced
-    angle ``r = x - n pi/2`` is then accurate to a unit in the last place
-    for ``|x| <= SINCOS_LIMIT``.  On ``|r| <= pi/4`` the Taylor series of
-    sine through ``r**15`` and of cosine through ``r**16`` leave truncation
-    errors below 7e-17, under half a unit in the last place.
+    ``pi/2 = P1 + P2 + P3``.  With ``shifts = (a, b)``, P1 is pi/2 cut to a
+    multiple of ``2**-a`` and P2 the rest cut to a multiple of ``2**-b``: few
+    significant bits each, so ``n * P1`` and ``n * P2`` are exact for the
+    ``n`` of ``|x| <= limit``.  With ``shifts`` None the reduction is fused
+    (``x - n P`` rounded once): then each piece is the rest so far rounded,
+    and the first step is exact for any ``n``.  P3 is the rest, rounded
+    (``rounded``, ``np.float64`` or ``np.float32``: the precision).  ``sine``
+    and ``cosine`` are the coefficients of ``r**3, r**5 ...`` and ``r**4, r**6
+    ...`` on ``|r| <= pi/4``.
     """
     from decimal import Decimal, getcontext
-    from math import factorial, ldexp
+    from math import ldexp
 
     getcontext().prec = 60
-    half_pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494") / 2
-    p1 = ldexp(int(half_pi * 2**32), -32)
-    p2 = ldexp(int((half_pi - Decimal(p1)) * 2**65), -65)
-    p3 = float(half_pi - Decimal(p1) - Decimal(p2))
-    sine = [(-1) ** k / factorial(2 * k + 1) for k in range(1, 8)]          # r^3 ... r^15
-    cosine = [(-1) ** k / factorial(2 * k) for k in range(2, 9)]           # r^4 ... r^16
-    return float(1 / half_pi), (p1, p2, p3), sine, cosine
+    half_pi, pieces = Decimal("3.14159265358979323846264338327950288419716939937510582097494") / 2, []
+    for shift in shifts or (None, None):
+        rest = half_pi - sum(map(Decimal, pieces))
+        pieces.append(float(rounded(rest)) if shift is None else ldexp(int(rest * 2**shift), -shift))
+    pieces.append(float(rounded(half_pi - sum(map(Decimal, pieces)))))
+    info = np.finfo(rounded)
+    return dict(inv=float(rounded(1 / half_pi)), pieces=pieces, fused=shifts is None, limit=limit,
+                sine=[float(rounded(c)) for c in sine], cosine=[float(rounded(c)) for c in cosine],
+                magic=1.5 * 2.0**info.nmant, int_bits=info.bits)
+
+
+def _taylor():
+    """Taylor coefficients of sine through ``r**15`` and of cosine through ``r**16``: on ``|r| <= pi/4`` their
+    truncation errors stay below 7e-17, under half a unit in the last place of a double."""
+    from math import factorial
+
+    return [(-1) ** k / factorial(2 * k + 1) for k in range(1, 8)], [(-1) ** k / factorial(2 * k) for k in range(2, 9)]
 
 
 #: Beyond this angle [rad] `sincos` calls the C library (n would pass 2**19).
 SINCOS_LIMIT = 5.0e5
 
+#: The same for float32 lanes (`sincos` on floats): their states beyond it take the scalar kernel.
+SINCOS_LIMIT_F32 = 8192.0
+
+#: By element type (``'double'``, ``'float'``).  Doubles: 33-bit pieces of pi/2, the Taylor series, within a unit
+#: in the last place.  Floats: float pieces of pi/2 in a fused reduction (the reduced angle within a unit in its
+#: last place even next to a zero of the sine or cosine), the minimax polynomials of float precision on |r| <=
+#: pi/4 of Cephes' sinf and cosf; within 2 units in the last place of a float.
+_SINCOS = {"double": _sincos_constants(np.float64, (32, 65), *_taylor(), SINCOS_LIMIT),
+           "float": _sincos_constants(np.float32, None, [-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4],
+                                      [4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5],
+                                      SINCOS_LIMIT_F32)}
+
 
 def sincos(builder, x, fp, far=None):
-    """Emit ``(sin x, cos x)`` for a double ``x``: reduction to ``|r| <= pi/4``, two polynomials, the quadrant.
+    """Emit ``(sin x, cos x)``: reduction to ``|r| <= pi/4``, two polynomials, the quadrant.
 
     Both from one reduction, inline, so the straight-line kernel around it
-    keeps its registers (a library call clobbers them all); ``|x| >
-    SINCOS_LIMIT`` (never a joint angle) takes ``llvm.sin`` / ``llvm.cos``.
+    keeps its registers (a library call clobbers them all).
 
-    ``fp`` is ``double`` or a vector of doubles (`lanes_intrinsic`), and
+    ``fp`` is ``double`` -- then ``|x| > SINCOS_LIMIT`` (never a joint angle)
+    takes ``llvm.sin`` / ``llvm.cos`` -- or a vector of doubles or floats
+    (`lanes_intrinsic`), in that precision (`SINCOS_LIMIT_F32` for floats):
     then the body is branch-free and call-free: the quadrant's bits are read
-    from the float ``n + 1.5 * 2**52`` (AVX2 converts no double vector to
-    integers) and a far angle's lane is not computed here but flagged: its
-    mask (i1 per lane) is appended to the list ``far`` and the caller runs
-    that state through the scalar kernel.
+    from the float ``n + 1.5 * 2**52`` (``2**23`` for floats; AVX2 converts
+    no double vector to integers) and a far angle's lane is not computed
+    here but flagged: its mask (i1 per lane) is appended to the list ``far``
+    and the caller runs that state through the scalar kernel.
     """
     from llvmlite import ir
 
-    inv, (p1, p2, p3), sine, cosine = _SINCOS
-    const = lambda v: _splat(fp, v)                                        # noqa: E731
     vector = isinstance(fp, ir.VectorType)
-    i64 = ir.VectorType(ir.IntType(64), fp.count) if vector else ir.IntType(64)
+    k = _SINCOS["double" if (fp.element if vector else fp) == ir.DoubleType() else "float"]
+    const = lambda v: _splat(fp, v)                                        # noqa: E731
+    ints = ir.VectorType(ir.IntType(k["int_bits"]), fp.count) if vector else ir.IntType(64)
     rint = _intrinsic(builder.module, "llvm.rint", fp)
     fabs = _intrinsic(builder.module, "llvm.fabs", fp)
-    big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(SINCOS_LIMIT))
-    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(inv))]))
-    r = builder.fsub(builder.fsub(builder.fsub(x, builder.fmul(n, const(p1))), builder.fmul(n, const(p2))),
-                     builder.fmul(n, const(p3)))
+    big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(k["limit"]))
+    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(k["inv"]))]))
+    r = x
+    for p in k["pieces"]:                                                   # r = x - n pi/2, piece by piece
+        r = builder.call(_intrinsic(builder.module, "llvm.fma", fp, 3), [n, const(-p), r]) if k["fused"] else \
+            builder.fsub(r, builder.fmul(n, const(p)))
     z = builder.fmul(r, r)
 
     def horner(coefficients):
@@ -86,15 +116,15 @@ def sincos(builder, x, fp, far=None):
             acc = builder.fadd(const(c), builder.fmul(z, acc))
         return acc
 
-    s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(sine)))
+    s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(k["sine"])))
     c = builder.fadd(builder.fsub(const(1.0), builder.fmul(const(0.5), z)),
-                     builder.fmul(builder.fmul(z, z), horner(cosine)))
-    if vector:                                       # |n| < 2**20: its low bits in the mantissa of n + 1.5 2**52
-        k = builder.bitcast(builder.fadd(n, const(6755399441055744.0)), i64)
+                     builder.fmul(builder.fmul(z, z), horner(k["cosine"])))
+    if vector:                                       # n's low bits in the mantissa of n + 1.5 2**52 (2**23)
+        q = builder.bitcast(builder.fadd(n, const(k["magic"])), ints)
     else:
-        k = builder.fptosi(n, i64)
-    odd = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 1)), _splat(i64, 0))
-    neg = builder.icmp_unsigned("!=", builder.and_(k, _splat(i64, 2)), _splat(i64, 0))
+        q = builder.fptosi(n, ints)
+    odd = builder.icmp_unsigned("!=", builder.and_(q, _splat(ints, 1)), _splat(ints, 0))
+    neg = builder.icmp_unsigned("!=", builder.and_(q, _splat(ints, 2)), _splat(ints, 0))
     s, c = builder.select(odd, c, s), builder.select(odd, builder.fneg(s), c)
     s, c = builder.select(neg, builder.fneg(s), s), builder.select(neg, builder.fneg(c), c)
     if vector:
@@ -117,8 +147,9 @@ def sincos(builder, x, fp, far=None):
     return tuple(out)
 
 
-def _intrinsic(module, name, fp):
-    """The one-operand LLVM intrinsic ``name`` (``'llvm.fabs'`` ...) on ``fp``, a scalar or vector type."""
+def _intrinsic(module, name, fp, operands=1):
+    """The LLVM intrinsic ``name`` (``'llvm.fabs'`` ...) of ``operands`` operands on ``fp``, a scalar or vector
+    type."""
     from llvmlite import ir
 
     if not isinstance(fp, ir.VectorType):
@@ -127,7 +158,7 @@ def _intrinsic(module, name, fp):
     try:
         return module.get_global(symbol)
     except KeyError:
-        return ir.Function(module, ir.FunctionType(fp, [fp]), name=symbol)
+        return ir.Function(module, ir.FunctionType(fp, [fp] * operands), name=symbol)
 
 
 def _splat(ty, v):
@@ -137,9 +168,6 @@ def _splat(ty, v):
     if isinstance(ty, ir.VectorType):
         return ir.Constant(ty, [v] * ty.count)
     return ir.Constant(ty, v)
-
-
-_SINCOS = _sincos_constants()
 
 
 # ------------------------------------------------------------------ LLVM emission
@@ -231,22 +259,16 @@ class _Lowering:
         return self._load(self._group[group], i)
 
     def trig(self, op, a):
-        """``cos`` or ``sin`` of operand ``a``: both from one inline `sincos` per angle on doubles (float lanes
-        widened to doubles and back), the library's on float scalars."""
+        """``cos`` or ``sin`` of operand ``a``: both from one inline `sincos` per angle on doubles and on vector
+        lanes (in their precision), the library's on float scalars."""
         from llvmlite import ir
 
-        builder, fp, double = self.builder, self.fp, ir.DoubleType()
+        builder, fp = self.builder, self.fp
         if not (self.vector or isinstance(fp, ir.DoubleType)):
             return builder.call(self.intrinsic(f"llvm.{op}"), [self.ref(a)])
         key = (a.index, a.sign) if isinstance(a, Sym) else float(a)
         if key not in self._pairs:                                 # the sine and cosine of an angle: once
-            x = self.ref(a)
-            if fp == double or fp.element == double:
-                self._pairs[key] = sincos(builder, x, fp, self._far)
-            else:
-                wide = ir.VectorType(double, fp.count)
-                self._pairs[key] = tuple(builder.fptrunc(v, fp)
-                                         for v in sincos(builder, builder.fpext(x, wide), wide, self._far))
+            self._pairs[key] = sincos(builder, self.ref(a), fp, self._far)
         return self._pairs[key][op == "cos"]
 
     def invoke(self, call, *args):
@@ -362,9 +384,10 @@ def lanes_intrinsic(key, ninputs, width):
     states ``j .. j + width - 1`` are scattered into the rows of ``OUT``.
     The body is branch-free over the lanes: a vanishing pivot does not
     stop it, it sets its lane's bit of the mask returned (bit ``l``), and a
-    joint angle beyond `SINCOS_LIMIT` sets bit ``width + l`` (that state's
-    results are left to the scalar kernel); 0: every state done.  Additions
-    and multiplications may be fused (``contract``).
+    joint angle beyond `SINCOS_LIMIT` (`SINCOS_LIMIT_F32` on float32) sets
+    bit ``width + l`` (that state's results are left to the scalar kernel);
+    0: every state done.  Additions and multiplications may be fused
+    (``contract``).
     """
     from llvmlite import ir
     from numba import types

@@ -17,7 +17,7 @@ pytest.importorskip("numba")
 
 import rne  # noqa: E402
 from conftest import random_links  # noqa: E402
-from rne.codegen import cache, compiled, modules, policy  # noqa: E402
+from rne.codegen import cache, compiled, llvm, modules, policy  # noqa: E402
 
 pytestmark = pytest.mark.skipif(not cache.TIER, reason="the compiled tier is off (RNE_BACKEND=numpy)")
 
@@ -159,6 +159,28 @@ def test_far_joint_angles_take_the_scalar_kernel(rng):
     assert bad_s == bad_v == -1
     np.testing.assert_array_equal(vector[[2, 9]], scalar[[2, 9]])
     assert np.abs(vector - scalar).max() < 1e-13 * np.abs(scalar).max()
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32], ids=["float64", "float32"])
+def test_the_lanes_sines_and_cosines_are_within_two_ulp(dtype):
+    """The lanes' sincos, in their own precision: within 2 units in the last place of float64's np.cos / np.sin
+    on a dense grid of the angles it takes (next to the zeros too); beyond them, the scalar kernel's."""
+    arm = rne.Model.from_mdh([rne.Link()])                       # fkine: the rotation about z, cos q and sin q
+    store = cache.of(arm)
+    comp, kern = store.compiled("fkine", dtype, force=True), store.get("fkine", dtype)
+    limit = llvm.SINCOS_LIMIT_F32 if dtype == np.float32 else llvm.SINCOS_LIMIT
+    x = np.concatenate([np.linspace(-limit, limit, 1_000_001), np.linspace(-10, 10, 100_001),
+                        [0.0, -0.0, np.pi / 4, limit, -limit]]).astype(dtype)
+    scalar, vector, bad_s, bad_v = both(comp, [x[:, None].copy()], kern.size, dtype)
+    assert bad_s == bad_v == -1
+    for got, f in ((vector[:, 0], np.cos), (vector[:, 4], np.sin)):
+        ref = f(x.astype(np.float64))
+        ulps = np.abs(got - ref) / np.spacing(np.abs(ref).astype(dtype))
+        assert ulps.max() <= 2.0, (f.__name__, x[np.argmax(ulps)], ulps.max())
+    far = np.array([1.01 * limit, -3 * limit, 1e30, 2.0, 7e3], dtype)[:, None]
+    scalar, vector, bad_s, bad_v = both(comp, [far], kern.size, dtype)
+    assert bad_s == bad_v == -1
+    np.testing.assert_array_equal(vector[:3], scalar[:3])
 
 
 def test_llvm_vectorized_the_kernel():
