@@ -380,13 +380,15 @@ def lanes_intrinsic(key, ninputs, width):
     The kernel's graph emitted once more, on vectors of ``width`` lanes: state
     ``j + l`` in lane ``l``.  Inputs are ``(N, size)`` arrays (one row per
     state, gathered into lanes) or ``(size,)`` arrays and plain numbers
-    shared by the batch (gravity, broadcast to every lane); the results of
-    states ``j .. j + width - 1`` are scattered into the rows of ``OUT``.
-    The body is branch-free over the lanes: a vanishing pivot does not
-    stop it, it sets its lane's bit of the mask returned (bit ``l``), and a
-    joint angle beyond `SINCOS_LIMIT` (`SINCOS_LIMIT_F32` on float32) sets
-    bit ``width + l`` (that state's results are left to the scalar kernel);
-    0: every state done.  Additions and multiplications may be fused
+    shared by the batch (gravity, broadcast to every lane).  The results of
+    states ``j .. j + width - 1`` are written into the C-contiguous rows of
+    ``OUT`` whole: a 256-bit tile of columns at a time, transposed by
+    shuffles (`_transpose`) into a vector per row, one store each.  The
+    body is branch-free over the lanes: a vanishing pivot does not stop it,
+    it sets its lane's bit of the mask returned (bit ``l``), and a joint
+    angle beyond `SINCOS_LIMIT` (`SINCOS_LIMIT_F32` on float32) sets bit
+    ``width + l`` (that state's results are left to the scalar kernel); 0:
+    every state done.  Additions and multiplications may be fused
     (``contract``).
     """
     from llvmlite import ir
@@ -420,12 +422,16 @@ def lanes_intrinsic(key, ninputs, width):
                     v = builder.insert_element(v, builder.load(pointer(k, lane, i)), ir.Constant(ir.IntType(32), lane))
                 return v
 
-            def store(i, v):
-                for lane in range(width):
-                    builder.store(builder.extract_element(v, ir.Constant(ir.IntType(32), lane)), pointer(out, lane, i))
-
+            results = {}
             far = []
-            ok = _emit_llvm(builder, graph, outputs, sig, load, store, fp, flags=("contract",), far=far)
+            ok = _emit_llvm(builder, graph, outputs, sig, load, results.__setitem__, fp, flags=("contract",), far=far)
+            size = 8 if element == ir.DoubleType() else 4          # bytes of an element
+            tile = 32 // size                                       # elements of a 256-bit register
+            for start in range(0, len(outputs), tile):              # tiles of the results' columns into rows
+                count = min(tile, len(outputs) - start)
+                for lane, row in enumerate(_transpose(builder, [results[i] for i in range(start, start + count)])):
+                    pointee = ir.VectorType(element, count).as_pointer()
+                    builder.store(row, builder.bitcast(pointer(out, lane, start), pointee), align=size)
             bits, i64 = ir.IntType(width), ir.IntType(64)
             failed = builder.zext(builder.xor(builder.bitcast(ok, bits), ir.Constant(bits, (1 << width) - 1)), i64)
             for mask in far:
@@ -448,3 +454,21 @@ def _broadcast(builder, x, fp):
     v = builder.insert_element(ir.Constant(fp, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
     return builder.shuffle_vector(v, ir.Constant(fp, ir.Undefined), ir.Constant(ir.VectorType(ir.IntType(32), fp.count),
                                                                                   [0] * fp.count))
+
+
+def _transpose(builder, vectors):
+    """``vectors`` (R of C elements each) as C vectors of R elements: element ``c`` of vector ``r`` is element ``r``
+    of result ``c``.  All joined into one vector (a tree of shuffles, in order), then one shuffle per result."""
+    from llvmlite import ir
+
+    rows, cols, i32 = len(vectors), vectors[0].type.count, ir.IntType(32)
+    joined = list(vectors)
+    while len(joined) > 1:
+        if len(joined) % 2:                              # an odd one out: joined with undefined lanes at the end
+            joined.append(ir.Constant(joined[0].type, ir.Undefined))
+        both = ir.Constant(ir.VectorType(i32, 2 * joined[0].type.count), list(range(2 * joined[0].type.count)))
+        joined = [builder.shuffle_vector(a, b, both) for a, b in zip(joined[::2], joined[1::2])]
+    undef = ir.Constant(joined[0].type, ir.Undefined)
+    return [builder.shuffle_vector(joined[0], undef, ir.Constant(ir.VectorType(i32, rows),
+                                                                 [r * cols + c for r in range(rows)]))
+            for c in range(cols)]
