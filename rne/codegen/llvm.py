@@ -108,17 +108,18 @@ def sincos(builder, x, fp, far=None):
     for p in k["pieces"]:                                                   # r = x - n pi/2, piece by piece
         r = builder.call(_intrinsic(builder.module, "llvm.fma", fp, 3), [n, const(-p), r]) if k["fused"] else \
             builder.fsub(r, builder.fmul(n, const(p)))
-    z = builder.fmul(r, r)
+    fused = ("contract",) if vector else ()                                 # the lanes' polynomials: fused
+    mul, add = (lambda a, b: builder.fmul(a, b, flags=fused)), (lambda a, b: builder.fadd(a, b, flags=fused))
+    z = mul(r, r)
 
     def horner(coefficients):
         acc = const(coefficients[-1])
         for c in reversed(coefficients[:-1]):
-            acc = builder.fadd(const(c), builder.fmul(z, acc))
+            acc = add(const(c), mul(z, acc))
         return acc
 
-    s = builder.fadd(r, builder.fmul(builder.fmul(r, z), horner(k["sine"])))
-    c = builder.fadd(builder.fsub(const(1.0), builder.fmul(const(0.5), z)),
-                     builder.fmul(builder.fmul(z, z), horner(k["cosine"])))
+    s = add(r, mul(mul(r, z), horner(k["sine"])))
+    c = add(builder.fsub(const(1.0), mul(const(0.5), z), flags=fused), mul(mul(z, z), horner(k["cosine"])))
     if vector:                                       # n's low bits in the mantissa of n + 1.5 2**52 (2**23)
         q = builder.bitcast(builder.fadd(n, const(k["magic"])), ints)
     else:
