@@ -55,7 +55,7 @@ def _sincos_constants(rounded, shifts, sine, cosine, limit):
                 magic=1.5 * 2.0**info.nmant, int_bits=info.bits)
 
 
-def _taylor():
+def _taylor() -> tuple[list[float], list[float]]:
     """Taylor coefficients of sine through ``r**15`` and of cosine through ``r**16``: on ``|r| <= pi/4`` their
     truncation errors stay below 7e-17, under half a unit in the last place of a double."""
     from math import factorial
