@@ -152,7 +152,8 @@ def kernel_runs(model, kind, dtype, N, repeat):
     """Time one kernel's scalar and vectorized batch forms, one core and all cores; check that they agree.
 
     Returns a dict: ops, compile seconds (the kernel, its vectorized form), ns per state by (form, cores),
-    and the largest relative difference of the two forms' results.
+    and the largest relative difference of the two forms' results; None when both forms refuse the same state
+    (a vanishing pivot: Talos' 44-joint mass matrix in float32).
     """
     store = cache.of(model)
     t0 = time.perf_counter()
@@ -162,7 +163,10 @@ def kernel_runs(model, kind, dtype, N, repeat):
     kern = store.get(kind, dtype)
     args = states(model, N, dtype)[:1 if kind == "mass" else 3]
     out = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
-    assert comp.scalar_rows(*args, out["scalar"]) == -1 and comp.lanes(*args, out["lanes"]) == -1
+    bad = comp.scalar_rows(*args, out["scalar"]), comp.lanes(*args, out["lanes"])
+    assert bad[0] == bad[1], f"the two forms name different bad states: {bad}"
+    if bad[0] >= 0:                     # both refuse a state: the factorization's pivot vanished in this dtype
+        return None
     scale = max(float(np.abs(out["scalar"]).max()), 1.0)
     diff = float(np.abs(out["lanes"].astype(float) - out["scalar"]).max()) / scale
     par = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
@@ -231,6 +235,10 @@ def main(argv=None):
                 continue
             for dtype in DTYPES:
                 r = kernel_runs(model, kind, dtype, N, repeat)
+                if r is None:
+                    print(f"{name} {public} {np.dtype(dtype).name}: a pivot of the random states' mass matrices "
+                          "vanishes in this dtype (both forms refuse the same state): not timed", flush=True)
+                    continue
                 worst = max(worst, r["diff"] / (1e-12 if dtype == np.float64 else 1e-4))
                 dname = np.dtype(dtype).name
                 compiles.append([name, public, dname, r["ops"], f"{r['compile'][0]:.2f}", f"{r['compile'][1]:.2f}"])
