@@ -94,7 +94,8 @@ def test_identities(rng, backend):
         q, qd, qdd = random_state(rng, n)
         M = rne.mass_matrix(model, q)
         # columns of M are the torques of unit accelerations with no velocity or gravity
-        cols = np.array([rne.rnea(model.replace(gravity=(0, 0, 0)), q, np.zeros(n), e) for e in np.eye(n)]).T
+        still = model.replace(gravity=(0, 0, 0))            # one model for the columns: its kernels load once
+        cols = np.array([rne.rnea(still, q, np.zeros(n), e) for e in np.eye(n)]).T
         assert rel_err(M, cols) < 1e-12
         assert rel_err(M, M.T) == 0
         assert np.linalg.eigvalsh(M)[0] > 0
