@@ -198,9 +198,19 @@ class Compiled:
 
     def rows_parallel(self, *arrays):
         """`rows` over the cores: `lanes_parallel` where `rows` takes `lanes`, else `scalar_rows` in slices, one
-        thread each (`over_cores`)."""
-        if arrays[-1].shape[0] >= LANES_MIN() and self.use_lanes(arrays[-1].shape[0]):
+        thread each (`over_cores`); on one core below `rne.codegen.policy.THREAD_OPS` operations (times
+        `rne.codegen.policy.LANES_THREAD_FACTOR` for the vectorized form), where waking a thread costs more
+        than it saves."""
+        from . import policy
+
+        N = arrays[-1].shape[0]
+        work = N * max(self.ops, 1)
+        if N >= LANES_MIN() and self.use_lanes(N):
+            if work < policy.THREAD_OPS * policy.LANES_THREAD_FACTOR:
+                return self.lanes(*arrays)
             return self.lanes_parallel(*arrays)
+        if work < policy.THREAD_OPS:
+            return self.scalar_rows(*arrays)
         return over_cores(self.scalar_rows, arrays, 1)
 
     def lanes(self, *arrays):

@@ -58,8 +58,18 @@ ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 220), ("fd",
                   for w in ("f_tool", "f_ext", "f_tool_f_ext")}, regressor=2000)
 
 #: Batches of at least this many operations (states times kernel operations)
-#: run over all cores in the compiled tier; smaller ones on one.
+#: take the compiled tier's batch path (`rne.engine.run_compiled`); smaller
+#: ones the one-state entry point, state after state.
 PARALLEL_OPS = 200_000
+
+#: Batches of at least this many operations run over all cores, one slice per
+#: thread (`rne.codegen.compiled.over_cores`); smaller ones on one core.  Waking
+#: a second thread costs tens of microseconds on a shared machine (measured on
+#: 2 cores: a UR5 ``rnea`` batch of 1000 states, 0.42 M operations, was slower on
+#: two threads than on one); the vectorized form, about four times faster per
+#: operation, pays from `LANES_THREAD_FACTOR` times as many.
+THREAD_OPS = 2_000_000
+LANES_THREAD_FACTOR = 4
 
 #: Kernels of one kind with different options per model (see above).
 MAX_VARIANTS = 32

@@ -202,7 +202,7 @@ def test_forked_children_run_batches(tmp_path):
     from rne.codegen import compiled
     m = rne.models.puma560()
     rne.compile(m, ["rnea"])
-    Q = np.random.default_rng(0).uniform(-1, 1, (4000, m.n))
+    Q = np.random.default_rng(0).uniform(-1, 1, (20000, m.n))                 # enough work for two threads
     want = rne.rnea(m, Q, Q, Q)                                   # over the cores
     assert compiled._POOL                                          # the parent's batch went over threads
     def child(k):
