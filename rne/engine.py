@@ -162,7 +162,7 @@ def run_compiled(comp: Any, states: Sequence[NDArray[Any]], N: int, size: int, d
     Raises `rne.numbers.Singular` with the first state whose pivot vanished.
     """
     out = np.empty((N, size), dtype)
-    if N * ops >= policy.PARALLEL_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
+    if N * ops >= policy.THREAD_OPS and compiled.PARALLEL_LOCK.acquire(blocking=False):
         try:
             bad = comp.rows_parallel(*states, out)
         finally:

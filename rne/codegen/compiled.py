@@ -61,7 +61,7 @@ def _pool():
     if not _POOL:
         from concurrent.futures import ThreadPoolExecutor
 
-        _POOL.append(ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="rne-lanes"))
+        _POOL.append(ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="rne-batch"))
     return _POOL[0]
 
 
@@ -197,20 +197,17 @@ class Compiled:
         return time.perf_counter() - start
 
     def rows_parallel(self, *arrays):
-        """`rows` over the cores: `lanes_parallel` where `rows` takes `lanes`, else `scalar_rows` in slices, one
-        thread each (`over_cores`); on one core below `rne.codegen.policy.THREAD_OPS` operations (times
-        `rne.codegen.policy.LANES_THREAD_FACTOR` for the vectorized form), where waking a thread costs more
-        than it saves."""
+        """`rows` over the cores (the caller, `rne.engine.run_compiled`, sends batches of at least
+        `rne.codegen.policy.THREAD_OPS` operations): `scalar_rows` in slices, one thread each (`over_cores`), or
+        `lanes_parallel` where `rows` takes `lanes` -- on one core below `rne.codegen.policy.LANES_THREAD_FACTOR`
+        times that work, the vectorized form being about as many times faster per operation."""
         from . import policy
 
         N = arrays[-1].shape[0]
-        work = N * max(self.ops, 1)
         if N >= LANES_MIN() and self.use_lanes(N):
-            if work < policy.THREAD_OPS * policy.LANES_THREAD_FACTOR:
+            if N * max(self.ops, 1) < policy.THREAD_OPS * policy.LANES_THREAD_FACTOR:
                 return self.lanes(*arrays)
             return self.lanes_parallel(*arrays)
-        if work < policy.THREAD_OPS:
-            return self.scalar_rows(*arrays)
         return over_cores(self.scalar_rows, arrays, 1)
 
     def lanes(self, *arrays):

@@ -42,7 +42,7 @@ import warnings
 
 from .kernels import LOOP
 
-__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "LANES_MIN", "lanes_pay",
+__all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "THREAD_OPS", "LANES_THREAD_FACTOR", "LANES_MIN", "lanes_pay",
            "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP",
            "BACKEND", "pays", "compile_cost"]
 
@@ -62,8 +62,9 @@ ROW_LIMIT.update({f"{kind}_{w}": limit for kind, limit in (("rnea", 220), ("fd",
 #: ones the one-state entry point, state after state.
 PARALLEL_OPS = 200_000
 
-#: Batches of at least this many operations run over all cores, one slice per
-#: thread (`rne.codegen.compiled.over_cores`); smaller ones on one core.  Waking
+#: Compiled batches of at least this many operations run over all cores, one
+#: slice per thread (`rne.engine.run_compiled`, `rne.codegen.compiled.over_cores`);
+#: smaller ones on one core.  Waking
 #: a second thread costs tens of microseconds on a shared machine (measured on
 #: 2 cores: a UR5 ``rnea`` batch of 1000 states, 0.42 M operations, was slower on
 #: two threads than on one); the vectorized form, about four times faster per
