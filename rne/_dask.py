@@ -47,7 +47,7 @@ from typing import Any, Callable, TypeVar, overload
 
 import numpy as np
 
-__all__ = ["PER_STATE", "DASK", "dask_blocks", "lazy", "named"]
+__all__ = ["PER_STATE", "DASK", "dask_blocks", "lazy"]
 
 #: Per-state arguments of the public functions: the number of trailing axes of
 #: one state (a joint array ``(..., n)``, a wrench ``(..., 6)``, one wrench per
@@ -55,7 +55,7 @@ __all__ = ["PER_STATE", "DASK", "dask_blocks", "lazy", "named"]
 PER_STATE = {"q": 1, "qd": 1, "qdd": 1, "tau": 1, "f_tool": 1, "f_ext": 2}
 
 #: The module whose presence in ``sys.modules`` means a dask array may exist.
-DASK = _DASK = "dask.array"
+DASK = "dask.array"
 
 
 class _Spec:
@@ -119,7 +119,7 @@ def dask_blocks(fn=None, **cores):
               f"        if lazy is not None:\n"
               f"            return lazy\n"
               f"    return _fn({', '.join(forward)})\n")
-    namespace = {"_DASK": _DASK, "_modules": sys.modules, "_lazy": _lazy, "_spec": spec, "_fn": fn,
+    namespace = {"_DASK": DASK, "_modules": sys.modules, "_lazy": _lazy, "_spec": spec, "_fn": fn,
                  "_defaults": defaults}
     exec(compile(source, f"<rne dask_blocks {fn.__qualname__}>", "exec"), namespace)
     spec.public = functools.wraps(fn)(namespace[fn.__name__])
@@ -139,12 +139,6 @@ def _lazy(spec, arguments):
         probe["kernel"] = False                     # the reference path: no kernel generated for the probe
     return lazy(functools.partial(spec.public, **fixed), arrays, spec.fn.__name__,
                 probe=functools.partial(spec.public, **probe), cores=spec.cores, others=fixed)
-
-
-def named(kind):
-    """The dask task name of an engine call of ``kind`` (a kernel kind): its public function's name."""
-    return {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques",
-            "gravity": "gravity_torques"}.get(kind.split("_f_")[0], kind)
 
 
 def lazy(fn, arrays, name, *, probe=None, cores=None, others=None):
@@ -171,7 +165,7 @@ def lazy(fn, arrays, name, *, probe=None, cores=None, others=None):
     -------
     dask.array.Array, tuple of them, or None
     """
-    Array = sys.modules[_DASK].Array
+    Array = sys.modules[DASK].Array
     arrays = {k: v for k, v in arrays.items() if v is not None}
     for k, v in (others or {}).items():
         if isinstance(v, Array):

@@ -76,7 +76,7 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
     """
     if _dask.DASK in sys.modules:                       # a dask array can exist only once dask.array is imported
         lazy = _dask.lazy(lambda **blocks: evaluate(kind, model, gravity, kernel, blocks, options), arrays,
-                          _dask.named(kind), others={"gravity": gravity},
+                          public_name(kind), others={"gravity": gravity},
                           probe=lambda **state: evaluate(kind, model, gravity, False if kernel is None else kernel,
                                                          state, options))
         if lazy is not None:
@@ -112,6 +112,12 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
     return b.matrix(out.reshape(shape + (b.size,)))
 
 
+def public_name(kind: str) -> str:
+    """The public function a kernel kind belongs to (``'fd_f_ext'`` -> ``'forward_dynamics'``), for messages."""
+    return {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques",
+            "gravity": "gravity_torques"}.get(kind.split("_f_")[0], kind)
+
+
 def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any]) -> ValueError:
     """The error for a result that is not finite although every input is: the inputs overflow the dtype.
 
@@ -123,8 +129,7 @@ def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any]
     sizes = {name: float(np.abs(b[name][..., bad]).max()) if np.size(b[name][..., bad]) else 0.0 for name in arrays}
     culprit = max(sizes, key=sizes.get)
     where = f" at state {int(bad)} of the batch" if b.size > 1 else ""
-    public = {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques", "gravity": "gravity_torques"}
-    return ValueError(f"{public.get(kind.split('_f_')[0], kind)}: the result overflows "
+    return ValueError(f"{public_name(kind)}: the result overflows "
                       f"{b.dtype.name}{where}: {culprit} has entries up to {sizes[culprit]:.3g}, too large for "
                       "this model's dynamics (velocities enter squared)")
 
