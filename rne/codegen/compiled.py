@@ -56,8 +56,9 @@ def _forked():
     _POOL.clear()                      # the parent's threads are not in the child: a pool of its own on first use
 
 
-def _pool():
-    """The threads of `over_cores` (one per core), started on first use."""
+def pool():
+    """The thread pool batches run on (`over_cores`, the simulations' ensembles): one thread per core, started on
+    first use, anew in a forked child."""
     if not _POOL:
         from concurrent.futures import ThreadPoolExecutor
 
@@ -281,7 +282,7 @@ def over_cores(rows, arrays, block):
     starts = range(0, N, step)
     if len(starts) < 2:
         return part(0)
-    rest = [_pool().submit(part, start) for start in starts[1:]]
+    rest = [pool().submit(part, start) for start in starts[1:]]
     found = [part(0)] + [task.result() for task in rest]
     return next((bad for bad in found if bad >= 0), -1)
 

@@ -25,7 +25,7 @@ from .events import simulate_events
 from .guards import check_stability, warn_coulomb
 from .implicit import implicit_step
 from ..codegen import cache
-from ..codegen.compiled import loaded as compiled_loaded
+from ..codegen.compiled import loaded as compiled_loaded, pool
 from ..codegen.policy import PURE_PER_OP, compile_cost, pays
 from ..numbers import Singular
 from .compiled import (CALLBACK_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module, loop_ready, record_count,
@@ -260,10 +260,7 @@ def _parallel(fn, N):
     cuts = [N * k // workers for k in range(workers + 1)]
     if workers <= 1:
         return [fn(0, N)]
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(workers) as pool:
-        return list(pool.map(fn, cuts[:-1], cuts[1:]))
+    return list(pool().map(fn, cuts[:-1], cuts[1:]))
 
 
 def update(model: Model, tau: ArrayLike, period: float, theta: ArrayLike, thetadot: ArrayLike, dt: float = 1e-3,
