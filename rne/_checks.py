@@ -52,9 +52,12 @@ def result_dtype(*arrays):
 def one_state_again(run, *arrays):
     """A one-state runner's second try, after it declined: the arrays converted once, or None.
 
-    The runners of `rne.codegen.cache.ModelKernels.one_state` take contiguous
-    float64 arrays only.  Lists, tuples, integer or float32 arrays and
-    strided or Fortran-order views of a state get one conversion
+    The runners of `rne.codegen.cache.ModelKernels.one_state` take what they
+    can read without a copy of Python's (the compiled entry point: float64
+    and float32 arrays of any strides, lists and tuples of numbers; the
+    Python-float kernel: float64 arrays).  What they decline -- integer or
+    float16 arrays, and anything but float64 arrays on the Python-float
+    kernel or on numba's dispatch (``RNE_ENTRY=0``) -- gets one conversion
     (``np.ascontiguousarray(x, float64)``) and a second try, instead of the
     checked path's tens of microseconds; a float32 call (every float input
     float32) returns float32, as the checked path would.  None when a

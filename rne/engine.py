@@ -294,5 +294,6 @@ def compile_kernels(model: Model, kinds: Iterable[str] | None = None,
             raise ValueError(f"kinds: unknown kind {kind!r}; known: {sorted(KINDS)}")
         t0 = time.perf_counter()
         comp = store.compiled(kind, dtype, force=True)
+        comp.compile_all()
         out[kind] = {"seconds": time.perf_counter() - t0, "cached": comp.cached}
     return out

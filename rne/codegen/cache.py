@@ -192,16 +192,18 @@ class ModelKernels:
 
         ``options`` as in `get`; each ``(kind, options)`` has its own runner.
 
-        Takes arrays of exactly type ``ndarray``, dtype float64 and one shape:
-        ``(n,)``, or ``(..., n)`` with at most `rne.codegen.kernels.LOOP`
-        states, all finite (the type and shape are checked before any
-        conversion, so that a large batch costs nothing here).  Returns the
-        result array, or None for anything else and for a vanishing pivot: the
-        caller's checked path then takes the call and raises the clear errors.
         The compiled kernel when the tier has it -- through its C-level entry
-        point `rne.codegen.entry` (1-D or C-contiguous 2-D arrays), a tenth of a
-        microsecond from Python and back; else the Python-float kernel, whose
-        calls count towards compiling it.
+        point `rne.codegen.entry`, a tenth of a microsecond from Python and
+        back, which takes float64 and float32 arrays of any strides, ``(n,)``
+        or ``(k, n)`` with a few states, and lists and tuples of one state's
+        numbers; else the Python-float kernel, whose calls count towards
+        compiling it, which takes float64 arrays ``(n,)`` or ``(..., n)``
+        with at most `rne.codegen.kernels.LOOP` states (the type and shape
+        are checked before any conversion, so that a large batch costs
+        nothing here).  Returns the result array, or None for anything else,
+        a non-finite input and a vanishing pivot: the caller converts once
+        and tries again (`rne._checks.one_state_again`), else its checked
+        path takes the call and raises the clear errors.
         """
         key = (kind, options) if options else kind
         run = self._fast.get(key)

@@ -160,10 +160,28 @@ class Compiled:
         self.one = module.one
         # the machine code behind the dispatchers, without their type resolution: only for callers that
         # have checked the arguments themselves (float64 arrays of the right dimension)
-        self.one_checked, self.few_checked, self.scalar_rows = (machine_code(module.one), machine_code(module.few),
-                                                                machine_code(module.rows))
+        self.one_checked = machine_code(module.one)
         self.key = module.__name__.removeprefix("rne_kernel_")
-        self.ops, self._lanes, self._spent = 0, None, 0.0
+        self.ops, self._few, self._rows, self._lanes, self._spent = 0, None, None, None, 0.0
+        self._lock = threading.Lock()
+
+    @property
+    def few_checked(self):
+        """See the class docstring; compiled (or loaded) at its first use."""
+        if self._few is None:
+            self._few = self._lazy(self.module.few, self.module.FEW_SIG)
+        return self._few
+
+    @property
+    def scalar_rows(self):
+        """See the class docstring; compiled (or loaded) at its first use."""
+        if self._rows is None:
+            self._rows = self._lazy(self.module.rows, self.module.ROWS_SIG)
+        return self._rows
+
+    def compile_all(self):
+        """Compile (or load) the batch forms now too, `few` and `rows` (not the vectorized `lanes`): `rne.compile`."""
+        return self.few_checked, self.scalar_rows
 
     def rows(self, *arrays):
         """A batch, ``rows(*states, out) -> int``: `lanes` from `rne.codegen.policy.LANES_MIN` states on, where
@@ -194,7 +212,7 @@ class Compiled:
 
         start = time.perf_counter()
         if self._lanes is None:
-            self._lanes = self._lazy(self.module.lanes, self.module.rows.signatures[0])
+            self._lanes = self._lazy(self.module.lanes, self.module.ROWS_SIG)
         return time.perf_counter() - start
 
     def rows_parallel(self, *arrays):
@@ -232,11 +250,14 @@ class Compiled:
         return over_cores(self._lanes, arrays, self.module.W)
 
     def _lazy(self, dispatcher, signature):
-        fresh = not dispatcher.signatures
-        dispatcher.compile(signature)
-        if fresh:
-            seal(self.key)
-        return machine_code(dispatcher)
+        """Compile (or load from numba's cache beside the module) ``dispatcher`` for ``signature``, once, and
+        seal the cache entry anew if that added machine code to it."""
+        with self._lock:
+            fresh = not dispatcher.signatures
+            if fresh:
+                dispatcher.compile(signature)
+                seal(self.key)
+            return machine_code(dispatcher)
 
 
 def over_cores(rows, arrays, block):

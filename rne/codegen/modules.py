@@ -6,10 +6,13 @@ Each kernel becomes a small generated module (`source`, from `_MODULE`) with
   False when a pivot of the mass matrix vanished;
 * ``one`` -- one state, checked finite, results written into ``out``;
 * ``c_one`` -- ``one`` behind a C signature (float64 only), for the one-call
-  entry point `rne.codegen.entry`;
+  entry point `rne.codegen.entry`, 0 also for a result that is not finite;
+* ``few`` -- ``one`` over a few states, for numba's dispatch where the entry
+  point is off; compiled on first use;
 * ``rows`` -- a batch laid out state by state ``(N, k)`` (the user's own
   layout, no transposes); over the cores in slices, one thread each
-  (`rne.codegen.compiled.over_cores`);
+  (`rne.codegen.compiled.over_cores`); compiled on first use (a model's
+  one-state calls never need it);
 * ``lanes`` -- the same batch vectorized across states:
   the graph emitted once more on LLVM vectors
   (`rne.codegen.llvm.lanes_intrinsic`), `WIDTH` states per instruction,
@@ -137,7 +140,12 @@ def one({state_args}, out):
 {checks}    return state({state_args}, out)
 
 
-@njit(boolean({few_types}, M), cache={cache}, nogil=True)
+#: `few` and `rows` are compiled at their first use, for these types (`rne.codegen.compiled.Compiled`):
+#: most models' one-state calls never need them.
+FEW_SIG, ROWS_SIG = boolean({few_types}, M), int64({rows_types}, M)
+
+
+@njit(cache={cache}, nogil=True)
 def few({rows_args}, OUT):
 {few_checks}    for j in range(OUT.shape[0]):
         if not one({rows_each}, OUT[j]):
@@ -145,7 +153,7 @@ def few({rows_args}, OUT):
     return True
 
 
-@njit(int64({rows_types}, M), cache={cache}, nogil=True)
+@njit(cache={cache}, nogil=True)
 def rows({rows_args}, OUT):
     for j in range(OUT.shape[0]):
         if not state({rows_each}, OUT[j]):
@@ -210,18 +218,15 @@ def lanes({rows_args}, OUT):
 #: finite, else 0 (then the caller's checked path takes the call and names what went wrong).
 _ENTRY = '''
 
-@njit(boolean(A), cache={cache}, nogil=True)
-def finite(out):
-    for x in out:
-        if not np.isfinite(x):
-            return False
-    return True
-
-
 @cfunc(int32(CPointer(CPointer(float64)), CPointer(float64)), cache={cache})
 def c_one(inputs, out):
     result = carray(out, ({size},))
-    return 1 if one({carrays}, result) and finite(result) else 0
+    if not one({carrays}, result):
+        return 0
+    for x in result:
+        if not np.isfinite(x):
+            return 0
+    return 1
 '''
 
 

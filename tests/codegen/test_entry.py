@@ -61,7 +61,7 @@ class _Sub(np.ndarray):
 
 
 def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
-    """Anything but aligned, contiguous float64 ndarrays of the kernel's sizes gives None (the checked path's)."""
+    """Anything but float64/float32 arrays or (one state) sequences of numbers of the kernel's sizes gives None."""
     m = arms[2]
     n, run = m.n, cache.of(m).one_state("rnea")
     q, qd, x = rng.normal(size=(3, n))
@@ -69,24 +69,68 @@ def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
     most = compiled_most(m, "rnea")
     batch = lambda k: rng.normal(size=(k, n))                                          # noqa: E731
     declined = {
-        "no arrays": (), "two": (q, qd), "four": (q, qd, x, x), "a list": (list(q), qd, x),
-        "float32": (q, qd, x.astype(np.float32)), "a short array": (q, qd, x[:-1]), "3-D": (q[None, None],) * 3,
-        "a 0-D array": (np.float64(1.0), qd, x), "strided": (np.repeat(q, 2)[::2], qd, x),
-        "Fortran order": (batch(4).T.copy().T, batch(4), batch(4)), "mismatched states": (batch(3), batch(4), batch(4)),
+        "no arrays": (), "two": (q, qd), "four": (q, qd, x, x), "a short array": (q, qd, x[:-1]),
+        "3-D": (q[None, None],) * 3, "a 0-D array": (np.float64(1.0), qd, x), "an int array": (q.astype(int), qd, x),
+        "float16": (q, qd, x.astype(np.float16)), "mismatched states": (batch(3), batch(4), batch(4)),
         "mixed dimensions": (batch(2), qd, x), "misaligned": (misaligned, qd, x), "a subclass": (q.view(_Sub), qd, x),
         "a NaN": (q, np.where(np.arange(n) == 2, np.nan, qd), x), "an inf in a later state":
             (batch(3), np.vstack([qd, qd, np.full(n, np.inf)]), batch(3)),
         "no states": (batch(0), batch(0), batch(0)), "too many states": (batch(most + 1),) * 3,
+        "a short list": (q.tolist()[:-1], qd, x), "a nested list": ([[v] for v in q], qd, x),
+        "a list of states": (batch(2).tolist(), batch(2), batch(2)), "a list beside states": (batch(2), list(q),
+                                                                                             batch(2)),
+        "bools": ([True] * n, qd, x), "strings": (["1.0"] * n, qd, x), "float32 scalars": (list(q.astype(np.float32)),
+                                                                                          qd, x),
+        "an int beyond a double": ([10 ** 400] + [0] * (n - 1), qd, x), "a NaN in a list": ([float("nan")] * n, qd, x),
+        "a set": (set(q.tolist()), qd, x), "a generator": ((v for v in q), qd, x),
     }
     assert misaligned.ctypes.data % 8 and not misaligned.flags.aligned
     for what, arrays in declined.items():
         assert run(*arrays) is None, what
     np.testing.assert_array_equal(run(*(batch(most),) * 3).shape, (most, n))
     # and the public call takes the checked path for each: the same numbers, or the clear error
-    for arrays in (declined["strided"], declined["misaligned"], declined["Fortran order"]):
-        assert rel(rne.rnea(m, *arrays), rne.rnea(m, *(np.array(a) for a in arrays), kernel=False)) < 1e-13
+    for arrays in (declined["misaligned"], declined["an int array"], declined["float16"]):
+        assert rel(rne.rnea(m, *arrays), rne.rnea(m, *(np.array(a, float) for a in arrays), kernel=False)) < 1e-13
     with pytest.raises(ValueError, match="NaN or inf"):
         rne.rnea(m, *declined["a NaN"])
+    with pytest.raises(ValueError, match="NaN or inf"):
+        rne.rnea(m, *declined["a NaN in a list"])
+
+
+def test_the_one_state_entry_point_converts_sequences_views_and_float32(arms, rng):
+    """Lists, tuples, ints, NumPy floats, strided, reversed and Fortran-order views, float32: one copy, the same numbers."""
+    m = arms[2]
+    n, run = m.n, cache.of(m).one_state("rnea")
+    q, qd, x = rng.normal(size=(3, n))
+    ref = rne.rnea(m, q, qd, x, kernel=False)
+    ints = rng.integers(-3, 4, size=n)
+    F = np.asfortranarray(rng.normal(size=(4, n)))
+    wide = rng.normal(size=(n, 3))
+    cases = {
+        "lists": ((q.tolist(), qd.tolist(), x.tolist()), ref),
+        "tuples": ((tuple(q.tolist()), tuple(qd), x), ref),                 # Python floats, NumPy float64 scalars
+        "ints": ((ints.tolist(), qd, x), rne.rnea(m, ints.astype(float), qd, x, kernel=False)),
+        "a column": ((wide[:, 1], qd, x), rne.rnea(m, wide[:, 1].copy(), qd, x, kernel=False)),
+        "reversed": ((q[::-1], qd, x), rne.rnea(m, q[::-1].copy(), qd, x, kernel=False)),
+        "Fortran order": ((F, F, F[::-1]), rne.rnea(m, F.copy(), F.copy(), F[::-1].copy(), kernel=False)),
+    }
+    for what, (arrays, expected) in cases.items():
+        out = run(*arrays)
+        assert type(out) is np.ndarray and out.dtype == np.float64 and out.shape == expected.shape, what
+        assert rel(out, expected) < 1e-13, what
+    single = [a.astype(np.float32) for a in (q, qd, x)]
+    out = run(*single)
+    assert out.dtype == np.float32 and rel(out, ref) < 1e-6                    # float32 in, float32 out
+    widened = rne.rnea(m, *(a.astype(np.float64) for a in single))         # what the checked path's one state does
+    assert out.tobytes() == widened.astype(np.float32).tobytes()
+    assert run(single[0], qd, x).dtype == np.float64                          # float32 only if every input is
+    counts = [sys.getrefcount(v) for v in (q, qd)]
+    values = q.tolist()
+    for _ in range(1000):
+        run(values, tuple(qd), x)
+        run(values + [1e400], qd, x)
+    assert [sys.getrefcount(v) for v in (q, qd)] == counts
+    assert all(sys.getrefcount(v) < 10 for v in values)                      # no item's reference leaked
 
 
 def compiled_most(m, kind):
