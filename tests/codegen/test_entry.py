@@ -98,7 +98,7 @@ def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
 
 
 def test_the_one_state_entry_point_converts_sequences_views_and_float32(arms, rng):
-    """Lists, tuples, ints, NumPy floats, strided, reversed and Fortran-order views, float32: one copy, the same numbers."""
+    """Lists, tuples, ints, NumPy floats, strided, reversed and Fortran-order views, float32: the same numbers."""
     m = arms[2]
     n, run = m.n, cache.of(m).one_state("rnea")
     q, qd, x = rng.normal(size=(3, n))
