@@ -12,7 +12,7 @@ of `evaluate` (or `wrenched`, which picks the wrench kind first):
 * **choose**: `rne.codegen.policy` decides between the model's compiled
   kernel, its generated kernel on NumPy rows and the reference path (the
   algorithm itself, ``kernel=False``), counting the time the slower path
-  takes towards compiling;
+  takes, measured (`rne.codegen.policy.Meter`), towards compiling;
 * **run**: the chosen path, a vanishing pivot turned into the clear error
   naming the state (`singular_error`), a result that overflows into the
   error naming the argument (`overflow_error`).
@@ -90,7 +90,7 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
         if store is not None and policy.use_kernel(store, kernel, kind, b.size, options):
             mode = "arg" if g is not None and g != store.gravity else "model"
             kern = store.get(kind, b.dtype, mode, options)
-            comp = store.compiled(kind, b.dtype, mode, options, work=b.size * kern.ops * policy.PURE_PER_OP["rows"])
+            comp = store.compiled(kind, b.dtype, mode, options, work=b.size * kern.ops)
             if comp is not None:
                 out = run_compiled(comp, [b.states(name) for name in arrays] + ([np.array(g, b.dtype)] if mode == "arg"
                                                                                   else []), b.size, kern.size, b.dtype,
@@ -99,7 +99,9 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
                     raise overflow_error(kind, b, arrays, out.T)
                 return out.reshape(b.shape + shape)
             rows = [b[name] for name in arrays]
+            began = policy.clock()
             out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+            store.meter(kind, b.dtype, mode, options).add(policy.clock() - began, b.size * kern.ops)
         elif kind in ("mass", "fd") and b.size <= LOOP and b.dtype == np.float64 and \
                 cache.of(model).pairs > policy.MAX_PAIRS:
             out = large(kind, model, g, [b[name] for name in arrays])

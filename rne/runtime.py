@@ -2,12 +2,12 @@
 
 Each model has its kernels (`rne.codegen.cache.ModelKernels`): the generated
 kernel of each kind, the compiled form once `rne.codegen.policy` decided it
-pays (the time its pure path has taken, estimated from the operations it ran,
-against the estimated compile time; at once when it is in the disk cache),
+pays (the time its pure path has taken, measured, against the estimated
+compile time; at once when it is in the disk cache),
 and the simulations' compiled steps.
 
 * `explain` reports that state, per kind: the path a call takes now, the calls
-  and estimated seconds counted so far, compiled or not and why;
+  and seconds its pure path has taken (measured), compiled or not and why;
 * `compile` builds, or loads from the disk cache, what the named public
   functions need, ``"simulate"`` included (its step and loop).
 """
@@ -88,6 +88,7 @@ def compile(model: Model, kinds: str | Iterable[str] | None = None,   # noqa: A0
 def _compile_simulate(model: Model, method: str) -> dict[str, Any]:
     from .simulation import METHODS
     from .simulation.compiled import loop_module, step_function
+    from .simulation.run import step_plan
     from .simulation.steps import CONSTANT
 
     if method not in METHODS:
@@ -97,7 +98,7 @@ def _compile_simulate(model: Model, method: str) -> dict[str, Any]:
     cached = compile_kernels(model, ["fd"])["fd"]["cached"]
     loop_module()
     store = cache.of(model)
-    plan = store.memo(("simulate", method, CONSTANT), lambda: {"spent": 0.0, "step": None})
+    plan = step_plan(store, method, CONSTANT)
     if plan["step"] is None:
         plan["step"] = step_function(store, method, CONSTANT)
     return {"seconds": time.perf_counter() - t0, "cached": cached}
@@ -108,10 +109,10 @@ def explain(model: Model) -> str:
 
     Columns: the kind; ``path``, what a call of it takes now (``compiled``,
     ``kernel`` -- the generated kernel on Python floats or NumPy rows -- or
-    ``reference``, the algorithm itself); ``calls`` of the one-state path
-    counted towards compiling; ``pure s``, the estimated seconds its pure
-    path has taken; ``compile s``, the estimated compile time; ``on disk``;
-    and ``why``.
+    ``reference``, the algorithm itself); ``calls``, the calls (batches and
+    one-state calls; runs, for a simulation loop) its pure path has served;
+    ``pure s``, the seconds they took, measured (`rne.codegen.policy.Meter`);
+    ``compile s``, the estimated compile time; ``on disk``; and ``why``.
 
     Parameters
     ----------
@@ -133,9 +134,9 @@ def explain(model: Model) -> str:
     kinds = sorted({key[0] for key in list(store._kernels)} | {key[0] for key in list(store._plans)})
     for kind in kinds:
         plans = [(key, plan) for key, plan in list(store._plans.items()) if key[0] == kind]
-        spent = sum(plan[0] for _, plan in plans)
+        spent = sum(plan[0].seconds for _, plan in plans)
         on_disk = any(plan[2] for _, plan in plans)
-        calls = sum(v for (k, _), v in list(store._uses.items()) if k == kind)
+        calls = sum(plan[0].runs for _, plan in plans)
         done = store.is_compiled(kind)
         kernel = store.get(kind) if any(key[0] == kind and key[3] == () for key in store._kernels) else None
         cost = policy.compile_cost(kernel.ops, compiled.loaded()) if kernel is not None else float("nan")
@@ -146,14 +147,15 @@ def explain(model: Model) -> str:
         elif store.pairs > policy.MAX_PAIRS:
             path, why = "reference", f"more than MAX_PAIRS = {policy.MAX_PAIRS} pairs: no kernels"
         else:
-            path, why = "kernel", f"pure time {spent:.3g} s < compile estimate {cost:.3g} s"
+            path, why = "kernel", f"pure time measured {spent:.3g} s < compile estimate {cost:.3g} s"
         lines.append(f"{kind:<22} {path:<10} {calls:>7} {spent:>9.3g} {cost:>9.3g} {'yes' if on_disk else 'no':>7}  "
                      f"{why}")
     steps = [(key, value) for key, value in list(store._memo.items())
              if isinstance(key, tuple) and key and key[0] == "simulate" and isinstance(value, dict)]
     for (_, method, mode), plan in steps:
         path = "compiled" if plan.get("step") is not None else "pure loop"
-        lines.append(f"{'simulate ' + method + ' ' + mode:<22} {path:<10} {'':>7} {plan.get('spent', 0.0):>9.3g} "
+        meter = plan["meter"]
+        lines.append(f"{'simulate ' + method + ' ' + mode:<22} {path:<10} {meter.runs:>7} {meter.seconds:>9.3g} "
                      f"{'':>9} {'yes' if plan.get('on_disk') else 'no':>7}  "
                      + ("the step is compiled" if path == "compiled" else "its pure loop has not paid for a compile"))
     if len(lines) == 2:

@@ -90,7 +90,23 @@ class ModelKernels:
                     self._kernels[key] = kern
         return kern
 
-    def compiled(self, kind, dtype=_F64, gravity="model", options=(), work=0.0, force=False):
+    def meter(self, kind, dtype=_F64, gravity="model", options=()):
+        """The `rne.codegen.policy.Meter` of ``kind``'s pure path: the seconds it has taken, measured.
+
+        Its work is counted in states times kernel operations.
+        """
+        key = (kind, np.dtype(dtype).char, gravity, options)
+        plan = self._plans.get(key)
+        if plan is None:
+            with self._lock:
+                plan = self._plans.get(key)
+                if plan is None:
+                    digest = compiled.digest(self.constants, kind, dtype, gravity, options) if TIER else None
+                    plan = self._plans[key] = (policy.Meter(policy.PURE_PER_OP["rows"]), digest,
+                                               TIER and compiled.on_disk(digest))
+        return plan[0]
+
+    def compiled(self, kind, dtype=_F64, gravity="model", options=(), work=0, force=False):
         """The compiled kernel of ``kind``, or None while the compiled tier is off or does not pay.
 
         Parameters
@@ -98,8 +114,9 @@ class ModelKernels:
         kind, dtype, gravity, options
             As in `get`; dtype float64 or float32.
         work : float
-            Estimated seconds the pure path would take for the call at hand;
-            they count towards `rne.codegen.policy.pays`.
+            The call at hand's work on the pure path, states times kernel
+            operations: what it is expected to take (`meter`) counts towards
+            `rne.codegen.policy.pays`, beside the seconds measured so far.
         force : bool
             Compile now (`rne.compile`).
 
@@ -116,13 +133,10 @@ class ModelKernels:
             comp = self._compiled.get(key)
             if comp is not None:
                 return comp
-            plan = self._plans.get(key)
-            if plan is None:
-                digest = compiled.digest(self.constants, kind, dtype, gravity, options)
-                plan = self._plans[key] = [0.0, digest, compiled.on_disk(digest)]
-            plan[0] += work
+            meter = self.meter(kind, dtype, gravity, options)
+            plan = self._plans[key]
             kern = self.get(kind, dtype, gravity, options)
-            if force or (policy.pays(plan[0], kern.ops, compiled.loaded(), plan[2]) and modules.room()):
+            if force or (policy.pays(meter.expected(work), kern.ops, compiled.loaded(), plan[2]) and modules.room()):
                 per_state = [g != "g" for g in kern.signature]
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
                 label = f"{kind} of {self.label}"
@@ -218,9 +232,12 @@ class ModelKernels:
                 run = _one_compiled(comp, shape_out, self.get(kind, options=options).ops)
             else:
                 kern = self.get(kind, options=options)
-                per_call = kern.ops * policy.PURE_PER_OP["floats"]
-                run = _one_state(kern.single, self.n, shape_out,
-                                 lambda calls: self.compiled(kind, options=options, work=calls * per_call) is not None)
+                meter = self.meter(kind, options=options)
+
+                def promote(seconds, calls):             # the calls' measured seconds towards compiling
+                    meter.add(seconds, runs=calls)
+                    return self.compiled(kind, options=options) is not None
+                run = _one_state(kern.single, self.n, shape_out, promote)
             self._fast[key] = run
             if not options:
                 fast(kind)[self.id] = run
@@ -237,15 +254,25 @@ PROMOTE_EVERY = 4096
 
 
 def _one_state(fn, n, shape_out, promote):
-    shape1, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
-    most, calls = LOOP * n, [0]
+    """The one-state runner of a Python-float kernel ``fn``; its calls' time, measured, goes to ``promote``."""
+    clock, seen = policy.clock, [0, 0.0]                 # calls and their seconds since the last look
 
     def run(*arrays):
-        calls[0] += 1
-        if calls[0] >= PROMOTE_EVERY and TIER:
-            if promote(calls[0]):
+        began = clock()
+        out = compute(*arrays)
+        seen[1] += clock() - began
+        seen[0] += 1
+        if seen[0] >= PROMOTE_EVERY and TIER:
+            calls, seconds = seen
+            seen[:] = 0, 0.0
+            if promote(seconds, calls):
                 return None                              # the caller's next call takes the compiled kernel
-            calls[0] = 0
+        return out
+
+    shape1, ndarray, f64, isfinite, array = (n,), np.ndarray, _F64, math.isfinite, np.array
+    most = LOOP * n
+
+    def compute(*arrays):
         shape = arrays[0].shape if type(arrays[0]) is ndarray else None
         if shape == shape1:                              # one state
             lists = []

@@ -162,7 +162,7 @@ class Compiled:
         # have checked the arguments themselves (float64 arrays of the right dimension)
         self.one_checked = machine_code(module.one)
         self.key = module.__name__.removeprefix("rne_kernel_")
-        self.ops, self._few, self._rows, self._lanes, self._spent = 0, None, None, None, 0.0
+        self.ops, self._few, self._rows, self._lanes, self._scalar = 0, None, None, None, None
         self._lock = threading.Lock()
 
     @property
@@ -180,15 +180,35 @@ class Compiled:
         return self._rows
 
     def compile_all(self):
-        """Compile (or load) the batch forms now too, `few` and `rows` (not the vectorized `lanes`): `rne.compile`."""
-        return self.few_checked, self.scalar_rows
+        """Compile (or load) the batch form `rows` now too (not the vectorized `lanes`): `rne.compile`."""
+        return self.scalar_rows
 
     def rows(self, *arrays):
         """A batch, ``rows(*states, out) -> int``: `lanes` from `rne.codegen.policy.LANES_MIN` states on, where
         it has paid its compile (`rne.codegen.policy.lanes_pay`), else `scalar_rows`."""
         if arrays[-1].shape[0] >= LANES_MIN() and self.use_lanes(arrays[-1].shape[0]):
             return self.lanes(*arrays)
-        return self.scalar_rows(*arrays)
+        return self._timed(self.scalar_rows, arrays)
+
+    def _timed(self, run, arrays):
+        """``run(*arrays)`` on the scalar form, its time measured towards the vectorized form (`use_lanes`)."""
+        if self._lanes is not None or arrays[-1].shape[0] < LANES_MIN():
+            return run(*arrays)
+        from . import policy
+
+        began = policy.clock()
+        bad = run(*arrays)
+        self.scalar_meter().add(policy.clock() - began, arrays[-1].shape[0] * self.ops)
+        return bad
+
+    def scalar_meter(self):
+        """The `rne.codegen.policy.Meter` of the scalar batch form's time on batches the vectorized form could
+        have taken (work: states times operations)."""
+        if self._scalar is None:
+            from . import policy
+
+            self._scalar = policy.Meter(policy.SCALAR_PER_OP)
+        return self._scalar
 
     def has_lanes(self):
         """Whether the vectorized form is compiled (or loaded) in this process."""
@@ -200,8 +220,8 @@ class Compiled:
             return True
         from . import policy
 
-        self._spent += N * self.ops * policy.SAVED_PER_OP
-        if not policy.lanes_pay(self._spent, self.ops, _in_numba_cache(self.module.lanes)):
+        saved = policy.LANES_SAVE * self.scalar_meter().expected(N * self.ops)
+        if not policy.lanes_pay(saved, self.ops, _in_numba_cache(self.module.lanes)):
             return False
         self.lanes_compile()
         return True
@@ -227,7 +247,7 @@ class Compiled:
             if N * max(self.ops, 1) < policy.THREAD_OPS * policy.LANES_THREAD_FACTOR:
                 return self.lanes(*arrays)
             return self.lanes_parallel(*arrays)
-        return over_cores(self.scalar_rows, arrays, 1)
+        return self._timed(lambda *a: over_cores(self.scalar_rows, a, 1), arrays)
 
     def lanes(self, *arrays):
         """`rows` vectorized across states: `rne.codegen.modules.WIDTH` states per instruction

@@ -3,7 +3,8 @@
 Each kernel becomes a small generated module (`source`, from `_MODULE`) with
 
 * ``state`` -- one state: arrays in, the results written into ``out``;
-  False when a pivot of the mass matrix vanished;
+  False when a pivot of the mass matrix vanished; compiled where a batch
+  form or a simulation step first calls it;
 * ``one`` -- one state, checked finite, results written into ``out``;
 * ``c_one`` -- ``one`` behind a C signature (float64 only), for the one-call
   entry point `rne.codegen.entry`, 0 also for a result that is not finite;
@@ -130,14 +131,14 @@ W = {width}
 A, A2, M = {ty}[:], {ty}[:, :], {ty}[:, ::1]
 
 
-@njit(boolean({state_types}, A), cache={cache}, nogil=True)
+@njit(cache={cache}, nogil=True)
 def state({state_args}, out):
     return _k({state_args}, out)
 
 
 @njit(boolean({state_types}, A), cache={cache}, nogil=True)
 def one({state_args}, out):
-{checks}    return state({state_args}, out)
+{checks}    return _k({state_args}, out)
 
 
 #: `few` and `rows` are compiled at their first use, for these types (`rne.codegen.compiled.Compiled`):

@@ -38,13 +38,14 @@ every call does not generate a kernel at every call.  The default options
 from __future__ import annotations
 
 import os
+import time
 import warnings
 
 from .kernels import LOOP
 
 __all__ = ["use_kernel", "ROW_LIMIT", "PARALLEL_OPS", "THREAD_OPS", "LANES_THREAD_FACTOR", "LANES_MIN", "lanes_pay",
            "MAX_PAIRS", "MAX_PAIRS_DIRECTIONS", "MAX_VARIANTS", "WARMUP",
-           "BACKEND", "pays", "compile_cost"]
+           "BACKEND", "pays", "compile_cost", "Meter", "clock"]
 
 #: Kernel operations per joint up to which batches of more than `LOOP` states
 #: take the kernel.
@@ -134,8 +135,8 @@ BACKEND = _backend()
 #: the first time (0.5 s).
 COMPILE_BASE, COMPILE_PER_OP, NUMBA_IMPORT = 0.25, 1e-4, 0.5
 
-#: Estimated time per operation and state of the pure path [s]: Python floats
-#: (one state), NumPy rows (a batch).
+#: The pure path's time per operation and state before any measurement [s] (`Meter`'s prior): Python
+#: floats (one state), NumPy rows (a batch).
 PURE_PER_OP = {"floats": 15e-9, "rows": 1.2e-9}
 
 
@@ -151,9 +152,10 @@ LANES_MIN = 16
 
 #: Estimated cost of compiling a kernel's vectorized form [s]: a fixed part plus a part per operation
 #: (measured by ``benchmarks/bench_roofline.py``: UR5 rnea, 424 operations, 2-7 s on a loaded 2-core
-#: machine), and the time it saves per operation and state of a batch [s] (the scalar batch form runs
-#: at about 0.28 ns per operation, the vectorized one at about a third of that).
-LANES_BASE, LANES_PER_OP, SAVED_PER_OP = 2.0, 1e-3, 0.18e-9
+#: machine); the share of a scalar batch's time the vectorized form saves (it takes about a third of
+#: it); and the scalar batch form's time per operation and state before any measurement [s] (`Meter`'s
+#: prior: about 0.28 ns).
+LANES_BASE, LANES_PER_OP, LANES_SAVE, SCALAR_PER_OP = 2.0, 1e-3, 2 / 3, 0.28e-9
 
 
 def lanes_pay(saved, ops, on_disk):
@@ -162,13 +164,57 @@ def lanes_pay(saved, ops, on_disk):
     Parameters
     ----------
     saved : float
-        Estimated seconds the vectorized form would have saved on the batches so far, this one included.
+        Seconds the vectorized form would have saved on the batches so far, this one included:
+        `LANES_SAVE` of the scalar form's time on them (measured; the batch at hand's expected,
+        `Meter.expected`).
     ops : int
         The kernel's operations.
     on_disk : bool
         Its machine code is in the disk cache.
     """
     return on_disk or saved >= LANES_BASE + LANES_PER_OP * ops
+
+
+#: The clock the policy's measurements read, in seconds (`Meter`; a test may put a clock of its own here).
+clock = time.perf_counter
+
+
+class Meter:
+    """What the slower path of one choice has cost so far, measured: the policy's numbers for `pays`.
+
+    Each pure-path run of a kernel kind (per model, dtype, gravity and
+    options: its batches and its one-state calls), and of a simulation loop
+    (per model, method and torque), adds the seconds it took by `clock` --
+    the interpreted loop and the torque callback included.  Runs that give
+    their work (states times operations, or arms times steps times stages)
+    also set the rate at which `expected` prices the work of the call at
+    hand; before any such run, ``prior`` seconds per unit of work.
+
+    Attributes
+    ----------
+    seconds : float
+        Seconds measured on the slower path.
+    runs : int
+        Runs measured.
+    """
+
+    __slots__ = ("seconds", "runs", "prior", "_priced", "_work")
+
+    def __init__(self, prior):
+        self.seconds, self.runs, self.prior, self._priced, self._work = 0.0, 0, prior, 0.0, 0.0
+
+    def add(self, seconds, work=None, runs=1):
+        """Count ``runs`` measured runs (one, or a count of one-state calls): ``seconds`` by `clock`, doing ``work``."""
+        self.seconds += seconds
+        self.runs += runs
+        if work:
+            self._priced += seconds
+            self._work += work
+
+    def expected(self, work=0.0):
+        """The seconds measured so far plus what ``work`` more will cost at the rate measured (else ``prior``)."""
+        rate = self._priced / self._work if self._work > 0 and self._priced > 0 else self.prior
+        return self.seconds + work * rate
 
 
 def compile_cost(ops, numba_loaded):
@@ -188,7 +234,8 @@ def pays(spent, ops, numba_loaded, on_disk):
     Parameters
     ----------
     spent : float
-        Estimated seconds spent (or about to be spent) on the pure path.
+        Seconds spent on the pure path, measured, and those the call at hand
+        is expected to take (`Meter.expected`).
     ops : int
     numba_loaded : bool
     on_disk : bool

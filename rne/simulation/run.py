@@ -24,9 +24,9 @@ from .adaptive import ADAPTIVE, simulate_adaptive
 from .events import simulate_events
 from .guards import check_stability, warn_coulomb
 from .implicit import implicit_step
-from ..codegen import cache
+from ..codegen import cache, policy
 from ..codegen.compiled import loaded as compiled_loaded, pool
-from ..codegen.policy import PURE_PER_OP, compile_cost, pays
+from ..codegen.policy import PURE_PER_OP, Meter, compile_cost, pays
 from ..numbers import Singular
 from .compiled import (CALLBACK_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module, loop_ready, record_count,
                        run_each, step_function, step_ready, torque_function, torque_ready)
@@ -134,6 +134,7 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
     if run is not None:
         T, X, S, x, status, at, which = run(q, qd, h, steps, stride, pace)
     else:
+        began = policy.clock()
         x = system.state_array(q, qd)
         step = _implicit_loop_step(system) if method == "implicit_damping" else system.loop_step(method)
         R = record_count(steps, stride)
@@ -158,6 +159,9 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
                     break
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
         x, which = system.records(x[None])[0], pivot[0]
+        if cache.TIER and system.dtype == np.float64 and method in METHODS and not system._wrenches \
+                and not system.callback:                 # the pure loop's time, measured, towards compiling it
+            step_plan(system.store, method, "constant")["meter"].add(policy.clock() - began, system.size * at * stages)
         if status == BLOWUP and work.ndim > 1:         # the first arm whose new state is not finite
             which = int(np.flatnonzero(~np.isfinite(work[:m]).all(axis=0))[0])
     pace.progress.close()
@@ -187,14 +191,14 @@ def _compiled_run(system, method, steps, stages):
     if system.callback and (system.shape != () or not is_numba(system._user)):
         return None
     store, mode = system.store, ("callback" if system.callback else "constant")
-    plan = store.memo(("simulate", method, mode), lambda: {"spent": 0.0, "step": None})
+    plan = step_plan(store, method, mode)
     if plan["step"] is None:
         fd = store.get("fd")
-        plan["spent"] += system.size * steps * stages * fd.ops * PURE_PER_OP["floats"]
         loop = 0.0 if loop_ready() else LOOP_COMPILE
         if "on_disk" not in plan:                        # looked up once: a warm cache compiles nothing
             plan["on_disk"] = step_ready(store, method, mode)
-        if not system.callback and not pays(plan["spent"] - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
+        spent = plan["meter"].expected(system.size * steps * stages)
+        if not system.callback and not pays(spent - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
             return None
         what = f"the {method} simulation step" + (" and loop" if loop else "")
         notice(what, store.label, 0.0 if plan["on_disk"] else loop + STEP_COMPILE + compile_cost(fd.ops, True))
@@ -247,6 +251,18 @@ def _compiled_run(system, method, steps, stages):
             return (T, X, S, x, *map(int, status[bad[0], 1:]), int(bad[0]))
         return T, X, S, x, OK, int(status[0, 2]), 0
     return run
+
+
+def step_plan(store, method, mode):
+    """The compiled tier's plan for one model, method and torque mode: ``{'step', 'meter', 'on_disk'}``.
+
+    ``step``: the compiled step once built; ``meter``: the seconds the pure
+    loop has taken, measured (`rne.codegen.policy.Meter`, work in arms times
+    steps times stages), towards compiling it.
+    """
+    def build():
+        return {"step": None, "meter": Meter(store.get("fd").ops * PURE_PER_OP["floats"])}
+    return store.memo(("simulate", method, mode), build)
 
 
 def _name(fn):

@@ -51,3 +51,74 @@ def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypa
                                rne.rnea(b, np.ones(3), np.ones(3), np.ones(3), kernel=False), rtol=1e-13)
     assert rne.compile(b, ["rnea"])["rnea"]["cached"] in (True, False)      # explicit compiles are not bounded
     assert cache.of(b).compiled("rnea") is not None
+
+
+class _Clock:
+    """A clock that moves ``tick`` seconds at each reading: the policy's measurements made exact."""
+
+    def __init__(self, tick):
+        self.t, self.tick = 0.0, tick
+
+    def __call__(self):
+        self.t += self.tick
+        return self.t
+
+
+def test_the_policy_counts_the_pure_paths_measured_seconds(monkeypatch):
+    """Batches: the seconds the pure path took by the policy's clock decide the compile, not an estimate."""
+    monkeypatch.setattr(policy, "BACKEND", "auto")
+    arm = rne.models.planar3().replace(gravity=(0.0, -9.7656, 0.0))       # a model of this test's own
+    store = cache.of(arm)
+    kern, Q = store.get("rnea"), np.full((50, 3), 0.1)
+    clock = _Clock(0.0)
+    monkeypatch.setattr(policy, "clock", clock)
+    seen = []
+    monkeypatch.setattr(policy, "pays", lambda spent, *args: seen.append(spent) or False)
+    rne.rnea(arm, Q, Q, Q)                          # nothing measured yet: the prior prices the call at hand
+    meter = store.meter("rnea")
+    assert meter.seconds == 0.0 and meter.runs == 1
+    clock.tick = 2.5
+    rne.rnea(arm, Q, Q, Q)                          # measured: 2.5 s by the clock
+    assert meter.seconds == 2.5 and meter.runs == 2
+    rne.rnea(arm, Q, Q, Q)
+    if cache.TIER:
+        work = 50 * kern.ops
+        prior = work * policy.PURE_PER_OP["rows"]
+        # the calls' looks (after the one-state runner's, which declines batches): the prior prices the first
+        # two (the first run measured 0 s), then 2.5 s measured and the batch at hand at 2.5 s per two batches
+        assert seen[-3:] == [pytest.approx(prior), pytest.approx(prior), pytest.approx(2.5 + 1.25)]
+    text = rne.runtime.explain(arm)
+    row = next(line for line in text.splitlines() if line.startswith("rnea "))
+    assert row.split()[2:4] == ["3", "5"], text     # calls, seconds measured
+
+
+def test_the_one_state_path_and_the_simulation_loop_count_measured_seconds(monkeypatch):
+    """One-state calls add their measured seconds every PROMOTE_EVERY calls; a pure simulation loop its own."""
+    pytest.importorskip("numba")
+    if not cache.TIER:
+        pytest.skip("the compiled tier is off: nothing to count towards")
+    from rne.simulation import run
+
+    monkeypatch.setattr(policy, "BACKEND", "auto")
+    monkeypatch.setattr(cache, "PROMOTE_EVERY", 10)
+    clock = _Clock(0.5)
+    monkeypatch.setattr(policy, "clock", clock)
+    seen = []
+    monkeypatch.setattr(policy, "pays", lambda spent, *args: seen.append(spent) or False)
+    arm = rne.models.planar3().replace(gravity=(0.0, -9.7657, 0.0))
+    q = np.array([0.1, 0.2, 0.3])
+    for _ in range(25):
+        rne.gravity_torques(arm, q)
+    meter = cache.of(arm).meter("gravity")
+    assert meter.runs == 20 and meter.seconds == pytest.approx(20 * 0.5)     # two looks, ten calls each
+    assert seen[-2:] == [pytest.approx(5.0), pytest.approx(10.0)]
+    assert cache.of(arm).compiled("gravity") is None
+    looks = []
+    monkeypatch.setattr(run, "pays", lambda spent, *args: looks.append(spent) or False)
+    monkeypatch.setattr(run, "loop_ready", lambda: True)
+    for _ in range(2):
+        rne.simulate(arm, q, np.zeros(3), 0.01, torque=np.ones(3), dt=0.005, method="euler")
+    plan = run.step_plan(cache.of(arm), "euler", "constant")
+    assert plan["step"] is None and plan["meter"].runs == 2
+    assert plan["meter"].seconds == pytest.approx(2 * 0.5)                   # each run: one tick, measured
+    assert looks[1] == pytest.approx(0.5 + 0.5)     # the second run priced at the first's measured rate
