@@ -8,6 +8,8 @@ Measures, side by side in one run:
   same kernel compiled by numba) -- beside the reference path
   (``kernel=False``) and Pinocchio's ``rnea`` / ``nonLinearEffects`` /
   ``computeGeneralizedGravity`` / ``crba`` / ``aba`` called from Python;
+* one state held as a list, a tuple, a strided view, float32 or integers,
+  against a contiguous float64 array (`INPUTS`);
 * ``rne.simulate`` of the UR5 for 1 s (RK4, dt = 1 ms, recording every step),
   pure and compiled, against the same RK4 loop written in Python around
   ``pin.aba``;
@@ -93,6 +95,46 @@ def latency_table(models, pms, quick):
             rows.append({"scene": name, "n": m.n, "algo": algo, "pure": t[0], "compiled": t[1] if tier() else None,
                          "generic": t[2], "pin": t[3] if p else None, "ops": cache.of(m).get(kind).ops})
     return rows
+
+
+#: One state of the UR5 (or the Puma) as a caller may hold it: what each form costs against a contiguous
+#: float64 array, through the public `rne.rnea` (the compiled entry point reads them all).
+INPUTS = {
+    "contiguous float64 array": lambda q: q,
+    "list of floats": lambda q: q.tolist(),
+    "tuple of floats": lambda q: tuple(q.tolist()),
+    "column of a (n, 4) array": lambda q: np.repeat(q[:, None], 4, axis=1)[:, 1],
+    "reversed view": lambda q: q[::-1].copy()[::-1],
+    "float32 array": lambda q: q.astype(np.float32),
+    "int array": lambda q: np.round(q).astype(int),
+}
+
+
+def inputs_table(models, quick):
+    """`rne.rnea` on one state held as each of `INPUTS`, compiled and pure, against a contiguous float64 array.
+
+    Also checks that each form gives the contiguous array's numbers (to float32 rounding for float32).
+    """
+    name = "ur5" if "ur5" in models else "puma560"
+    m = models[name]
+    q, v, a = np.random.default_rng(2).normal(size=(3, m.n))
+    pure, (comp, _) = pure_model(m), compiled_model(m, ["rnea"])
+    number, repeat = (3, 2) if quick else (2000, 30)
+    rows = []
+    for label, form in INPUTS.items():
+        x = [form(y) for y in (q, v, a)]
+        ref = rne.rnea(m, *(np.asarray(y, float) for y in x), kernel=False)
+        got = rne.rnea(comp, *x)
+        tol = 1e-5 if label.startswith("float32") else 1e-12
+        if not np.allclose(got, ref, rtol=tol, atol=tol * np.abs(ref).max()):
+            raise AssertionError(f"{label}: the compiled one-state call differs from the reference path")
+        t = best([Pure(lambda x=x: rne.rnea(pure, *x)), lambda x=x: rne.rnea(comp, *x)], number, repeat)
+        rows.append({"form": label, "pure": t[0], "compiled": t[1] if tier() else None})
+    base = rows[0]
+    for r in rows:
+        r["pure_ratio"] = r["pure"] / base["pure"]
+        r["compiled_ratio"] = r["compiled"] / base["compiled"] if r["compiled"] else None
+    return {"scene": name, "rows": rows}
 
 
 def pin_rk4(pm, q, v, duration, h):
@@ -240,7 +282,7 @@ def corke_table(python, quick):
 OFF = "not measured: the compiled tier is off (numba not installed, or RNE_BACKEND=numpy)"
 
 
-def goals(lat, sim, start):
+def goals(lat, sim, start, inputs=None):
     def row(scene, algo):
         return next((r for r in lat if r["scene"] == scene and r["algo"] == algo), None)
 
@@ -265,6 +307,11 @@ def goals(lat, sim, start):
         out.append((f"ur5 `simulate` {sim['duration']:g} s RK4 dt = 1 ms, compiled", f"{sim['compiled'] * 1e3:.2f} ms",
                     f"RK4 loop on pin.aba {sim['pin'] * 1e3:.1f} ms", f"{ratio:.1f}x faster", ">= 10x faster",
                     "yes" if ratio >= 10 else "no"))
+    for r in (inputs or {}).get("rows", [])[1:-1]:            # every form the entry point reads itself
+        if r["compiled"]:
+            out.append((f"one state as a {r['form']}, compiled, against a contiguous array",
+                        f"{r['compiled'] * 1e6:.2f} us", "-", f"{r['compiled_ratio']:.2f}x", "<= 2x",
+                        "yes" if r["compiled_ratio"] <= 2 else "no"))
     for r in start:
         if r["label"] == "default":
             out.append(("new process, warm cache: import, UR5, one call, 1e4 batch, 0.1 s simulation",
@@ -272,7 +319,7 @@ def goals(lat, sim, start):
     return out
 
 
-def markdown(info, lat, sim, start, goal_rows, corke=None):
+def markdown(info, lat, sim, start, goal_rows, corke=None, inputs=None):
     L = ["# Per-call latency: rne (pure and compiled) against Pinocchio", ""]
     L += [f"- {line}" for line in info]
     L += ["", "Reproduce: `python benchmarks/bench_latency.py` (add `--quick` for a smoke run).", ""]
@@ -303,6 +350,14 @@ def markdown(info, lat, sim, start, goal_rows, corke=None):
             L.append("| " + " | ".join(cells) + " |")
     else:
         L += ["", "Corke's roboticstoolbox-python is not installed for this run (see `--rtb-python`): not measured."]
+    if inputs:
+        L += ["", f"## One state as the caller holds it ({inputs['scene']} `rne.rnea`) [us]", "",
+              "The compiled entry point reads float64 and float32 arrays of any strides and lists and tuples of one "
+              "state directly; integer arrays get one NumPy conversion first.", "",
+              "| input | rne compiled | / contiguous | rne pure | / contiguous |", "|---|---|---|---|---|"]
+        for r in inputs["rows"]:
+            c = f"{r['compiled'] * 1e6:.2f} | {r['compiled_ratio']:.2f}x" if r["compiled"] else "- | -"
+            L.append(f"| {r['form']} | {c} | {r['pure'] * 1e6:.2f} | {r['pure_ratio']:.2f}x |")
     if sim:
         c = f"{sim['compiled'] * 1e3:.2f} ms ({sim['pin'] / sim['compiled']:.0f}x faster)" if sim["compiled"] else "-"
         L += ["", "## Simulation", "",
@@ -355,13 +410,14 @@ def main(argv=None):
     info = machine()
     models, pms = scenes()
     lat = latency_table(models, pms, args.quick)
+    inputs = inputs_table(models, args.quick)
     sim = simulate_table(models, pms, args.quick)
     start = start_table(args.quick) if not args.quick else []
-    goal_rows = goals(lat, sim, start)
+    goal_rows = goals(lat, sim, start, inputs)
     corke = corke_table(args.rtb_python, args.quick)
     if corke:
         info.append(f"roboticstoolbox {corke['version']} (separate environment)")
-    md = markdown(info, lat, sim, start, goal_rows, corke)
+    md = markdown(info, lat, sim, start, goal_rows, corke, inputs)
     print(md)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "latency.md"), "w") as fh:

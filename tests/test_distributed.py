@@ -51,7 +51,26 @@ def ensemble(rng, n, N, dtype=np.float64):
 # --------------------------------------------------------------------------- the ground it stands on
 @pytest.mark.parametrize("method", sorted(METHODS))
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_a_sub_batch_gives_the_rows_of_the_whole_batch(rng, method, dtype):
+def test_a_sub_batch_gives_the_rows_of_the_whole_batch(backend, rng, method, dtype):
+    """Bit for bit, on each path (the path held fixed: which one the policy takes by then depends on the time)."""
+    if backend == "numba" and method == "implicit_damping" and dtype == np.float64:
+        pytest.skip("the compiled implicit step takes 15-20 s to build: the slow tier checks it "
+                    "(test_a_sub_batch_of_the_compiled_implicit_step)")
+    _sub_batches(rng, method, dtype)
+
+
+@pytest.mark.slow
+def test_a_sub_batch_of_the_compiled_implicit_step(rng, monkeypatch):
+    """The case the fast tier skips: implicit_damping on its compiled step, sub-batches bit for bit."""
+    from rne.codegen import cache, policy
+
+    if not cache.TIER:
+        pytest.skip("the compiled tier is off")
+    monkeypatch.setattr(policy, "BACKEND", "numba")
+    _sub_batches(rng, "implicit_damping", np.float64)
+
+
+def _sub_batches(rng, method, dtype):
     arm = friction_arm()
     q0, qd0, tau = ensemble(rng, 3, 80, dtype)
     whole = rne.simulate(arm, q0, qd0, 0.03, torque=tau, method=method)

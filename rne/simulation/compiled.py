@@ -37,7 +37,7 @@ from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
 __all__ = ["loop_module", "step_function", "torque_function", "torque_ready", "is_numba", "LOOP_COMPILE",
-           "STEP_COMPILE", "CALLBACK_COMPILE"]
+           "STEP_COMPILE", "IMPLICIT_COMPILE", "CALLBACK_COMPILE"]
 
 _LOOP_TAIL = '''
 
@@ -95,6 +95,10 @@ step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
 LOOP_COMPILE = 6.0
 #: Estimated time to compile a model's step module, its forward dynamics aside [s] (measured: about 1 s).
 STEP_COMPILE = 1.0
+#: Estimated time to compile the ``implicit_damping`` step, its mass matrix and rigid-body bias aside [s]
+#: (measured on two cores: 14 s for the Puma 560, 22 s for craig3 with friction; its stick-slip solver is
+#: numba code, not a kernel).
+IMPLICIT_COMPILE = 15.0
 #: Estimated time to compile a numba torque callback for the loop [s] (measured: 0.6 s for a PD law, 1-2 s
 #: for computed torque on rne.jit, 5-8 s for an operational-space law with np.linalg on two busy cores).
 CALLBACK_COMPILE = 1.0

@@ -28,8 +28,8 @@ from ..codegen import cache, policy
 from ..codegen.compiled import loaded as compiled_loaded, pool
 from ..codegen.policy import PURE_PER_OP, Meter, compile_cost, pays
 from ..numbers import Singular
-from .compiled import (CALLBACK_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module, loop_ready, record_count,
-                       run_each, step_function, step_ready, torque_function, torque_ready)
+from .compiled import (CALLBACK_COMPILE, IMPLICIT_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module,
+                       loop_ready, record_count, run_each, step_function, step_ready, torque_function, torque_ready)
 from .loop import BLOWUP, OK, SINGULAR, fixed_span
 from .progress import LimitError, Pace, Progress, notice, report
 from .methods import METHODS, TABLEAUS, TAYLOR
@@ -194,14 +194,14 @@ def _compiled_run(system, method, steps, stages):
     plan = step_plan(store, method, mode)
     if plan["step"] is None:
         fd = store.get("fd")
-        loop = 0.0 if loop_ready() else LOOP_COMPILE
+        extra = (0.0 if loop_ready() else LOOP_COMPILE) + (IMPLICIT_COMPILE if method == "implicit_damping" else 0.0)
         if "on_disk" not in plan:                        # looked up once: a warm cache compiles nothing
             plan["on_disk"] = step_ready(store, method, mode)
         spent = plan["meter"].expected(system.size * steps * stages)
-        if not system.callback and not pays(spent - loop, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
+        if not system.callback and not pays(spent - extra, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
             return None
-        what = f"the {method} simulation step" + (" and loop" if loop else "")
-        notice(what, store.label, 0.0 if plan["on_disk"] else loop + STEP_COMPILE + compile_cost(fd.ops, True))
+        what = f"the {method} simulation step" + ("" if loop_ready() else " and loop")
+        notice(what, store.label, 0.0 if plan["on_disk"] else extra + STEP_COMPILE + compile_cost(fd.ops, True))
         began = time.perf_counter()
         plan["step"] = step_function(store, method, mode)
         report(what, store.label, time.perf_counter() - began)
