@@ -110,6 +110,16 @@ B0 = np.radians([30.0, 30.0, 10.0])
 Q6C, TAU6C = np.radians([-60.0, 90.0, 30.0]), np.array([20.0, 5.0, 1.0])
 
 
+def every_kind_tree():
+    """A small tree with viscous and Coulomb friction (a chain within it), the same numbers at every call.
+
+    The tests that compile every kernel kind of one model use this one, so that the session's kernel
+    cache compiles its twenty kernels once (tests/codegen/test_compiled.py, tests/test_generated_source.py).
+    """
+    links = random_links(np.random.default_rng(20261223), 4, friction=True)
+    return rne.Model.from_mdh(links).replace(parent=np.array([-1, 0, 0, 2]))
+
+
 def coulomb_arm(c=5.0):
     """planar3 without gravity, Coulomb friction ``c`` on every joint."""
     return rne.models.planar3().replace(gravity=(0.0, 0.0, 0.0), coulomb=c)

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import rne
+from conftest import every_kind_tree
 from rne.codegen import compiled
 from rne.codegen.emit import literal
 
@@ -50,7 +51,7 @@ def _urdf(name):
 
 def _exercise(model):
     """Every public computation of a model at one state and a small batch, and a short simulation."""
-    q, qd, qdd = np.array([0.3, -0.4]), np.array([0.5, 0.2]), np.array([-0.1, 0.7])
+    q, qd, qdd = (np.resize(v, model.n) for v in ([0.3, -0.4], [0.5, 0.2], [-0.1, 0.7]))
     Q = np.stack([q, -q, 2 * q])
     out = [rne.rnea(model, q, qd, qdd), rne.rnea(model, Q, Q, Q), rne.mass_matrix(model, q),
            rne.bias_torques(model, q, qd), rne.gravity_torques(model, q), rne.forward_dynamics(model, q, qd, qdd),
@@ -58,7 +59,8 @@ def _exercise(model):
            rne.regressor(model, q, qd, qdd), *rne.rnea_derivatives(model, q, qd, qdd),
            rne.rnea(model, q, qd, qdd, f_tool=np.ones(6))]
     for method in ("rk4", "midpoint"):
-        out.append(rne.simulate(model, q, qd, 0.02, torque=np.array([0.1, -0.2]), dt=0.005, method=method).q)
+        out.append(rne.simulate(model, q, qd, 0.02, torque=np.resize([0.1, -0.2], model.n), dt=0.005,
+                                method=method).q)
     return out
 
 
@@ -70,10 +72,8 @@ def sentinel(tmp_path):
 
 
 def test_names_never_run_and_share_one_kernel(backend, sentinel):
-    base = rne.Model.from_mdh([
-        rne.Link(mass=1.5, com=(0.1, 0, 0), inertia=np.diag([0.01, 0.02, 0.02]), viscous=0.1),
-        rne.Link(a=0.3, alpha=0.4, mass=0.7, com=(0.1, 0.05, 0), inertia=np.diag([0.01, 0.02, 0.02]))],
-        gravity=(0, -9.81, 0))
+    base = every_kind_tree()                            # every kind compiled: shared with test_compiled's
+    assert base.viscous.any()
     reference = _exercise(base.replace(name="plain"))
     alive = []                          # the models stay alive: their shared modules are loaded once, not per name
     for name in _payloads(sentinel):

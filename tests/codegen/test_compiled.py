@@ -19,7 +19,7 @@ import pytest
 pytest.importorskip("numba")
 
 import rne  # noqa: E402
-from conftest import CALLS, random_links, rel_err as rel  # noqa: E402
+from conftest import CALLS, every_kind_tree, rel_err as rel  # noqa: E402
 from rne.codegen import cache  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -75,9 +75,8 @@ def rng_angles():
 
 def test_every_kind_compiled_equals_the_reference(arms, rng):
     """rne.compile() builds every kind; derivatives, regressor, wrenches and kinematics equal the reference path."""
-    # a small tree with viscous and Coulomb friction (a chain within it): twenty kernels to compile
-    tree = rne.Model.from_mdh(random_links(rng, 4, friction=True)).replace(parent=np.array([-1, 0, 0, 2]))
-    assert tree.coulomb.any() and tree.viscous.any()
+    tree = every_kind_tree()                            # twenty kernels to compile, shared with the names' test
+    assert tree.coulomb.any() and tree.viscous.any() and list(tree.parent) == [-1, 0, 0, 2]
     for m in (tree,):
         assert set(rne.compile(m)) == set(rne.algorithms.KINDS)
         n = m.n
