@@ -239,7 +239,7 @@ SUBPACKAGES = [
     ("rne.transform", "The parameter layout, payloads and mounts", None),
     ("rne.codegen", "Generated code and the compiled tier", []),
     ("rne.codegen.cache", "Each model's kernels", None),
-    ("rne.codegen.policy", "Which path a call takes", ["use_kernel", "pays", "compile_cost"]),
+    ("rne.codegen.policy", "Which path a call takes", ["use_kernel", "pays", "compile_cost", "Meter", "lanes_pay"]),
     ("rne.engine", "The engine: check, choose, run", ["evaluate", "wrenched", "one_state", "reference",
                                                        "run_compiled", "on_floats", "on_rows", "singular_error",
                                                        "overflow_error", "compile_kernels"]),

@@ -33,6 +33,14 @@ kernel (5-10 us on the Panda) from its third call on -- and at most
 `MAX_VARIANTS` kernels per model and kind, so that a tool that changes at
 every call does not generate a kernel at every call.  The default options
 (the last link, the base axes) generate theirs at once, like the other kinds.
+
+The compiled tier (numba) compiles a kernel, or a simulation's step, once
+the time its pure path has taken reaches the estimated compile time
+(`pays`, the ski-rental rule), and loads one from the disk cache at once.
+That time is measured by `clock` (`Meter`: each batch, each run of
+`rne.codegen.cache.PROMOTE_EVERY` one-state calls, each pure simulation run,
+its loop and callback included); the call at hand is priced at the rate
+measured so far, so that one large first batch compiles at once.
 """
 
 from __future__ import annotations
