@@ -121,28 +121,21 @@ def kind_options(model: Model, kind: str, link: LinkRef = None, tool: ArrayLike 
 def _fast(model, kind, link, frame):
     """The one-state runner of ``kind`` for ``(link, frame)`` (`rne.codegen.cache.ModelKernels.one_state`).
 
-    The options ``(link, frame)`` resolve to, and the runner they give, are
-    kept in the model's store; the runner is asked of the store again once
-    the store's `~rne.codegen.cache.ModelKernels.generation` moves, so that a
-    kernel compiled later takes over.
+    The options ``(link, frame)`` resolve to are kept in the model's store;
+    the runner is the store's own for those options (replaced there when a
+    kernel is compiled).
     """
     store = cache.of(model)
     key = (kind, type(link), link, type(frame), frame)
     try:
-        entry = store.calls.get(key)
+        options = store.calls.get(key)
     except TypeError:                       # unhashable: the checked path says what is wrong
         return cache.declined
-    if entry is None:
-        entry = store.calls[key] = [kind_options(model, kind, link, None, frame), None, None]
-    elif entry[1] == store.generation:
-        return entry[2]
-    options = entry[0]
+    if options is None:
+        options = store.calls[key] = kind_options(model, kind, link, None, frame)
     if options and not store.has(kind, options):
         return cache.declined               # the checked path counts the call, generates the kernel when due
-    run = store.one_state(kind, options)
-    if run is not cache.declined:           # declined for now: the policy may take the kernel at a later call
-        entry[1:] = store.generation, run
-    return run
+    return store.one_state(kind, options)
 
 
 def tool_jacobians(model: Model, q: ArrayLike, qd: ArrayLike | None, link: LinkRef, tool: ArrayLike | None,

@@ -11,6 +11,7 @@ the name.  The same numbers under two names share one cache entry.
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -59,8 +60,10 @@ def _exercise(model):
            rne.regressor(model, q, qd, qdd), *rne.rnea_derivatives(model, q, qd, qdd),
            rne.rnea(model, q, qd, qdd, f_tool=np.ones(6))]
     for method in ("rk4", "midpoint"):
-        out.append(rne.simulate(model, q, qd, 0.02, torque=np.resize([0.1, -0.2], model.n), dt=0.005,
-                                method=method).q)
+        with warnings.catch_warnings():             # the tree's Coulomb friction on a fixed-step method: known
+            warnings.simplefilter("ignore", rne.simulation.CoulombWarning)
+            out.append(rne.simulate(model, q, qd, 0.02, torque=np.resize([0.1, -0.2], model.n), dt=0.005,
+                                    method=method).q)
     return out
 
 
@@ -111,7 +114,12 @@ def test_urdf_robot_names_never_run(backend, sentinel):
 
 def _assert_no_name_in_generated_text(names):
     """Neither the modules in this process nor the files of the disk cache hold a name (or any line of one)."""
-    texts = [p.read_text() for p in (compiled.cache_dir() or _nowhere()).glob("*.py")]
+    texts = []
+    for p in (compiled.cache_dir() or _nowhere()).glob("*.py"):
+        try:
+            texts.append(p.read_text())
+        except FileNotFoundError:            # another test process's entry, rebuilt meanwhile: not this test's
+            pass
     for module in list(sys.modules.values()):
         if getattr(module, "__name__", "").startswith("rne_kernel_") and module.__doc__:
             texts.append(module.__doc__)

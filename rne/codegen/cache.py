@@ -52,10 +52,6 @@ class ModelKernels:
     calls : dict
         The public functions' own memo, per model: e.g. `rne.kinematics`
         keeps there the kind options each ``(link, frame)`` resolves to.
-    generation : int
-        Counts the one-state runners replaced (a kernel compiled, the
-        one-state path promoted): a runner kept outside `one_state` is
-        current while this has not moved.
     """
 
     def __init__(self, model):
@@ -69,7 +65,6 @@ class ModelKernels:
         self.gravity = tuple(float(x) for x in model.gravity)
         self.label = f"{model.name or 'model'}, n = {model.n}"
         self.calls = {}
-        self.generation = 0
         self._kernels, self._fast, self._compiled, self._plans, self._memo, self._uses = {}, {}, {}, {}, {}, {}
         self._lock = threading.RLock()
 
@@ -153,7 +148,6 @@ class ModelKernels:
                 self._compiled[key] = comp
                 if key[1:3] == ("d", "model"):                 # the one-state path takes it from the next call
                     self._fast.pop((kind, options) if options else kind, None)
-                    self.generation += 1
                     if not options:
                         fast(kind).pop(self.id, None)
         return comp

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import sys
 import threading
 import warnings
 
@@ -171,9 +172,13 @@ def _layout_holds():
     if not fields:
         return False
     items, row, scalar = [0.5, 7], (0.25, 3), np.float64(0.75)                   # a list, a tuple, a NumPy float
+    # the objects' sizes first (a build with another object header, free-threaded say, differs here), the
+    # fields then, the items' addresses last: nothing is read through a pointer before the layout has held
+    if (sys.getsizeof([]), sys.getsizeof(()), sys.getsizeof(0.5)) != (56, 40, 24):
+        return False
     if not (word(id(items) + _TYPE) == id(list) and word(id(items) + _SIZE) == 2
-            and [word(word(id(items) + _ITEMS) + 8 * i) for i in range(2)] == [id(v) for v in items]
             and word(id(row) + _TYPE) == id(tuple) and word(id(row) + _SIZE) == 2
+            and [word(word(id(items) + _ITEMS) + 8 * i) for i in range(2)] == [id(v) for v in items]
             and [word(id(row) + _ITEMS + 8 * i) for i in range(2)] == [id(v) for v in row]
             and word(id(items[0]) + _TYPE) == id(float) and word(id(items[1]) + _TYPE) == id(int)
             and ctypes.c_double.from_address(id(items[0]) + _FLOAT_VALUE).value == 0.5

@@ -167,3 +167,11 @@ def test_the_one_state_entry_point_keeps_references_straight(arms, rng):
         assert tracemalloc.get_traced_memory()[0] - before < 20000 * 16
     finally:
         tracemalloc.stop()
+
+
+@pytest.mark.parametrize("offset", ["_SIZE", "_FLOAT_VALUE", "_DATA", "_DIMS", "_TYPE"])
+def test_the_layout_the_entry_point_reads_is_verified_first(offset, monkeypatch):
+    """Any object offset it reads that is not this Python's or NumPy's: the layout check fails (no entry point)."""
+    assert entry._layout_holds()
+    monkeypatch.setattr(entry, offset, getattr(entry, offset) + 8)
+    assert not entry._layout_holds()
