@@ -106,7 +106,8 @@ INPUTS = {
     "column of a (n, 4) array": lambda q: np.repeat(q[:, None], 4, axis=1)[:, 1],
     "reversed view": lambda q: q[::-1].copy()[::-1],
     "float32 array": lambda q: q.astype(np.float32),
-    "int array": lambda q: np.round(q).astype(int),
+    "int64 array": lambda q: np.round(q).astype(np.int64),
+    "int32 array": lambda q: np.round(q).astype(np.int32),
 }
 
 
@@ -307,7 +308,7 @@ def goals(lat, sim, start, inputs=None):
         out.append((f"ur5 `simulate` {sim['duration']:g} s RK4 dt = 1 ms, compiled", f"{sim['compiled'] * 1e3:.2f} ms",
                     f"RK4 loop on pin.aba {sim['pin'] * 1e3:.1f} ms", f"{ratio:.1f}x faster", ">= 10x faster",
                     "yes" if ratio >= 10 else "no"))
-    for r in (inputs or {}).get("rows", [])[1:-1]:            # every form the entry point reads itself
+    for r in (inputs or {}).get("rows", [])[1:-1]:            # every form the entry point reads itself (not int32)
         if r["compiled"]:
             out.append((f"one state as a {r['form']}, compiled, against a contiguous array",
                         f"{r['compiled'] * 1e6:.2f} us", "-", f"{r['compiled_ratio']:.2f}x", "<= 2x",
@@ -352,8 +353,8 @@ def markdown(info, lat, sim, start, goal_rows, corke=None, inputs=None):
         L += ["", "Corke's roboticstoolbox-python is not installed for this run (see `--rtb-python`): not measured."]
     if inputs:
         L += ["", f"## One state as the caller holds it ({inputs['scene']} `rne.rnea`) [us]", "",
-              "The compiled entry point reads float64 and float32 arrays of any strides and lists and tuples of one "
-              "state directly; integer arrays get one NumPy conversion first.", "",
+              "The compiled entry point reads float64, float32 and int64 arrays of any strides and lists and tuples "
+              "of one state directly; other dtypes (int32 here) get one NumPy conversion first.", "",
               "| input | rne compiled | / contiguous | rne pure | / contiguous |", "|---|---|---|---|---|"]
         for r in inputs["rows"]:
             c = f"{r['compiled'] * 1e6:.2f} | {r['compiled_ratio']:.2f}x" if r["compiled"] else "- | -"

@@ -55,8 +55,8 @@ def one_state_again(run, *arrays):
     The runners of `rne.codegen.cache.ModelKernels.one_state` take what they
     can read without a copy of Python's (the compiled entry point: float64
     and float32 arrays of any strides, lists and tuples of numbers; the
-    Python-float kernel: float64 arrays).  What they decline -- integer or
-    float16 arrays, and anything but float64 arrays on the Python-float
+    Python-float kernel: float64 arrays).  What they decline -- other
+    dtypes (int32, float16 ...), and anything but float64 arrays on the Python-float
     kernel or on numba's dispatch (``RNE_ENTRY=0``) -- gets one conversion
     (``np.ascontiguousarray(x, float64)``) and a second try, instead of the
     checked path's tens of microseconds; a float32 call (every float input

@@ -202,7 +202,7 @@ class ModelKernels:
 
         The compiled kernel when the tier has it -- through its C-level entry
         point `rne.codegen.entry`, a tenth of a microsecond from Python and
-        back, which takes float64 and float32 arrays of any strides, ``(n,)``
+        back, which takes float64, float32 and int64 arrays of any strides, ``(n,)``
         or ``(k, n)`` with a few states, and lists and tuples of one state's
         numbers; else the Python-float kernel, whose calls count towards
         compiling it, which takes float64 arrays ``(n,)`` or ``(..., n)``

@@ -11,7 +11,7 @@ LLVM at run time -- no C compiler involved.  The function
 1. takes the arguments as the interpreter passes them (no tuple);
 2. accepts what one conversion makes readable, and copies each state's
    inputs into a float64 buffer on the stack: objects of type exactly
-   ``numpy.ndarray``, float64 or float32, aligned, 1-D ``(m,)`` or 2-D
+   ``numpy.ndarray``, float64, float32 or int64, aligned, 1-D ``(m,)`` or 2-D
    ``(k, m)`` with ``1 <= k <= most``, any strides (views, Fortran order,
    reversed), and -- one state -- lists and tuples of ``m`` Python floats,
    ints and ``numpy.float64`` scalars; every ``m`` the kernel's own input size;
@@ -52,7 +52,7 @@ _NPY_FLOAT, _NPY_DOUBLE, _NPY_ARRAY_ALIGNED, _METH_FASTCALL = 11, 12, 0x0100, 0x
 # PyFloatObject: ob_fval (byte offsets)
 _SIZE, _ITEMS, _FLOAT_VALUE = 16, 24, 16
 # how an input's values are read: float64 or float32 array entries, or a sequence's Python numbers
-_BY_F64, _BY_F32, _BY_ITEM = 0, 1, 2
+_BY_F64, _BY_F32, _BY_ITEM, _BY_I64 = 0, 1, 2, 3
 # NumPy's C-API table: PyArray_Type, PyArray_New
 _API_TYPE, _API_NEW = 2, 93
 # the descriptor each bound function carries (its ``self``), int64 fields
@@ -183,7 +183,8 @@ def _layout_holds():
             and word(id(items[0]) + _TYPE) == id(float) and word(id(items[1]) + _TYPE) == id(int)
             and ctypes.c_double.from_address(id(items[0]) + _FLOAT_VALUE).value == 0.5
             and ctypes.c_double.from_address(id(scalar) + _FLOAT_VALUE).value == 0.75
-            and np.zeros(2, np.float32).dtype is np.dtype(np.float32) and np.dtype(np.float32).num == _NPY_FLOAT):
+            and np.zeros(2, np.float32).dtype is np.dtype(np.float32) and np.dtype(np.float32).num == _NPY_FLOAT
+            and np.zeros(2, np.int64).dtype is np.dtype(np.int64) and np.arange(2).dtype is np.dtype(np.int64)):
         return False
     api = _api()
     if api[_API_TYPE] != id(np.ndarray):
@@ -249,7 +250,7 @@ def _module(api):
     new_array = function(api[_API_NEW], obj, obj, i32, i64.as_pointer(), i32, i64.as_pointer(), obj, i32, i32, obj)
     ndarray, listtype, tupletype, floattype, inttype, scalar = (c64(id(t)) for t in (np.ndarray, list, tuple, float,
                                                                                    int, np.float64))
-    float64, float32 = c64(id(np.dtype(np.float64))), c64(id(np.dtype(np.float32)))
+    float64, float32, int64 = (c64(id(np.dtype(t))) for t in (np.float64, np.float32, np.int64))
     data = field_of(desc, _DATA, i64.as_pointer())
     field = lambda k: b.load(b.gep(data, [k if isinstance(k, ir.Value) else c64(k)]))    # noqa: E731
     type_of = lambda o: b.ptrtoint(field_of(o, _TYPE, obj), i64)                        # noqa: E731
@@ -330,8 +331,8 @@ def _module(api):
         b.position_at_end(arrays)
         require(eq(field_of(x, _ND, i32), nd))
         descr = b.ptrtoint(field_of(x, _DESCR, obj), i64)
-        is64 = eq(descr, float64)
-        require(b.or_(is64, eq(descr, float32)))
+        is64, is32, isint = eq(descr, float64), eq(descr, float32), eq(descr, int64)
+        require(b.or_(is64, b.or_(is32, isint)))
         require(b.icmp_unsigned("!=", b.and_(field_of(x, _FLAGS, i32), c32(_NPY_ARRAY_ALIGNED)), c32(0)))
         shape, strides = field_of(x, _DIMS, i64.as_pointer()), field_of(x, _STRIDES, i64.as_pointer())
         require(eq(b.load(b.gep(shape, [last])), size))
@@ -339,8 +340,8 @@ def _module(api):
         b.store(field_of(x, _DATA, obj), slot(base))
         b.store(b.load(b.gep(strides, [last])), slot(step))
         b.store(b.select(two, b.load(strides), c64(0)), slot(between))
-        b.store(b.select(is64, c64(_BY_F64), c64(_BY_F32)), slot(how))
-        b.store(b.and_(b.load(single), b.not_(is64)), single)
+        b.store(b.select(is64, c64(_BY_F64), b.select(is32, c64(_BY_F32), c64(_BY_I64))), slot(how))
+        b.store(b.and_(b.load(single), is32), single)
         b.branch(checked)
         b.position_at_end(checked)
 
@@ -375,10 +376,11 @@ def _module(api):
     def copy_value(k, s, j):                             # scratch[offset[k] + j] = input k's value j of state s
         kind, start = b.load(b.gep(how, [k])), b.load(b.gep(base, [k]))
         where = b.add(b.mul(s, b.load(b.gep(between, [k]))), b.mul(j, b.load(b.gep(step, [k]))))
-        by64, by32, by_item, is_float, is_int, store = (fn.append_basic_block(name) for name in (
-            "f64", "f32", "item", "float", "int", "store"))
+        by64, by32, byint, by_item, is_float, is_int, store = (fn.append_basic_block(name) for name in (
+            "f64", "f32", "i64", "item", "float", "int", "store"))
         switch = b.switch(kind, by64)
         switch.add_case(c64(_BY_F32), by32)
+        switch.add_case(c64(_BY_I64), byint)
         switch.add_case(c64(_BY_ITEM), by_item)
         values = []
         b.position_at_end(by64)
@@ -386,6 +388,9 @@ def _module(api):
         b.branch(store)
         b.position_at_end(by32)
         values.append((b.fpext(b.load(at(start, where, f32)), f64), b.block))
+        b.branch(store)
+        b.position_at_end(byint)
+        values.append((b.sitofp(b.load(at(start, where, i64)), f64), b.block))
         b.branch(store)
         b.position_at_end(by_item)
         item = b.load(at(start, where, obj))

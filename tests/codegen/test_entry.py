@@ -70,7 +70,8 @@ def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
     batch = lambda k: rng.normal(size=(k, n))                                          # noqa: E731
     declined = {
         "no arrays": (), "two": (q, qd), "four": (q, qd, x, x), "a short array": (q, qd, x[:-1]),
-        "3-D": (q[None, None],) * 3, "a 0-D array": (np.float64(1.0), qd, x), "an int array": (q.astype(int), qd, x),
+        "3-D": (q[None, None],) * 3, "a 0-D array": (np.float64(1.0), qd, x),
+        "an int32 array": (q.astype(np.int32), qd, x),
         "float16": (q, qd, x.astype(np.float16)), "mismatched states": (batch(3), batch(4), batch(4)),
         "mixed dimensions": (batch(2), qd, x), "misaligned": (misaligned, qd, x), "a subclass": (q.view(_Sub), qd, x),
         "a NaN": (q, np.where(np.arange(n) == 2, np.nan, qd), x), "an inf in a later state":
@@ -89,7 +90,7 @@ def test_the_one_state_entry_point_declines_what_it_cannot_read(arms, rng):
         assert run(*arrays) is None, what
     np.testing.assert_array_equal(run(*(batch(most),) * 3).shape, (most, n))
     # and the public call takes the checked path for each: the same numbers, or the clear error
-    for arrays in (declined["misaligned"], declined["an int array"], declined["float16"]):
+    for arrays in (declined["misaligned"], declined["an int32 array"], declined["float16"]):
         assert rel(rne.rnea(m, *arrays), rne.rnea(m, *(np.array(a, float) for a in arrays), kernel=False)) < 1e-13
     with pytest.raises(ValueError, match="NaN or inf"):
         rne.rnea(m, *declined["a NaN"])
@@ -110,6 +111,7 @@ def test_the_one_state_entry_point_converts_sequences_views_and_float32(arms, rn
         "lists": ((q.tolist(), qd.tolist(), x.tolist()), ref),
         "tuples": ((tuple(q.tolist()), tuple(qd), x), ref),                 # Python floats, NumPy float64 scalars
         "ints": ((ints.tolist(), qd, x), rne.rnea(m, ints.astype(float), qd, x, kernel=False)),
+        "an int64 array": ((ints, qd, x), rne.rnea(m, ints.astype(float), qd, x, kernel=False)),
         "a column": ((wide[:, 1], qd, x), rne.rnea(m, wide[:, 1].copy(), qd, x, kernel=False)),
         "reversed": ((q[::-1], qd, x), rne.rnea(m, q[::-1].copy(), qd, x, kernel=False)),
         "Fortran order": ((F, F, F[::-1]), rne.rnea(m, F.copy(), F.copy(), F[::-1].copy(), kernel=False)),
