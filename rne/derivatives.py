@@ -69,7 +69,7 @@ def rnea_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, 
     >>> dq.shape
     (6, 6)
     """
-    if gravity is None and kernel is None:                                          # the one-state fast path
+    if gravity is None and kernel is not False:                                     # the one-state fast path
         run = engine.one_state(model, "rnea_derivatives")
         out = run(q, qd, qdd)
         if out is None:
@@ -115,7 +115,7 @@ def forward_dynamics_derivatives(model: Model, q: ArrayLike, qd: ArrayLike, tau:
     ValueError
         If ``M`` is singular at some state (as `rne.forward_dynamics`).
     """
-    if gravity is None and kernel is None:                                          # the one-state fast path
+    if gravity is None and kernel is not False:                                     # the one-state fast path
         run = engine.one_state(model, "fd_derivatives")
         out = run(q, qd, tau)
         if out is None:

@@ -135,7 +135,7 @@ def rnea(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: Arr
     and ``f_tool`` is ``f_ext[n - 1] = -f_tool`` with the moment moved from the
     tool point to the last link frame's origin.
     """
-    if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
+    if kernel is not False and gravity is None is f_tool is tool is f_ext:          # the one-state fast path
         run = _FAST_RNEA.get(id(model)) or engine.one_state(model, "rnea")
         out = run(q, qd, qdd)
         if out is None:
@@ -163,7 +163,7 @@ def bias_torques(model: Model, q: ArrayLike, qd: ArrayLike, gravity: ArrayLike |
     h : ndarray, shape (..., n)
         [N m or N]
     """
-    if gravity is None and kernel is None:                                          # the one-state fast path
+    if gravity is None and kernel is not False:                                     # the one-state fast path
         run = _FAST["bias"].get(id(model)) or engine.one_state(model, "bias")
         out = run(q, qd)
         if out is None:
@@ -208,7 +208,7 @@ def gravity_torques(model: Model, q: ArrayLike, gravity: ArrayLike | None = None
             raise ValueError(f"gravity_torques(model, q, gravity): the third positional argument is gravity, a "
                              f"3-vector (x, y, z) [m/s^2], got shape {shape}; if you meant joint velocities, "
                              "gravity torques do not depend on them: call gravity_torques(model, q)")
-    if gravity is None and kernel is None:                                          # the one-state fast path
+    if gravity is None and kernel is not False:                                     # the one-state fast path
         run = _FAST["gravity"].get(id(model)) or engine.one_state(model, "gravity")
         out = run(q)
         if out is None:
@@ -236,7 +236,7 @@ def mass_matrix(model: Model, q: ArrayLike, kernel: bool | None = None) -> Float
         Symmetric positive (semi-)definite; armature ``gear_ratio**2 * armature``
         on the diagonal.
     """
-    if kernel is None:                                          # the one-state fast path
+    if kernel is not False:                                     # the one-state fast path
         run = _FAST["mass"].get(id(model)) or engine.one_state(model, "mass")
         out = run(q)
         if out is None:
@@ -280,7 +280,7 @@ def forward_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, 
         If ``M`` is singular at some state (massless bodies behind a joint, zero
         inertia about a joint axis); the message gives the joint positions.
     """
-    if gravity is None is kernel is f_tool is tool is f_ext:                        # the one-state fast path
+    if kernel is not False and gravity is None is f_tool is tool is f_ext:          # the one-state fast path
         run = _FAST_FD.get(id(model)) or engine.one_state(model, "fd")
         out = run(q, qd, tau)
         if out is None:

@@ -192,7 +192,7 @@ def fkine(model: Model, q: ArrayLike, link: LinkRef = None, tool: ArrayLike | No
     T : ndarray, shape (..., 4, 4)
         Homogeneous transform ``^0_iT`` (times the tool pose).
     """
-    if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
+    if tool is None and kernel is not False and type(model) is Model:       # the one-state fast path
         run = _fast(model, "fkine", link, "base")
         out = run(q)
         if out is None:
@@ -230,7 +230,7 @@ def jacobian(model: Model, q: ArrayLike, link: LinkRef = None, frame: Frame = "b
         [m/s] and ``w`` the link's angular velocity [rad/s].  Columns of joints
         that do not move the link are zero.
     """
-    if tool is None and kernel is None and type(model) is Model:            # the one-state fast path
+    if tool is None and kernel is not False and type(model) is Model:       # the one-state fast path
         run = _fast(model, "jacobian", link, frame)
         out = run(q)
         if out is None:

@@ -499,3 +499,25 @@ def test_a_thousand_link_chain_in_one_state():
     bias = rne.rnea(chain, q, q, np.zeros(chain.n))
     assert np.isfinite(qdd).all()
     assert np.abs(M @ qdd - (q - bias)).max() <= 1e-10 * np.abs(M).max() * np.abs(qdd).max()
+
+
+def test_kernel_true_on_one_state_takes_the_kernels_fast_path(backend, monkeypatch):
+    """``kernel=True`` is the kernel without the checked path's cost: the one-state runner, on either tier."""
+    from rne import engine
+
+    arm = rne.models.puma560().with_payload(0.0432)             # a model of this test's own
+    q, qd, qdd = np.random.default_rng(4).normal(size=(3, 6))
+    calls = {"rnea": lambda **kw: rne.rnea(arm, q, qd, qdd, **kw),
+             "bias_torques": lambda **kw: rne.bias_torques(arm, q, qd, **kw),
+             "gravity_torques": lambda **kw: rne.gravity_torques(arm, q, **kw),
+             "mass_matrix": lambda **kw: rne.mass_matrix(arm, q, **kw),
+             "forward_dynamics": lambda **kw: rne.forward_dynamics(arm, q, qd, qdd, **kw),
+             "fkine": lambda **kw: rne.fkine(arm, q, **kw), "jacobian": lambda **kw: rne.jacobian(arm, q, **kw),
+             "regressor": lambda **kw: rne.regressor(arm, q, qd, qdd, **kw),
+             "rnea_derivatives": lambda **kw: rne.rnea_derivatives(arm, q, qd, qdd, **kw)[0]}
+    expected = {name: call(kernel=False) for name, call in calls.items()}
+    checked, evaluate = [], engine.evaluate
+    monkeypatch.setattr(engine, "evaluate", lambda *a, **k: checked.append(a[0]) or evaluate(*a, **k))
+    for name, call in calls.items():
+        np.testing.assert_allclose(call(kernel=True), expected[name], rtol=1e-12, atol=1e-12, err_msg=name)
+    assert not checked, checked                                  # no call took the checked path

@@ -167,7 +167,7 @@ def regressor(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity
     Pinocchio's ``computeJointTorqueRegressor(pm, data, q, qd, qdd)`` is
     ``Y[:, :10 n]`` for ``pm = rne.urdf.to_pinocchio(model)``.
     """
-    if gravity is None and kernel is None:                                          # the one-state fast path
+    if gravity is None and kernel is not False:                                     # the one-state fast path
         out = engine.one_state(model, "regressor")(q, qd, qdd)
         if out is not None:
             return out
