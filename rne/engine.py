@@ -87,7 +87,7 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
     shape = spec.shape(model.n)
     try:
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
-        if store is not None and policy.use_kernel(store, kernel, kind, b.size, options):
+        if store is not None and store.takes_kernel(kernel, kind, b.size, options):
             mode = "arg" if g is not None and g != store.gravity else "model"
             kern = store.get(kind, b.dtype, mode, options)
             comp = store.compiled(kind, b.dtype, mode, options, work=b.size * kern.ops)
@@ -217,7 +217,7 @@ def on_floats(kind: str, model: Model, kernel: bool | None = None,
     checks (the caller's job); a vanishing pivot raises `rne.numbers.Singular`.
     """
     store = cache.of(model)
-    if not policy.use_kernel(store, kernel, kind, 1):
+    if not store.takes_kernel(kernel, kind, 1):
         spec, c, kw = KINDS[kind], model.constants, dict(options)
         return lambda *x: spec.fn(c, FLOATS, c.gravity, *x, **kw)
     comp = store.compiled(kind, options=options) if kernel is None else None
@@ -241,7 +241,7 @@ def on_rows(kind: str, model: Model, size: int, dtype: DTypeLike, kernel: bool |
     checks; a vanishing pivot raises `rne.numbers.Singular`.
     """
     store = cache.of(model)
-    if policy.use_kernel(store, kernel, kind, size):
+    if store.takes_kernel(kernel, kind, size):
         kern = store.get(kind, dtype, options=options)
         return lambda *rows: kern.rows([np.asarray(r) for r in rows], len(rows[0][0]), dtype)
     return lambda *rows: reference(kind, model.constants, None, [np.asarray(r) for r in rows], dtype, options)

@@ -248,7 +248,7 @@ def test_large_models_take_the_reference_path_of_the_derivatives(rng):
     m = rne.Model.from_dh(random_links(rng, 25))                  # 325 pairs x 25 joints
     store = cache.of(m)
     assert store.pairs * m.n > policy.MAX_PAIRS_DIRECTIONS and store.pairs <= policy.MAX_PAIRS
-    assert policy.use_kernel(store, None, "rnea") and not policy.use_kernel(store, None, "rnea_derivatives")
+    assert store.takes_kernel(None, "rnea") and not store.takes_kernel(None, "rnea_derivatives")
     q, qd, x = away_from_rest(rng, m.n)
     dq, _ = rne.rnea_derivatives(m, q, qd, x)
     assert not any(key[0].endswith("derivatives") for key in store._kernels)

@@ -22,7 +22,6 @@ from ..algorithms import KINDS
 from ..numbers import Singular
 from . import compiled, entry, modules, policy
 from .kernels import LOOP, Kernel
-from .policy import use_kernel
 
 __all__ = ["ModelKernels", "of", "fast", "declined"]
 
@@ -189,6 +188,15 @@ class ModelKernels:
         """A kernel of ``kind`` with these options exists (any dtype or gravity)."""
         return any(key[0] == kind and key[3] == options for key in list(self._kernels))
 
+    def takes_kernel(self, kernel, kind=None, size=1, options=()):
+        """Whether a call of ``size`` states runs through the kernel: `rne.codegen.policy.use_kernel` on this
+        model's numbers (a call of a new set of options counted towards its `~rne.codegen.policy.WARMUP`)."""
+        generated = not options or self.has(kind, options)
+        return policy.use_kernel(kernel, kind, size, pairs=self.pairs, n=self.n, generated=generated,
+                                 uses=lambda: self.count(kind, options),
+                                 variants=0 if generated else len(self.variants(kind)),
+                                 ops=lambda: self.get(kind, options=options).ops)
+
     def count(self, kind, options):
         """Count one more call of ``kind`` with ``options``; returns the calls so far, this one included."""
         key = (kind, options)
@@ -218,7 +226,7 @@ class ModelKernels:
         if run is None:
             shape_out = KINDS[kind].shape(self.n)
             comp = None
-            if not use_kernel(self, None, kind, 1, options):
+            if not self.takes_kernel(None, kind, 1, options):
                 if options:
                     return declined              # not kept: the policy may take the kernel at a later call
                 run = declined                   # the model is too large for kernels: for good

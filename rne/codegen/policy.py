@@ -97,30 +97,41 @@ MAX_PAIRS_DIRECTIONS = 5000
 DERIVATIVES = ("rnea_derivatives", "fd_derivatives")
 
 
-def use_kernel(store, kernel, kind=None, size=1, options=()):
-    """Whether a call of ``size`` states runs through the model's kernel.
+def use_kernel(kernel, kind=None, size=1, *, pairs, n, generated=True, uses=None, variants=0, ops=None):
+    """Whether a call of ``size`` states runs through the model's kernel: the rule above, on numbers.
+
+    `rne.codegen.cache.ModelKernels.takes_kernel` asks it with a model's
+    numbers; nothing here reads a model or its kernels.
 
     Parameters
     ----------
-    store : rne.codegen.cache.ModelKernels
     kernel : bool or None
         The caller's choice.
     kind : str, optional
         Needed for batches of more than `LOOP` states and for options.
     size : int
-    options : tuple
-        The kind's options (see `rne.algorithms.Kind`).
+    pairs, n : int
+        The model's (joint, ancestor) pairs and joints.
+    generated : bool
+        The kind's kernel for the call's options exists (always, without options).
+    uses : callable, optional
+        ``uses() -> int``: counts this call of a new set of options, returns
+        the calls so far (asked only where `WARMUP` decides).
+    variants : int
+        Kernels of the kind generated so far with other options.
+    ops : callable, optional
+        ``ops() -> int``: the kernel's operations (asked only for batches of
+        more than `LOOP` states).
     """
     if kernel is not None:
         return bool(kernel)
-    if store.pairs > MAX_PAIRS or (kind in DERIVATIVES and store.pairs * store.n > MAX_PAIRS_DIRECTIONS):
+    if pairs > MAX_PAIRS or (kind in DERIVATIVES and pairs * n > MAX_PAIRS_DIRECTIONS):
         return False
-    if options and not store.has(kind, options):
-        if store.count(kind, options) < WARMUP or len(store.variants(kind)) >= MAX_VARIANTS:
-            return False
+    if not generated and (uses() < WARMUP or variants >= MAX_VARIANTS):
+        return False
     if size <= LOOP or kind is None:
         return True
-    return store.get(kind, options=options).ops <= ROW_LIMIT[kind] * store.n
+    return ops() <= ROW_LIMIT[kind] * n
 
 
 # ------------------------------------------------------------------ the compiled tier

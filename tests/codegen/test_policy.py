@@ -12,11 +12,18 @@ from rne.codegen import cache, policy
 
 def test_choice_rule(rng):
     small = cache.of(rne.models.puma560())
-    assert policy.use_kernel(small, None) and policy.use_kernel(small, True)
-    assert not policy.use_kernel(small, False)
-    assert policy.use_kernel(small, None, "fd", 10**6)                     # structured: kernel at every N
+    assert small.takes_kernel(None) and small.takes_kernel(True)
+    assert not small.takes_kernel(False)
+    assert small.takes_kernel(None, "fd", 10**6)                           # structured: kernel at every N
     big = rne.Model.from_mdh(random_links(rng, 40), check_inertia=False)     # 820 pairs
-    assert not policy.use_kernel(cache.of(big), None) and policy.use_kernel(cache.of(big), True)
+    assert not cache.of(big).takes_kernel(None) and cache.of(big).takes_kernel(True)
+    # the rule itself is a function of numbers: no model, no kernel, the operations asked only for batches
+    rule = lambda **kw: policy.use_kernel(None, "rnea", **{"pairs": 21, "n": 6, **kw})     # noqa: E731
+    never = lambda: 1 / 0                                                                # noqa: E731
+    assert rule(size=policy.LOOP, ops=never) and not rule(size=policy.LOOP + 1, ops=lambda: 161 * 6)
+    assert rule(size=policy.LOOP + 1, ops=lambda: 160 * 6) and not rule(pairs=policy.MAX_PAIRS + 1)
+    assert not rule(generated=False, uses=lambda: policy.WARMUP - 1) and rule(generated=False, uses=lambda: 3)
+    assert not rule(generated=False, uses=lambda: 99, variants=policy.MAX_VARIANTS)
     q = np.zeros(40)
     rne.rnea(big, q, q, q)
     assert not cache.of(big)._kernels                                      # no kernel was generated
