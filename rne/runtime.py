@@ -131,14 +131,15 @@ def explain(model: Model) -> str:
                                               else "numba not installed") + ")")
              + f", RNE_BACKEND={policy.BACKEND}",
              f"{'kind':<22} {'path':<10} {'calls':>7} {'pure s':>9} {'compile s':>9} {'on disk':>7}  why"]
-    kinds = sorted({key[0] for key in list(store._kernels)} | {key[0] for key in list(store._plans)})
+    slots = store.slots()
+    kinds = sorted({key[0] for key, held in slots if held.kernel is not None or held.meter is not None})
     for kind in kinds:
-        plans = [(key, plan) for key, plan in list(store._plans.items()) if key[0] == kind]
-        spent = sum(plan[0].seconds for _, plan in plans)
-        on_disk = any(plan[2] for _, plan in plans)
-        calls = sum(plan[0].runs for _, plan in plans)
+        mine = [(key, held) for key, held in slots if key[0] == kind]
+        spent = sum(held.meter.seconds for _, held in mine if held.meter is not None)
+        calls = sum(held.meter.runs for _, held in mine if held.meter is not None)
+        on_disk = any(held.on_disk for _, held in mine)
         done = store.is_compiled(kind)
-        kernel = store.get(kind) if any(key[0] == kind and key[3] == () for key in store._kernels) else None
+        kernel = next((held.kernel for key, held in mine if key[3] == () and held.kernel is not None), None)
         cost = policy.compile_cost(kernel.ops, compiled.loaded()) if kernel is not None else float("nan")
         if done:
             path, why = "compiled", "loaded from the disk cache" if on_disk else "compiled: the pure path paid for it"

@@ -251,7 +251,7 @@ def test_large_models_take_the_reference_path_of_the_derivatives(rng):
     assert store.takes_kernel(None, "rnea") and not store.takes_kernel(None, "rnea_derivatives")
     q, qd, x = away_from_rest(rng, m.n)
     dq, _ = rne.rnea_derivatives(m, q, qd, x)
-    assert not any(key[0].endswith("derivatives") for key in store._kernels)
+    assert not any(key[0].endswith("derivatives") and held.kernel is not None for key, held in store.slots())
     assert rel_err(dq, central(lambda y: rne.rnea(m, y, qd, x), q)) < 1e-7
 
 

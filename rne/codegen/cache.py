@@ -37,8 +37,42 @@ _F64, _F32 = np.dtype(np.float64), np.dtype(np.float32)
 TIER = policy.BACKEND != "numpy" and compiled.available()
 
 
+class Slot:
+    """All the runtime keeps of one kind of one model, for one dtype, gravity mode and set of options.
+
+    Attributes
+    ----------
+    kernel : rne.codegen.kernels.Kernel or None
+        The generated kernel, once generated (float32 slots of kinds without
+        a pivot share the float64 slot's).
+    compiled : rne.codegen.compiled.Compiled or None
+        Its machine code, once compiled or loaded.
+    meter : rne.codegen.policy.Meter or None
+        The pure path's measured seconds, from its first look at compiling.
+    digest : str or None
+        Its disk-cache key (with ``meter``).
+    on_disk : bool or None
+        The disk cache held its machine code when first looked up.
+    runner : callable or None
+        The one-state runner (float64 slots with the model's gravity).
+    uses : int
+        Calls counted towards generating a kernel for new options
+        (`rne.codegen.policy.WARMUP`).
+    """
+
+    __slots__ = ("kernel", "compiled", "meter", "digest", "on_disk", "runner", "uses")
+
+    def __init__(self):
+        self.kernel = self.compiled = self.meter = self.digest = self.on_disk = self.runner = None
+        self.uses = 0
+
+
 class ModelKernels:
-    """The kernels of one model, generated on first use, and their compiled forms.
+    """The runtime of one model: one `Slot` per (kind, dtype, gravity, options), and the choice of path.
+
+    Kernels are generated on first use, compiled where the policy says it
+    pays (`compiled`), and run one state at a time through `one_state`;
+    `takes_kernel` asks the policy which path a call takes.
 
     Attributes
     ----------
@@ -64,8 +98,22 @@ class ModelKernels:
         self.gravity = tuple(float(x) for x in model.gravity)
         self.label = f"{model.name or 'model'}, n = {model.n}"
         self.calls = {}
-        self._kernels, self._fast, self._compiled, self._plans, self._memo, self._uses = {}, {}, {}, {}, {}, {}
+        self._slots, self._memo = {}, {}
         self._lock = threading.RLock()
+
+    def slot(self, kind, dtype=_F64, gravity="model", options=()):
+        """The `Slot` of ``kind`` for ``dtype`` (float64 or float32), ``gravity`` (``'model'`` or ``'arg'``) and
+        ``options`` (the kind's options as a tuple of ``(name, hashable value)`` pairs, `rne.algorithms.Kind`)."""
+        key = (kind, np.dtype(dtype).char, gravity, options)
+        found = self._slots.get(key)
+        if found is None:
+            with self._lock:
+                found = self._slots.setdefault(key, Slot())
+        return found
+
+    def slots(self):
+        """``[(key, Slot)]``: every slot so far, keyed ``(kind, dtype char, gravity, options)``."""
+        return list(self._slots.items())
 
     def get(self, kind, dtype=_F64, gravity="model", options=()):
         """The `Kernel` of ``kind`` (its pivot tolerance follows ``dtype``).
@@ -73,15 +121,14 @@ class ModelKernels:
         ``options``: the kind's options as a tuple of ``(name, hashable value)``
         pairs (see `rne.algorithms.Kind`).
         """
-        dtype = np.dtype(dtype)
-        key = (kind, dtype.char if kind in ("fd", "fd_derivatives") else "d", gravity, options)
-        kern = self._kernels.get(key)
+        dtype = np.dtype(dtype) if kind in ("fd", "fd_derivatives") else _F64     # only fd's pivot has a tolerance
+        held = self.slot(kind, dtype, gravity, options)
+        kern = held.kernel
         if kern is None:
             with self._lock:
-                kern = self._kernels.get(key)
+                kern = held.kernel
                 if kern is None:
-                    kern = Kernel(self.constants, kind, gravity, float(np.finfo(dtype).eps), options)
-                    self._kernels[key] = kern
+                    kern = held.kernel = Kernel(self.constants, kind, gravity, float(np.finfo(dtype).eps), options)
         return kern
 
     def meter(self, kind, dtype=_F64, gravity="model", options=()):
@@ -89,16 +136,14 @@ class ModelKernels:
 
         Its work is counted in states times kernel operations.
         """
-        key = (kind, np.dtype(dtype).char, gravity, options)
-        plan = self._plans.get(key)
-        if plan is None:
+        held = self.slot(kind, dtype, gravity, options)
+        if held.meter is None:
             with self._lock:
-                plan = self._plans.get(key)
-                if plan is None:
-                    digest = compiled.digest(self.constants, kind, dtype, gravity, options) if TIER else None
-                    plan = self._plans[key] = (policy.Meter(policy.PURE_PER_OP["rows"]), digest,
-                                               TIER and compiled.on_disk(digest))
-        return plan[0]
+                if held.meter is None:
+                    held.digest = compiled.digest(self.constants, kind, dtype, gravity, options) if TIER else None
+                    held.on_disk = bool(TIER and compiled.on_disk(held.digest))
+                    held.meter = policy.Meter(policy.PURE_PER_OP["rows"])
+        return held.meter
 
     def compiled(self, kind, dtype=_F64, gravity="model", options=(), work=0, force=False):
         """The compiled kernel of ``kind``, or None while the compiled tier is off or does not pay.
@@ -119,41 +164,43 @@ class ModelKernels:
         rne.codegen.compiled.Compiled or None
         """
         dtype = np.dtype(dtype)
-        key = (kind, dtype.char, gravity, options)
-        comp = self._compiled.get(key)
-        if comp is not None or not TIER or dtype not in (_F64, _F32):
+        if not TIER or dtype not in (_F64, _F32):
+            return None
+        held = self.slot(kind, dtype, gravity, options)
+        comp = held.compiled
+        if comp is not None:
             return comp
         with self._lock:
-            comp = self._compiled.get(key)
+            comp = held.compiled
             if comp is not None:
                 return comp
             meter = self.meter(kind, dtype, gravity, options)
-            plan = self._plans[key]
             kern = self.get(kind, dtype, gravity, options)
-            if force or (policy.pays(meter.expected(work), kern.ops, compiled.loaded(), plan[2]) and modules.room()):
+            if force or (policy.pays(meter.expected(work), kern.ops, compiled.loaded(), held.on_disk)
+                         and modules.room()):
                 per_state = [g != "g" for g in kern.signature]
                 sizes = [len(kern.graph.inputs.get(g, ())) for g in kern.signature]
                 label = f"{kind} of {self.label}"
-                estimate = 0.0 if plan[2] else policy.compile_cost(kern.ops, compiled.loaded())
+                estimate = 0.0 if held.on_disk else policy.compile_cost(kern.ops, compiled.loaded())
                 if estimate >= NOTICE_SECONDS:
                     _LOG.info("rne: compiling %s (%d operations): about %.1f s, once; kept in %s", label, kern.ops,
                               estimate, compiled.cache_dir() or "memory (no usable disk cache)")
                 start = time.perf_counter()
-                comp = compiled.compile_kernel(kern, plan[1], per_state, sizes, dtype, label)
+                comp = compiled.compile_kernel(kern, held.digest, per_state, sizes, dtype, label)
                 took = time.perf_counter() - start
                 _LOG.log(logging.INFO if took >= NOTICE_SECONDS else logging.DEBUG, "rne: %s ready in %.2f s (%s)",
-                         label, took, "from the disk cache" if comp.cached and plan[2] else
+                         label, took, "from the disk cache" if comp.cached and held.on_disk else
                          "cached on disk" if comp.cached else "in memory")
-                self._compiled[key] = comp
-                if key[1:3] == ("d", "model"):                 # the one-state path takes it from the next call
-                    self._fast.pop((kind, options) if options else kind, None)
+                held.compiled = comp
+                if dtype == _F64 and gravity == "model":       # the one-state path takes it from the next call
+                    held.runner = None
                     if not options:
                         fast(kind).pop(self.id, None)
         return comp
 
     def modules(self):
         """The generated modules this model's compiled kernels and simulation steps use."""
-        found = [comp.module for comp in list(self._compiled.values())]
+        found = [held.compiled.module for _, held in self.slots() if held.compiled is not None]
         for value in list(self._memo.values()):
             for item in (value.values() if isinstance(value, dict) else (value,)):
                 module = sys.modules.get(getattr(getattr(item, "py_func", None), "__module__", None) or "")
@@ -164,7 +211,7 @@ class ModelKernels:
     def is_compiled(self, kind, dtype=_F64):
         """Whether a compiled kernel of ``kind`` for ``dtype`` is in use (compiled or loaded, any options)."""
         char = np.dtype(dtype).char
-        return any(key[0] == kind and key[1] == char for key in list(self._compiled))
+        return any(key[0] == kind and key[1] == char and held.compiled is not None for key, held in self.slots())
 
     def memo(self, key, build):
         """A per-model memo for code that higher layers generate for this model (the simulation steps).
@@ -182,11 +229,11 @@ class ModelKernels:
 
     def variants(self, kind):
         """The options of the kernels of ``kind`` generated so far (a set)."""
-        return {key[3] for key in list(self._kernels) if key[0] == kind}
+        return {key[3] for key, held in self.slots() if key[0] == kind and held.kernel is not None}
 
     def has(self, kind, options):
         """A kernel of ``kind`` with these options exists (any dtype or gravity)."""
-        return any(key[0] == kind and key[3] == options for key in list(self._kernels))
+        return any(key[0] == kind and key[3] == options and held.kernel is not None for key, held in self.slots())
 
     def takes_kernel(self, kernel, kind=None, size=1, options=()):
         """Whether a call of ``size`` states runs through the kernel: `rne.codegen.policy.use_kernel` on this
@@ -199,9 +246,10 @@ class ModelKernels:
 
     def count(self, kind, options):
         """Count one more call of ``kind`` with ``options``; returns the calls so far, this one included."""
-        key = (kind, options)
-        self._uses[key] = uses = self._uses.get(key, 0) + 1
-        return uses
+        held = self.slot(kind, options=options)
+        with self._lock:
+            held.uses += 1
+            return held.uses
 
     def one_state(self, kind, options=()):
         """``run(*arrays)``: one float64 state, or a few, through the fastest kernel.
@@ -221,8 +269,8 @@ class ModelKernels:
         and tries again (`rne._checks.one_state_again`), else its checked
         path takes the call and raises the clear errors.
         """
-        key = (kind, options) if options else kind
-        run = self._fast.get(key)
+        held = self.slot(kind, options=options)
+        run = held.runner
         if run is None:
             shape_out = KINDS[kind].shape(self.n)
             comp = None
@@ -240,7 +288,7 @@ class ModelKernels:
                     meter.add(seconds, runs=calls)
                     return self.compiled(kind, options=options) is not None
                 run = _one_state(kern.single, self.n, shape_out, promote)
-            self._fast[key] = run
+            held.runner = run
             if not options:
                 fast(kind)[self.id] = run
         return run

@@ -57,7 +57,7 @@ def test_threads_share_one_kernel(rng):
         t.join()
     for o in out[1:]:
         np.testing.assert_array_equal(o, out[0])
-    assert sum(k[0] == "fd" for k in cache.of(m)._kernels) == 1
+    assert sum(k[0] == "fd" and held.kernel is not None for k, held in cache.of(m).slots()) == 1
 
 
 def test_compiles_say_so_on_the_rne_logger(caplog, monkeypatch):

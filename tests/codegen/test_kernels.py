@@ -93,7 +93,7 @@ def test_explicit_gravity_takes_the_gravity_kernel(rng, kind):
                 xs, qds = (a if arg.ndim == 1 else np.stack([a, a]) for a in (x, qd))
                 out = call(m, arg, qds, xs, gravity=np.array(g), kernel=True)
                 assert rel(out, np.broadcast_to(ref, out.shape)) < 1e-10, (name, kind, g)
-    assert any(key[2] == "arg" for key in cache.of(m)._kernels)
+    assert any(key[2] == "arg" and held.kernel is not None for key, held in cache.of(m).slots())
 
 
 def test_mass_matrix_kernel_against_pin_crba_on_urdf_robots():

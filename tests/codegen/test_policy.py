@@ -26,7 +26,7 @@ def test_choice_rule(rng):
     assert not rule(generated=False, uses=lambda: 99, variants=policy.MAX_VARIANTS)
     q = np.zeros(40)
     rne.rnea(big, q, q, q)
-    assert not cache.of(big)._kernels                                      # no kernel was generated
+    assert not any(held.kernel for _, held in cache.of(big).slots())      # no kernel was generated
 
 
 def test_dropped_models_release_their_modules_and_the_policy_is_bounded(monkeypatch):
