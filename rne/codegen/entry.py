@@ -10,7 +10,8 @@ LLVM at run time -- no C compiler involved.  The function
 
 1. takes the arguments as the interpreter passes them (no tuple);
 2. accepts what one conversion makes readable, and copies each state's
-   inputs into a float64 buffer on the stack: objects of type exactly
+   inputs into a float64 buffer on the stack (contiguous float64 ones are
+   read in place): objects of type exactly
    ``numpy.ndarray``, float64, float32 or int64, aligned, 1-D ``(m,)`` or 2-D
    ``(k, m)`` with ``1 <= k <= most``, any strides (views, Fortran order,
    reversed), and -- one state -- lists and tuples of ``m`` Python floats,
@@ -52,7 +53,7 @@ _NPY_FLOAT, _NPY_DOUBLE, _NPY_ARRAY_ALIGNED, _METH_FASTCALL = 11, 12, 0x0100, 0x
 # PyFloatObject: ob_fval (byte offsets)
 _SIZE, _ITEMS, _FLOAT_VALUE = 16, 24, 16
 # how an input's values are read: float64 or float32 array entries, or a sequence's Python numbers
-_BY_F64, _BY_F32, _BY_ITEM, _BY_I64 = 0, 1, 2, 3
+_BY_F64, _BY_F32, _BY_ITEM, _BY_I64, _IN_PLACE = 0, 1, 2, 3, 4      # in place: contiguous float64, no copy
 # NumPy's C-API table: PyArray_Type, PyArray_New
 _API_TYPE, _API_NEW = 2, 93
 # the descriptor each bound function carries (its ``self``), int64 fields
@@ -340,7 +341,9 @@ def _module(api):
         b.store(field_of(x, _DATA, obj), slot(base))
         b.store(b.load(b.gep(strides, [last])), slot(step))
         b.store(b.select(two, b.load(strides), c64(0)), slot(between))
-        b.store(b.select(is64, c64(_BY_F64), b.select(is32, c64(_BY_F32), c64(_BY_I64))), slot(how))
+        contiguous = b.and_(is64, eq(b.load(slot(step)), c64(8)))
+        b.store(b.select(contiguous, c64(_IN_PLACE), b.select(is64, c64(_BY_F64), b.select(is32, c64(_BY_F32),
+                                                                                          c64(_BY_I64)))), slot(how))
         b.store(b.and_(b.load(single), is32), single)
         b.branch(checked)
         b.position_at_end(checked)
@@ -419,9 +422,16 @@ def _module(api):
             value.add_incoming(v, block)
         b.store(value, b.gep(scratch, [b.add(b.load(b.gep(offset, [k])), j)]))
 
-    def one_state(s):                                    # copy the state's inputs, call the kernel
-        counted("copy", arity, lambda k: counted("value", field(b.add(c64(_IN_SIZES), k)),
-                                                 lambda j: copy_value(k, s, j)))
+    def place(k, s):                                     # input k of state s: read in place, or copied
+        with b.if_else(eq(b.load(b.gep(how, [k])), c64(_IN_PLACE))) as (in_place, copied):
+            with in_place:
+                start = b.gep(b.load(b.gep(base, [k])), [b.mul(s, b.load(b.gep(between, [k])))])
+                b.store(b.bitcast(start, f8), b.gep(current, [k]))
+            with copied:
+                counted("value", field(b.add(c64(_IN_SIZES), k)), lambda j: copy_value(k, s, j))
+
+    def one_state(s):                                    # place the state's inputs, call the kernel
+        counted("copy", arity, lambda k: place(k, s))
         wrote = b.call(kernel, [current, b.gep(result, [b.mul(s, out_size)])])
         next_state = fn.append_basic_block("next_state")
         b.cbranch(eq(wrote, c32(0)), refused, next_state)
