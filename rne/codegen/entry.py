@@ -255,7 +255,7 @@ def _module(api):
     data = field_of(desc, _DATA, i64.as_pointer())
     field = lambda k: b.load(b.gep(data, [k if isinstance(k, ir.Value) else c64(k)]))    # noqa: E731
     type_of = lambda o: b.ptrtoint(field_of(o, _TYPE, obj), i64)                        # noqa: E731
-    # per input: how to read it (_F64 ... _ITEMS), where its first value is, the byte steps between its
+    # per input: how to read it (_BY_F64 ... _IN_PLACE), where its first value is, the byte steps between its
     # values and between its states, where its copy starts in the scratch buffer
     how, base, step, between, offset = (b.alloca(ty, MAX_INPUTS) for ty in (i64, obj, i64, i64, i64))
     dims = b.alloca(i64, MAX_OUTPUT_DIMS + 1)
@@ -298,8 +298,8 @@ def _module(api):
     require(b.and_(b.icmp_signed(">=", states, c64(1)), b.icmp_signed("<=", states, field(_MOST))))
     last = b.zext(two, i64)                              # the index of the state's own axis
 
-    # every input: an aligned float64 or float32 ndarray of the first's dimension and the kernel's size (any
-    # strides), or -- one state -- a list or tuple of that many Python floats and ints
+    # every input: an aligned float64, float32 or int64 ndarray of the first's dimension and the kernel's size
+    # (any strides), or -- one state -- a list or tuple of that many Python floats and ints
     total = b.alloca(i64)
     b.store(c64(0), total)
 

@@ -130,7 +130,8 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
     m = 2 * n + 2
     pace = pace if pace is not None else Pace(steps, h, Progress("", 1.0, False))
     stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
-    run = _compiled_run(system, method, steps, stages)
+    mode = _loop_mode(system, method)
+    run = _compiled_run(system, method, mode, steps, stages) if mode is not None else None
     if run is not None:
         T, X, S, x, status, at, which = run(q, qd, h, steps, stride, pace)
     else:
@@ -159,9 +160,8 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
                     break
         T, X, S = T[:records], system.records(X[:records]), system.records(S[:records])
         x, which = system.records(x[None])[0], pivot[0]
-        if cache.TIER and system.dtype == np.float64 and method in METHODS and not system._wrenches \
-                and not system.callback:                 # the pure loop's time, measured, towards compiling it
-            step_plan(system.store, method, "constant")["meter"].add(policy.clock() - began, system.size * at * stages)
+        if mode is not None:                             # the pure loop's time, measured, towards compiling it
+            step_plan(system.store, method, mode)["meter"].add(policy.clock() - began, system.size * at * stages)
         if status == BLOWUP and work.ndim > 1:         # the first arm whose new state is not finite
             which = int(np.flatnonzero(~np.isfinite(work[:m]).all(axis=0))[0])
     pace.progress.close()
@@ -173,12 +173,25 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
     return T, X, S, x, at * stages, at
 
 
-def _compiled_run(system, method, steps, stages):
-    """The compiled loop for this run, or None (tier off, not worth it yet, or not applicable).
+def _loop_mode(system, method):
+    """The torque mode of the compiled loop for this run (``'constant'``, ``'callback'``), or None where none applies.
 
-    float64 arms (one, or an ensemble: one compiled call per core, on its
-    share of the arms, from a pool of threads), an explicit method, a constant
-    torque or a numba callback.  The step is compiled once the pure path's
+    float64 arms (one, or an ensemble), an explicit fixed-step method, no
+    external wrenches, and a constant torque or -- one arm -- a numba
+    callback (``@numba.njit``); the compiled tier on.
+    """
+    if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
+        return None
+    if system.callback:
+        return "callback" if system.shape == () and is_numba(system._user) else None
+    return "constant"
+
+
+def _compiled_run(system, method, mode, steps, stages):
+    """The compiled loop for this run in ``mode`` (`_loop_mode`), or None while it is not worth it yet.
+
+    An ensemble runs one compiled call per core, on its share of the arms,
+    from a pool of threads.  The step is compiled once the pure path's
     time on this model and method reaches its compile time, at once with
     ``RNE_BACKEND=numba``, and loaded at once when it and the loop are in the
     disk cache (`rne.codegen.policy.pays`).  A numba callback (``@numba.njit``)
@@ -186,21 +199,18 @@ def _compiled_run(system, method, steps, stages):
     compile expected to take more than a second is announced on the ``"rne"``
     logger, and the time it took reported (`rne.simulation.progress`).
     """
-    if not (cache.TIER and system.dtype == np.float64 and method in METHODS) or system._wrenches:
-        return None
-    if system.callback and (system.shape != () or not is_numba(system._user)):
-        return None
-    store, mode = system.store, ("callback" if system.callback else "constant")
+    store = system.store
     plan = step_plan(store, method, mode)
     if plan["step"] is None:
         fd = store.get("fd")
-        extra = (0.0 if loop_ready() else LOOP_COMPILE) + (IMPLICIT_COMPILE if method == "implicit_damping" else 0.0)
+        cold = not loop_ready()
+        extra = (LOOP_COMPILE if cold else 0.0) + (IMPLICIT_COMPILE if method == "implicit_damping" else 0.0)
         if "on_disk" not in plan:                        # looked up once: a warm cache compiles nothing
             plan["on_disk"] = step_ready(store, method, mode)
         spent = plan["meter"].expected(system.size * steps * stages)
         if not system.callback and not pays(spent - extra, 2 * fd.ops, compiled_loaded(), plan["on_disk"]):
             return None
-        what = f"the {method} simulation step" + ("" if loop_ready() else " and loop")
+        what = f"the {method} simulation step" + (" and loop" if cold else "")
         notice(what, store.label, 0.0 if plan["on_disk"] else extra + STEP_COMPILE + compile_cost(fd.ops, True))
         began = time.perf_counter()
         plan["step"] = step_function(store, method, mode)
