@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike
 
 from . import simulation
 from ._checks import Batch, check_model, choice, positive
-from .codegen import cache
+from .codegen import cache, policy
 from .codegen.kernels import LOOP
 from ._typing import Torque
 
@@ -110,8 +110,9 @@ def _parts(N, chunk, threads, one_by_one):
 def _run(model, duration, fixed, per_state, one_by_one):
     """A task: `rne.simulate` on one part (or on each of its states alone); the Trajectory's fields.
 
-    With them, ``"tier"``: the path the part took on its worker, ``"compiled"``
-    (the compiled loop) or ``"pure"``.
+    With them, ``"tier"``: the path the part took on its worker, ``"vectorized"``
+    (the compiled loop, the step vectorized across arms), ``"compiled"`` (the
+    compiled loop) or ``"pure"``.
     """
     if not one_by_one:
         out = _fields(simulation.simulate(model, duration=duration, **fixed, **per_state))
@@ -122,7 +123,9 @@ def _run(model, duration, fixed, per_state, one_by_one):
                      for i in range(size)], stack=True, add=True)
     mode = "callback" if callable(fixed.get("torque")) else "constant"
     plan = cache.of(model).memo(("simulate", fixed.get("method", "rk4"), mode), dict)
-    out["tier"] = "compiled" if plan.get("step") is not None else "pure"
+    arms = 1 if one_by_one else int(np.prod(np.shape(per_state["q0"])[:-1]))
+    vectorized = plan.get("lanes") is not None and arms >= policy.LANES_MIN
+    out["tier"] = "pure" if plan.get("step") is None else "vectorized" if vectorized else "compiled"
     return out
 
 
@@ -137,7 +140,8 @@ def _tiers(parts):
         counts = ", ".join(f"{t}: {tiers.count(t)}" for t in sorted(set(tiers)))
         warnings.warn(f"the parts of this run took different paths on their workers ({counts} parts): the "
                       "results agree to about 1e-15, not to the bit. Compile ahead on every worker "
-                      "(client.run(rne.compile, model, ['simulate'])) or set RNE_BACKEND alike", TierWarning,
+                      "(client.run(rne.compile, model, ['simulate']), or ['ensemble'] for the step vectorized "
+                      "across arms) or set RNE_BACKEND alike", TierWarning,
                       stacklevel=3)
     return parts
 

@@ -52,9 +52,12 @@ def compile(model: Model, kinds: str | Iterable[str] | None = None,   # noqa: A0
         Public names (``'rnea'``, ``'forward_dynamics'``, ``'mass_matrix'``,
         ``'bias_torques'``, ``'gravity_torques'``, ``'rnea_derivatives'``,
         ``'forward_dynamics_derivatives'``, ``'regressor'``, ``'fkine'``,
-        ``'jacobian'``, ``'simulate'``) or kernel kinds of
+        ``'jacobian'``, ``'simulate'``, ``'ensemble'``) or kernel kinds of
         `rne.algorithms.KINDS` (``'fd'``, ``'mass'``, the wrench kinds ...).
-        None: every kernel kind (not ``'simulate'``).
+        ``'simulate'`` builds the compiled step of ``method`` and the loop;
+        ``'ensemble'`` also the step vectorized across arms, which ensembles
+        of simulations (a batch of initial states, a constant torque) run
+        on.  None: every kernel kind (neither of those two).
     dtype : {float64, float32}
     method : str
         The fixed-step method whose compiled step ``'simulate'`` builds
@@ -72,28 +75,29 @@ def compile(model: Model, kinds: str | Iterable[str] | None = None,   # noqa: A0
         'rne[fast]'``) or ``RNE_BACKEND=numpy``.
     """
     names = list(KINDS) if kinds is None else [kinds] if isinstance(kinds, str) else list(kinds)
-    unknown = [k for k in names if k not in KINDS and k not in PUBLIC and k != "simulate"]
+    unknown = [k for k in names if k not in KINDS and k not in PUBLIC and k not in ("simulate", "ensemble")]
     if unknown:
-        raise ValueError(f"kinds: unknown kind {unknown[0]!r}; known: {sorted(PUBLIC) + ['simulate']} "
+        raise ValueError(f"kinds: unknown kind {unknown[0]!r}; known: {sorted(PUBLIC) + ['ensemble', 'simulate']} "
                          f"or the kernel kinds {sorted(KINDS)}")
     out = {}
     for name in names:
-        if name == "simulate":
-            out[name] = _compile_simulate(model, method)
+        if name in ("simulate", "ensemble"):
+            out[name] = _compile_simulate(model, method, name == "ensemble")
         else:
             out[name] = compile_kernels(model, [PUBLIC.get(name, name)], dtype)[PUBLIC.get(name, name)]
     return out
 
 
-def _compile_simulate(model: Model, method: str) -> dict[str, Any]:
+def _compile_simulate(model: Model, method: str, ensemble: bool) -> dict[str, Any]:
     from .simulation import METHODS
     from .simulation.compiled import loop_module, step_function
-    from .simulation.run import step_plan
+    from .simulation.run import build_lanes, step_plan
     from .simulation.steps import CONSTANT
 
-    if method not in METHODS:
-        raise ValueError(f"method: 'simulate' compiles a fixed-step explicit method, one of {sorted(METHODS)}; "
-                         f"got {method!r}")
+    if method not in METHODS or (ensemble and method == "implicit_damping"):
+        options = sorted(set(METHODS) - {"implicit_damping"}) if ensemble else sorted(METHODS)
+        raise ValueError(f"method: {'ensemble' if ensemble else 'simulate'!r} compiles a fixed-step explicit method, "
+                         f"one of {options}; got {method!r}")
     t0 = time.perf_counter()
     cached = compile_kernels(model, ["fd"])["fd"]["cached"]
     loop_module()
@@ -101,6 +105,8 @@ def _compile_simulate(model: Model, method: str) -> dict[str, Any]:
     plan = step_plan(store, method, CONSTANT)
     if plan["step"] is None:
         plan["step"] = step_function(store, method, CONSTANT)
+    if ensemble:
+        build_lanes(store, method, plan)
     return {"seconds": time.perf_counter() - t0, "cached": cached}
 
 
@@ -159,6 +165,13 @@ def explain(model: Model) -> str:
         lines.append(f"{'simulate ' + method + ' ' + mode:<22} {path:<10} {meter.runs:>7} {meter.seconds:>9.3g} "
                      f"{'':>9} {'yes' if plan.get('on_disk') else 'no':>7}  "
                      + ("the step is compiled" if path == "compiled" else "its pure loop has not paid for a compile"))
+        scalar = plan.get("scalar")
+        if plan.get("lanes") is not None or (scalar is not None and scalar.runs):
+            vectorized = plan.get("lanes") is not None
+            lines.append(f"{'  ensembles':<22} {'lanes' if vectorized else 'compiled':<10} {scalar.runs:>7} "
+                         f"{scalar.seconds:>9.3g} {'':>9} {'yes' if plan.get('lanes_on_disk') else 'no':>7}  "
+                         + ("the step vectorized across arms is compiled" if vectorized else
+                            "the scalar step's ensembles have not paid for the step vectorized across arms"))
     if len(lines) == 2:
         lines.append("(no call yet)")
     return "\n".join(lines)

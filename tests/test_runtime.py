@@ -43,3 +43,19 @@ def test_compile_takes_the_public_names_and_simulate():
         rne.compile(arm, ["forward_dynamic"])
     with pytest.raises(ValueError, match="method"):
         rne.compile(arm, ["simulate"], method="RK45")
+    with pytest.raises(ValueError, match="'ensemble' compiles a fixed-step explicit method"):
+        rne.compile(arm, ["ensemble"], method="implicit_damping")
+
+
+def test_compile_ensemble_builds_the_step_vectorized_across_arms():
+    if not cache.TIER:
+        pytest.skip("the compiled tier is off")
+    from rne.simulation.run import step_plan
+
+    arm = rne.models.planar3().replace(gravity=(0.0, -9.7654, 0.0))
+    info = rne.compile(arm, "ensemble", method="midpoint")
+    assert set(info) == {"ensemble"} and set(info["ensemble"]) == {"seconds", "cached"}
+    plan = step_plan(cache.of(arm), "midpoint", "constant")
+    assert plan["step"] is not None and plan["lanes"] is not None
+    tr = rne.simulate(arm, np.zeros((16, 3)), np.zeros(3), 0.02, torque=np.ones(3), method="midpoint")
+    assert np.isfinite(tr.q).all() and "the step vectorized across arms is compiled" in rne.runtime.explain(arm)

@@ -188,9 +188,9 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
         The floating-point type, or a vector of it: one state per lane (`lanes`).
     callees : dict, optional
         ``{name: (graph, outputs, signature)}`` of the kernels the graph
-        invokes (`rne.codegen.trace.Graph.invoke`); each becomes an internal
-        function of the module, defined once, called with stack buffers
-        (scalar ``fp`` only).
+        invokes (`rne.codegen.trace.Graph.invoke`); on a scalar ``fp`` each
+        becomes an internal function of the module, defined once, called
+        with stack buffers; on vector lanes each call is emitted in place.
     flags : tuple of str
         Fast-math flags of the additions and multiplications (``'contract'``:
         LLVM may fuse them, a rounding step less).
@@ -277,10 +277,10 @@ class _Lowering:
         with stack buffers; the results' buffer."""
         from llvmlite import ir
 
+        (name, sizes, nout, style), flat = call, [self.ref(a) for a in args]
         if self.vector:
-            raise ValueError("cannot emit operation 'invoke' on vector lanes")
+            return self._inline(name, sizes, style, flat)
         builder, fp = self.builder, self.fp
-        (name, sizes, nout, _), flat = call, [self.ref(a) for a in args]
         fn = _callee(builder.module, name, self._callees[name], fp)
         buffers, at = [], 0
         for size in (*sizes, nout):
@@ -295,10 +295,28 @@ class _Lowering:
         self.check(builder.call(fn, [builder.bitcast(b, ptr) for b in buffers]))
         return buffers[-1]
 
+    def _inline(self, name, sizes, style, flat):
+        """A kernel invoked on vector lanes, its graph emitted in place (a lowering of its own, so its nodes and
+        angles are its own): the results' values."""
+        if style != "kernel":
+            raise ValueError(f"cannot emit a call of the function {name!r} on vector lanes")
+        graph, outputs, signature = self._callees[name]
+        groups, at = [], 0
+        for size in sizes:
+            groups.append(flat[at:at + size])
+            at += size
+        results = {}
+        self.check(_emit_llvm(self.builder, graph, outputs, signature, lambda g, i: groups[g][i],
+                              results.__setitem__, self.fp, self._callees, self.flags, self._far))
+        return [results[j] for j in range(len(outputs))]
+
     def result(self, call, i):
-        """Result ``i`` of the ``invoke`` node ``call``: an element of its results' buffer."""
+        """Result ``i`` of the ``invoke`` node ``call``: an element of its results' buffer (its value, inlined on
+        vector lanes)."""
         from llvmlite import ir
 
+        if self.vector:
+            return self.vals[call.index][i]
         return self.builder.load(self.builder.gep(self.vals[call.index], [ir.Constant(ir.IntType(32), 0),
                                                                           ir.Constant(ir.IntType(32), i)]))
 
@@ -399,7 +417,7 @@ def lanes_intrinsic(key, ninputs, width):
 
     def typer(typingctx, *arrays):
         def codegen(context, builder, signature, args):
-            graph, outputs, sig, _ = built(key)
+            graph, outputs, sig, callees = built(key)
             kinds = signature.args[:-1]
             arrs = [context.make_array(t)(context, builder, v) if isinstance(t, types.Array) else v
                     for t, v in zip(kinds, args)]
@@ -425,7 +443,7 @@ def lanes_intrinsic(key, ninputs, width):
 
             results = {}
             far = []
-            ok = _emit_llvm(builder, graph, outputs, sig, load, results.__setitem__, fp, flags=("contract",), far=far)
+            ok = _emit_llvm(builder, graph, outputs, sig, load, results.__setitem__, fp, callees, ("contract",), far)
             size = 8 if element == ir.DoubleType() else 4          # bytes of an element
             tile = 32 // size                                       # elements of a 256-bit register
             for start in range(0, len(outputs), tile):              # tiles of the results' columns into rows

@@ -36,8 +36,9 @@ from ..codegen.emit import literal
 from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
-__all__ = ["loop_module", "step_function", "torque_function", "torque_ready", "is_numba", "LOOP_COMPILE",
-           "STEP_COMPILE", "IMPLICIT_COMPILE", "CALLBACK_COMPILE"]
+__all__ = ["loop_module", "step_function", "lanes_step_function", "lanes_loop", "run_lanes", "torque_function",
+           "torque_ready", "is_numba", "LOOP_COMPILE", "STEP_COMPILE", "IMPLICIT_COMPILE", "CALLBACK_COMPILE",
+           "LANES_LOOP_COMPILE"]
 
 _LOOP_TAIL = '''
 
@@ -57,10 +58,48 @@ fixed_span_each = njit(types.void(
     types.int64, types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.float64[:],
     types.int64[:, :]), cache={cache}, nogil=True)(fixed_span_each)
 
+#: The step vectorized across arms, and the loop over blocks of arms that calls it (compiled at its first use,
+#: `lanes_loop`: only ensembles need it).
+LANES_SIG = types.int64(types.float64, types.float64, types.float64[:, ::1], types.float64[:, ::1],
+                        types.float64[:, ::1])
+LANES_LOOP_SIG = types.void(
+    types.FunctionType(LANES_SIG), types.float64[:, :], types.float64[:, :], types.float64, types.int64, types.int64,
+    types.int64, types.int64, types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.int64[:, :],
+    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1])
+fixed_span_lanes = njit(cache={cache}, nogil=True)(fixed_span_lanes)
+
 
 @njit(T_SIG, cache={cache})
 def no_torque(t, q, qd):
     return np.zeros(q.shape[0])
+'''
+
+#: The step of a constant torque vectorized across arms (`lanes_step_function`): the traced step on LLVM
+#: vectors, its forward dynamics emitted in place, `WIDTH` arms per instruction; an arm with a joint angle
+#: beyond the vector sine's range takes the scalar step.
+_STEP_LANES = '''"""rne compiled step {key}, vectorized across arms.  Generated; safe to delete."""
+from numba import njit
+from rne.codegen.llvm import intrinsic, lanes_intrinsic
+from {loop} import LANES_SIG
+
+_v = lanes_intrinsic("{graph}", 4, {width})
+_k = intrinsic("{graph}", 4)
+W = {width}
+
+
+@njit(LANES_SIG, cache={cache}, nogil=True)
+def lanes(t, h, x, u, out):
+    failed = _v(t, h, x, u, out, 0)
+    far = failed >> W
+    failed &= (1 << W) - 1
+    if far:
+        for lane in range(W):
+            if far >> lane & 1:
+                if _k(t, h, x[lane], u[lane], out[lane]):
+                    failed &= ~(1 << lane)
+                else:
+                    failed |= 1 << lane
+    return failed
 '''
 
 #: A step with a constant torque: the traced step as LLVM IR (`rne.codegen.compiled`),
@@ -93,6 +132,8 @@ step = njit(STEP_SIG, cache={cache}, nogil=True)(step)
 
 #: Estimated time to compile the loop module the first time [s] (measured: 6 s).
 LOOP_COMPILE = 6.0
+#: Estimated time to compile the loop over blocks of arms the first time (`lanes_loop`) [s] (measured: 2.5 s).
+LANES_LOOP_COMPILE = 2.5
 #: Estimated time to compile a model's step module, its forward dynamics aside [s] (measured: about 1 s).
 STEP_COMPILE = 1.0
 #: Estimated time to compile the ``implicit_damping`` step, its mass matrix and rigid-body bias aside [s]
@@ -207,6 +248,85 @@ def step_function(store, method, mode):
 
     module, _ = _compiled.load_module(key, source)
     return module.step
+
+
+def _lanes_key(store, method):
+    return "stepv" + _compiled.digest(store.constants, f"step lanes {method}", "f8", "model", ())[:24]
+
+
+def lanes_loop_ready():
+    """The loop over blocks of arms (`lanes_loop`) is compiled or in the disk cache."""
+    _, key = _loop_key()
+    module = sys.modules.get(f"rne_kernel_{key}")
+    return bool(module is not None and module.fixed_span_lanes.signatures) or _compiled.on_disk(key,
+                                                                                                 "fixed_span_lanes")
+
+
+def lanes_ready(store, method):
+    """This model's step of ``method`` vectorized across arms, its scalar step and both loops are loaded or on
+    disk (compiling them no longer costs anything)."""
+    lanes = _lanes_key(store, method)
+    return step_ready(store, method, CONSTANT) and lanes_loop_ready() and (
+        f"rne_kernel_{lanes}" in sys.modules or _compiled.on_disk(lanes, "lanes"))
+
+
+def lanes_step_function(store, method):
+    """The compiled step of ``method`` with a constant torque, vectorized across arms.
+
+    The traced step of `step_function` emitted once more on LLVM vectors
+    (`rne.codegen.llvm.lanes_intrinsic`): arm ``l`` of a block in lane
+    ``l``, `rne.codegen.modules.WIDTH` float64 arms per instruction, the
+    forward dynamics of each stage emitted in place, additions and
+    multiplications fused.  So an arm's numbers agree with the scalar step's
+    to round-off, not to the bit.
+
+    Parameters
+    ----------
+    store : rne.codegen.cache.ModelKernels
+    method : str
+        An explicit fixed-step method other than ``implicit_damping``.
+
+    Returns
+    -------
+    numba dispatcher ``lanes(t, h, x, u, out) -> int``
+        As `rne.simulation.loop.fixed_span_lanes` calls it.
+    """
+    from ..codegen.modules import WIDTH
+
+    loop = loop_module()
+    step_function(store, method, CONSTANT)           # registers the traced graph the lanes are emitted from
+    key = _lanes_key(store, method)
+    fields = dict(key=key, graph=_step_key(store, method, CONSTANT), loop=loop.__name__, width=WIDTH["float64"])
+    module, _ = _compiled.load_module(key, lambda cache: _STEP_LANES.format(cache=cache, **fields))
+    return module.lanes
+
+
+def lanes_loop():
+    """`rne.simulation.loop.fixed_span_lanes`, compiled (or loaded from the disk cache) at its first use."""
+    loop = loop_module()
+    dispatcher = loop.fixed_span_lanes
+    with _compiled.LOCK:
+        if not dispatcher.signatures:
+            dispatcher.compile(loop.LANES_LOOP_SIG)
+            _compiled.seal(_loop_key()[1])
+        dispatcher.disable_compile()                   # a step passed in is converted to the signature's type
+    return dispatcher
+
+
+def run_lanes(lanes, loop, X0, U, h, steps, stride, n, X, S, T=None, status=None, first=0, last=None):
+    """`run_each` with the step vectorized across arms (`lanes_step_function`, `lanes_loop`): the same
+    arguments and results."""
+    from ..codegen.modules import WIDTH
+
+    W = WIDTH["float64"]
+    if T is None:
+        T = np.empty(record_count(steps, stride))
+    if status is None:
+        status = np.zeros((X0.shape[0], 3), np.int64)
+    m = X0.shape[1]
+    loop(lanes, X0, U, h, first, steps if last is None else last, steps, stride, T, X, S, status,
+         np.empty((W, m)), np.empty((W, n)), np.empty((W, m + 2 * n)))
+    return T, status
 
 
 def _floats(values):

@@ -5,7 +5,9 @@ the pure path runs it as it is (with a step function on Python floats or on
 NumPy rows), and the compiled tier runs the very same function compiled, with
 a compiled step: one compiled call per simulation, which releases the GIL.
 An ensemble of arms runs `fixed_span_each` on a share of the arms per core,
-from a pool of threads: one compiled call per core.  A run that is watched (a
+from a pool of threads: one compiled call per core; with a step vectorized
+across arms (`fixed_span_lanes`), a block of arms per call of the step.  A
+run that is watched (a
 progress display, a wall-time cap) is cut into spans of steps
 (`fixed_span`), one call each, with the same arithmetic and records.
 """
@@ -14,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["fixed_steps", "fixed_span", "fixed_steps_each", "fixed_span_each", "OK", "SINGULAR", "BLOWUP"]
+__all__ = ["fixed_steps", "fixed_span", "fixed_steps_each", "fixed_span_each", "fixed_span_lanes", "OK", "SINGULAR",
+           "BLOWUP"]
 
 #: Status of a run: finished, a singular mass matrix, a non-finite state.
 OK, SINGULAR, BLOWUP = 0, 1, 2
@@ -138,3 +141,79 @@ def fixed_span_each(step, X0, U, torque, h, first, last, steps, stride, T, X, S,
         status[j, 0] = records
         status[j, 1] = code
         status[j, 2] = at
+
+
+def fixed_span_lanes(step, X0, U, h, first, last, steps, stride, T, X, S, status, x, u, out):
+    """`fixed_span_each` with a step vectorized across arms: a block of ``W`` arms per call of ``step``.
+
+    Parameters
+    ----------
+    step : callable
+        ``step(t, h, x, u, out) -> int``: `fixed_steps`' step for the ``W``
+        arms of a block at once, arm ``l`` in row ``l`` of ``x`` ``(W, m)``,
+        ``u`` ``(W, n)`` and ``out`` ``(W, m + 2 n)``; returns the mask of
+        the arms whose mass matrix was singular (bit ``l``).
+    X0, U, h, first, last, steps, stride, T, X, S, status
+        As in `fixed_span_each`.
+    x, u, out : ndarray, shapes (W, m), (W, n) and (W, m + 2 n)
+        Workspace: one block of arms.
+
+    Notes
+    -----
+    An arm's arithmetic never depends on the arms beside it in the block,
+    so its run is the same in any block (a last, partial one is padded with
+    copies of its last arm).  An arm that stops stays in its block, not
+    advanced and not recorded, until the block ends.
+    """
+    N, m, W = X0.shape[0], X0.shape[1], x.shape[0]
+    for j in range(0, N, W):
+        k = min(W, N - j)
+        live = 0
+        for lane in range(W):
+            arm = j + min(lane, k - 1)
+            x[lane] = X0[arm]
+            u[lane] = U[arm]
+            if lane < k and status[arm, 1] == OK:
+                live |= 1 << lane
+        began = live
+        for i in range(first, last):
+            if live == 0:
+                break
+            t = i * h
+            singular = step(t, h, x, u, out)
+            for lane in range(k):
+                if not live >> lane & 1:
+                    continue
+                arm = j + lane
+                if singular >> lane & 1 or not np.isfinite(out[lane, :m].sum()):
+                    status[arm, 1] = SINGULAR if singular >> lane & 1 else BLOWUP
+                    status[arm, 2] = i
+                    live &= ~(1 << lane)
+                    continue
+                if stride > 0 and i % stride == 0:
+                    r = status[arm, 0]
+                    T[r] = t
+                    X[arm, r] = x[lane]
+                    S[arm, r] = out[lane, m:]
+                    status[arm, 0] = r + 1
+                x[lane] = out[lane, :m]
+        if stride > 0 and last == steps and live:
+            singular = step(steps * h, 0.0, x, u, out)
+            for lane in range(k):
+                if live >> lane & 1:
+                    arm = j + lane
+                    if singular >> lane & 1:
+                        status[arm, 1] = SINGULAR
+                        status[arm, 2] = steps
+                        live &= ~(1 << lane)
+                        continue
+                    r = status[arm, 0]
+                    T[r] = steps * h
+                    X[arm, r] = x[lane]
+                    S[arm, r] = out[lane, m:]
+                    status[arm, 0] = r + 1
+        for lane in range(k):
+            if began >> lane & 1:
+                X0[j + lane] = x[lane]
+                if live >> lane & 1:
+                    status[j + lane, 2] = last

@@ -28,8 +28,11 @@ from ..codegen import cache, policy
 from ..codegen.compiled import loaded as compiled_loaded, pool
 from ..codegen.policy import PURE_PER_OP, Meter, compile_cost, pays
 from ..numbers import Singular
-from .compiled import (CALLBACK_COMPILE, IMPLICIT_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba, loop_module,
-                       loop_ready, record_count, run_each, step_function, step_ready, torque_function, torque_ready)
+from ..codegen.modules import WIDTH
+from .compiled import (CALLBACK_COMPILE, IMPLICIT_COMPILE, LANES_LOOP_COMPILE, LOOP_COMPILE, STEP_COMPILE, is_numba,
+                       lanes_loop, lanes_loop_ready, lanes_ready, lanes_step_function, loop_module, loop_ready,
+                       record_count, run_each, run_lanes, step_function, step_ready, torque_function, torque_ready)
+from .steps import CONSTANT
 from .loop import BLOWUP, OK, SINGULAR, fixed_span
 from .progress import LimitError, Pace, Progress, notice, report
 from .methods import METHODS, TABLEAUS, TAYLOR
@@ -247,11 +250,21 @@ def _compiled_run(system, method, mode, steps, stages):
         N = X0.shape[0]
         Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # arm j writes [j], in order
         status, times = np.zeros((N, 3), np.int64), {}
+        vectorized = _vectorized(system, plan, method, mode, steps, stages)
+        began = policy.clock()
         for first, last in pace:
-            _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
-                                            Ss[a:b], times.setdefault(a, np.empty(R)), status[a:b], first, last), N)
+            if vectorized is not None:
+                _parallel(lambda a, b: run_lanes(*vectorized, X0[a:b], U[a:b], h, steps, stride, n, Xs[a:b], Ss[a:b],
+                                                 times.setdefault(a, np.empty(R)), status[a:b], first, last), N,
+                          WIDTH["float64"])
+            else:
+                _parallel(lambda a, b: run_each(step, loop, X0[a:b], U[a:b], torque, h, steps, stride, n, Xs[a:b],
+                                                Ss[a:b], times.setdefault(a, np.empty(R)), status[a:b], first, last),
+                          N)
             if (status[:, 1] != OK).any():
                 break
+        if vectorized is None and mode == CONSTANT:       # the scalar step's time, measured, towards the vectorized
+            plan["scalar"].add(policy.clock() - began, N * int(status[:, 2].max()) * stages)
         T = times[0][:status[0, 0]]
         X = system.records(Xs[:, :len(T)].transpose(1, 2, 0))              # (R, m, N): views, not copies
         S = system.records(Ss[:, :len(T)].transpose(1, 2, 0))
@@ -263,15 +276,62 @@ def _compiled_run(system, method, mode, steps, stages):
     return run
 
 
-def step_plan(store, method, mode):
-    """The compiled tier's plan for one model, method and torque mode: ``{'step', 'meter', 'on_disk'}``.
+def _vectorized(system, plan, method, mode, steps, stages):
+    """``(lanes, loop)``, the step vectorized across arms and the loop over blocks of arms
+    (`rne.simulation.compiled.lanes_step_function`), for this ensemble; None where it does not apply or has
+    not paid yet.
 
-    ``step``: the compiled step once built; ``meter``: the seconds the pure
+    An ensemble of at least `rne.codegen.policy.LANES_MIN` arms with a
+    constant torque and an explicit method other than ``implicit_damping``.
+    The vectorized step is compiled once the compiled scalar step's time on
+    the ensembles of this model and method, measured, would have paid for it
+    (`rne.codegen.policy.lanes_pay`: it saves about two thirds of that
+    time), and loaded at once from the disk cache.
+    """
+    if mode != CONSTANT or method == "implicit_damping" or system.size < policy.LANES_MIN:
+        return None
+    if plan.get("lanes") is None:
+        store = system.store
+        if "lanes_on_disk" not in plan:
+            plan["lanes_on_disk"] = lanes_ready(store, method)
+        ops = stages * store.get("fd").ops
+        saved = policy.LANES_SAVE * plan["scalar"].expected(system.size * steps * stages)
+        extra = 0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE
+        if not policy.lanes_pay(saved - extra, ops, plan["lanes_on_disk"]):
+            return None
+        build_lanes(store, method, plan)
+    return plan["lanes"]
+
+
+def build_lanes(store, method, plan=None):
+    """Compile (or load) the step of ``method`` vectorized across arms and its loop into the model's plan
+    (`step_plan`, constant torque); announced and timed like the scalar step."""
+    plan = plan if plan is not None else step_plan(store, method, CONSTANT)
+    if plan.get("lanes") is None:
+        what = f"the {method} simulation step vectorized across arms"
+        ops = (1 if method in TAYLOR else len(TABLEAUS[method].c)) * store.get("fd").ops
+        cost = policy.LANES_BASE + policy.LANES_PER_OP * ops + (0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE)
+        notice(what, store.label, 0.0 if plan.get("lanes_on_disk") else cost)
+        began = time.perf_counter()
+        plan["lanes"] = (lanes_step_function(store, method), lanes_loop())
+        report(what, store.label, time.perf_counter() - began)
+    return plan["lanes"]
+
+
+def step_plan(store, method, mode):
+    """The compiled tier's plan for one model, method and torque mode.
+
+    ``{'step', 'meter', 'on_disk', 'scalar', 'lanes', 'lanes_on_disk'}``:
+    ``step``, the compiled step once built; ``meter``, the seconds the pure
     loop has taken, measured (`rne.codegen.policy.Meter`, work in arms times
-    steps times stages), towards compiling it.
+    steps times stages), towards compiling it; ``scalar``, the same for the
+    compiled step on ensembles, towards ``lanes``, the step vectorized
+    across arms (`_vectorized`).
     """
     def build():
-        return {"step": None, "meter": Meter(store.get("fd").ops * PURE_PER_OP["floats"])}
+        ops = store.get("fd").ops
+        return {"step": None, "meter": Meter(ops * PURE_PER_OP["floats"]), "scalar": Meter(ops * policy.SCALAR_PER_OP),
+                "lanes": None}
     return store.memo(("simulate", method, mode), build)
 
 
@@ -280,10 +340,11 @@ def _name(fn):
     return getattr(fn, "__qualname__", None) or getattr(fn, "__name__", None) or type(fn).__name__
 
 
-def _parallel(fn, N):
-    """``[fn(a, b) ...]`` on a contiguous share of ``range(N)`` per core (``fn`` releases the GIL)."""
-    workers = min(os.cpu_count() or 1, N)
-    cuts = [N * k // workers for k in range(workers + 1)]
+def _parallel(fn, N, block=1):
+    """``[fn(a, b) ...]`` on a contiguous share of ``range(N)`` per core (``fn`` releases the GIL), each share but
+    the last a whole multiple of ``block``."""
+    workers = min(os.cpu_count() or 1, -(-N // block))
+    cuts = [min(-(-(N * k // workers) // block) * block, N) for k in range(workers + 1)]
     if workers <= 1:
         return [fn(0, N)]
     return list(pool().map(fn, cuts[:-1], cuts[1:]))
