@@ -118,7 +118,10 @@ def explain(model: Model) -> str:
     ``reference``, the algorithm itself); ``calls``, the calls (batches and
     one-state calls; runs, for a simulation loop) its pure path has served;
     ``pure s``, the seconds they took, measured (`rne.codegen.policy.Meter`);
-    ``compile s``, the estimated compile time; ``on disk``; and ``why``.
+    ``compile s``, the estimated compile time; ``on disk``; and ``why``.  A
+    simulation's line is followed by an ``ensembles`` line once ensembles ran
+    on its compiled step: their runs and seconds on the scalar step, towards
+    the step vectorized across arms (``lanes`` once that is compiled).
 
     Parameters
     ----------
@@ -166,7 +169,7 @@ def explain(model: Model) -> str:
                      f"{'':>9} {'yes' if plan.get('on_disk') else 'no':>7}  "
                      + ("the step is compiled" if path == "compiled" else "its pure loop has not paid for a compile"))
         scalar = plan.get("scalar")
-        if plan.get("lanes") is not None or (scalar is not None and scalar.runs):
+        if scalar is not None and (plan.get("lanes") is not None or scalar.runs):
             vectorized = plan.get("lanes") is not None
             lines.append(f"{'  ensembles':<22} {'lanes' if vectorized else 'compiled':<10} {scalar.runs:>7} "
                          f"{scalar.seconds:>9.3g} {'':>9} {'yes' if plan.get('lanes_on_disk') else 'no':>7}  "
