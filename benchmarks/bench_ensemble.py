@@ -5,10 +5,16 @@ constant torque (20, 5, 1) N m, from (-60, 90, 30) deg plus a different small
 offset per run, 4 s of RK4 with 1 ms steps, every step recorded -- as one
 ``rne.simulate`` call on a batch of initial states:
 
-* compiled: one compiled call per core, each running its share of the runs
-  (every step recorded, and recording only the start and the end);
+* compiled, vectorized across runs: one compiled call per core, each running
+  its share of the runs in blocks of 8, the step on 8 runs per instruction
+  (``rne.compile(model, "ensemble")``; every step recorded, and recording
+  only the start and the end);
+* compiled, scalar step: the same calls with one run per step call (what
+  ensembles ran before the vectorized step, and what they run until it pays
+  its compile), timed interleaved with the vectorized one;
 * pure: the generated step on NumPy rows, all runs at once;
-* the compiled runs one by one (the ensemble must equal them to the bit);
+* the compiled runs one by one (the scalar ensemble must equal them to the bit,
+  the vectorized one to round-off);
 * MuJoCo's ``mujoco.rollout`` on the same arm written as MJCF (RK4, same
   step), with one thread and with as many threads as rne uses.
 
@@ -23,6 +29,7 @@ smoke run.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
@@ -105,13 +112,36 @@ def best(fn, repeat):
     return min(times), out
 
 
+def interleaved(fns, repeat):
+    """``{label: (best time, result)}`` of each function, the runs alternated (a busy hour slows both alike)."""
+    out = {label: (np.inf, None) for label in fns}
+    for _ in range(repeat):
+        for label, fn in fns.items():
+            t, q = best(fn, 1)
+            out[label] = (min(out[label][0], t), q)
+    return out
+
+
+@contextlib.contextmanager
+def scalar_step():
+    """Ensembles on the scalar compiled step (the vectorized step's threshold moved past any ensemble)."""
+    from rne.codegen import policy
+
+    saved = policy.LANES_MIN
+    policy.LANES_MIN = 10**9
+    try:
+        yield
+    finally:
+        policy.LANES_MIN = saved
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", "--quick", dest="quick", action="store_true",
-                    help="a smoke run: 8 runs of 0.1 s (checks the figures are finite)")
+                    help="a smoke run: 32 runs of 0.1 s (checks the figures are finite)")
     ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
-    N, duration, h = (8, 0.1, 1e-3) if args.quick else (256, 4.0, 1e-3)
+    N, duration, h = (32, 0.1, 1e-3) if args.quick else (256, 4.0, 1e-3)
     repeat = 1 if args.quick else 7
     steps = int(round(duration / h))
     model, q0 = arm(), initial(N)
@@ -124,12 +154,22 @@ def main(argv=None):
     pure = pure_model(model)
     with backend("numpy"):
         res["pure"] = best(lambda: simulate(pure, q0, qd0), repeat)
+    compile_seconds = None
     if tier():
         with backend("numba"):                    # the compiled step and loop built now, not inside a timing
             simulate(model, q0[:2], qd0[:2])
-        res["compiled"] = best(lambda: simulate(model, q0, qd0), repeat)
-        t_end, q_end = best(lambda: simulate(model, q0, qd0, every=duration), repeat)
-        res["compiled, recording only the start and the end"] = (t_end, q_end)
+        compile_seconds = rne.compile(model, "ensemble", method="rk4")["ensemble"]["seconds"]
+
+        def scalar(every=h):
+            with scalar_step():
+                return simulate(model, q0, qd0, every)
+
+        res.update(interleaved({"compiled, vectorized across runs": lambda: simulate(model, q0, qd0),
+                                "compiled, scalar step": scalar}, repeat))
+        res.update(interleaved({"compiled, vectorized, recording only the start and the end":
+                                lambda: simulate(model, q0, qd0, every=duration),
+                                "compiled, scalar step, recording only the start and the end":
+                                lambda: scalar(every=duration)}, repeat))
         serial = best(lambda: np.stack([simulate(model, q, qd) for q, qd in zip(q0, qd0)], axis=1), repeat)
         res["compiled, one run per call"] = serial
     run = mujoco_runs(model, q0, steps)
@@ -138,7 +178,7 @@ def main(argv=None):
             run(threads)
             res[f"MuJoCo rollout, {threads} thread{'s' if threads > 1 else ''}"] = best(lambda: run(threads), repeat)
 
-    ref = res.get("compiled", res["pure"])[1]                                     # (steps + 1, N, 3)
+    ref = res.get("compiled, scalar step", res["pure"])[1]                        # (steps + 1, N, 3)
     lines = ["# Ensembles: rne against MuJoCo's rollout", "", *(f"- {line}" for line in machine()),
              f"- {N} runs of MATLAB 6C (planar3, no gravity, tau = (20, 5, 1) N m, q0 = (-60, 90, 30) deg plus "
              f"N(0, 0.01 rad) per run), {duration:g} s of RK4 with dt = {h * 1e3:g} ms, every step recorded; "
@@ -152,11 +192,20 @@ def main(argv=None):
         rows.append([label, f"{t:.3f}", f"{t / N * 1e3:.2f}", f"{base[0] / t:.1f}x" if base else "-",
                      f"{diff:.1e}"])
     lines += [table(["run", "wall [s]", "per run [ms]", "MuJoCo (same threads) / this",
-                     "max |q - q_compiled| [rad]"], rows), ""]
+                     "max |q - q_scalar| [rad]"], rows), ""]
     if tier():
-        same = np.array_equal(res["compiled"][1], res["compiled, one run per call"][1])
-        lines += [f"The ensemble equals the runs one by one {'to the bit' if same else 'NOT to the bit'}; the pure "
-                  "path (all runs at once on NumPy rows) agrees to the printed difference. Recording every step "
+        same = np.array_equal(res["compiled, scalar step"][1], res["compiled, one run per call"][1])
+        vec, old = res["compiled, vectorized across runs"][0], res["compiled, scalar step"][0]
+        vec_end = res["compiled, vectorized, recording only the start and the end"][0]
+        old_end = res["compiled, scalar step, recording only the start and the end"][0]
+        lines += [f"The vectorized step: {old / vec:.2f}x the scalar step's ensemble with every step recorded, "
+                  f"{old_end / vec_end:.2f}x recording only the start and the end (target: at least 2x); compiling "
+                  f"it (`rne.compile(model, 'ensemble')`, after the scalar step, this run's own cold cache) took "
+                  f"{compile_seconds:.1f} s, once per model and method: the policy takes it by itself once the "
+                  "scalar step's ensembles have spent about 1.5 times that.", "",
+                  f"The scalar ensemble equals the runs one by one {'to the bit' if same else 'NOT to the bit'}; the "
+                  "vectorized one (its multiply-adds fused) and the pure path (all runs at once on NumPy rows) agree "
+                  "to the printed difference. Recording every step "
                   f"writes {N * (steps + 1) * 14 * 8 / 2**20:.0f} MiB of fresh memory per call (MuJoCo's rollout "
                   "records every step too); the run that records only the start and the end shows the cost of the "
                   "steps alone (its difference column compares those two records).", ""]

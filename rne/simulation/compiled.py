@@ -62,10 +62,9 @@ fixed_span_each = njit(types.void(
 #: `lanes_loop`: only ensembles need it).
 LANES_SIG = types.int64(types.float64, types.float64, types.float64[:, ::1], types.float64[:, ::1],
                         types.float64[:, ::1])
-LANES_LOOP_SIG = types.void(
-    types.FunctionType(LANES_SIG), types.float64[:, :], types.float64[:, :], types.float64, types.int64, types.int64,
-    types.int64, types.int64, types.float64[:], types.float64[:, :, :], types.float64[:, :, :], types.int64[:, :],
-    types.float64[:, ::1], types.float64[:, ::1], types.float64[:, ::1])
+C1, C2, C3 = types.float64[::1], types.float64[:, ::1], types.float64[:, :, ::1]
+LANES_LOOP_SIG = types.void(types.FunctionType(LANES_SIG), C2, C2, types.float64, types.int64, types.int64, types.int64,
+                            types.int64, C1, C3, C3, types.int64[:, ::1], C2, C2, C2)
 fixed_span_lanes = njit(cache={cache}, nogil=True)(fixed_span_lanes)
 
 

@@ -185,7 +185,10 @@ def fixed_span_lanes(step, X0, U, h, first, last, steps, stride, T, X, S, status
                 if not live >> lane & 1:
                     continue
                 arm = j + lane
-                if singular >> lane & 1 or not np.isfinite(out[lane, :m].sum()):
+                total = 0.0
+                for c in range(m):
+                    total += out[lane, c]
+                if singular >> lane & 1 or not np.isfinite(total):
                     status[arm, 1] = SINGULAR if singular >> lane & 1 else BLOWUP
                     status[arm, 2] = i
                     live &= ~(1 << lane)
@@ -193,10 +196,13 @@ def fixed_span_lanes(step, X0, U, h, first, last, steps, stride, T, X, S, status
                 if stride > 0 and i % stride == 0:
                     r = status[arm, 0]
                     T[r] = t
-                    X[arm, r] = x[lane]
-                    S[arm, r] = out[lane, m:]
+                    for c in range(m):
+                        X[arm, r, c] = x[lane, c]
+                    for c in range(S.shape[2]):
+                        S[arm, r, c] = out[lane, m + c]
                     status[arm, 0] = r + 1
-                x[lane] = out[lane, :m]
+                for c in range(m):
+                    x[lane, c] = out[lane, c]
         if stride > 0 and last == steps and live:
             singular = step(steps * h, 0.0, x, u, out)
             for lane in range(k):

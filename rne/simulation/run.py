@@ -246,7 +246,7 @@ def _compiled_run(system, method, mode, steps, stages):
             records, code, at = map(int, status[0])
             return T[:records], X[0, :records], S[0, :records], x, code, at, 0
         X0 = np.ascontiguousarray(system.state_array(q, qd).T)                      # (N, m)
-        U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n))
+        U = np.array(np.broadcast_to(system.array(system._constant), system.shape + (n,)).reshape(-1, n), order="C")
         N = X0.shape[0]
         Xs, Ss = np.empty((N, R, X0.shape[1])), np.empty((N, R, 2 * n))          # arm j writes [j], in order
         status, times = np.zeros((N, 3), np.int64), {}
