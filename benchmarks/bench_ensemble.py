@@ -179,7 +179,9 @@ def main(argv=None):
             res[f"MuJoCo rollout, {threads} thread{'s' if threads > 1 else ''}"] = best(lambda: run(threads), repeat)
 
     ref = res.get("compiled, scalar step", res["pure"])[1]                        # (steps + 1, N, 3)
-    lines = ["# Ensembles: rne against MuJoCo's rollout", "", *(f"- {line}" for line in machine()),
+    lines = ["# Ensembles: rne against MuJoCo's rollout", "",
+             f"Measured {time.strftime('%Y-%m-%d')}" + (" (a --quick run: reduced sizes)" if args.quick else "") + ".",
+             "", *(f"- {line}" for line in machine()),
              f"- {N} runs of MATLAB 6C (planar3, no gravity, tau = (20, 5, 1) N m, q0 = (-60, 90, 30) deg plus "
              f"N(0, 0.01 rad) per run), {duration:g} s of RK4 with dt = {h * 1e3:g} ms, every step recorded; "
              f"rne compiled spreads the runs over {CORES} threads", "",
