@@ -148,6 +148,42 @@ def states(model, N, dtype, seed=0):
     return [rng.uniform(-2, 2, (N, model.n)).astype(dtype) for _ in range(3)]
 
 
+class _Moved:
+    """A kernel's memory floor: its inputs' groups, sizes and number of results, with (almost) no arithmetic.
+
+    Result ``i`` is the sum of input ``i`` modulo its group's size over the
+    groups (no operation with one group), so every input is loaded once the
+    kernel has at least as many results as a group has inputs.  Compiled
+    like any kernel, its vectorized form does the loads, the transposes and
+    the stores of the kernel's own, and little else.
+    """
+
+    def __init__(self, kern):
+        from rne.codegen.trace import Graph
+
+        self.graph, self.signature, self.size = Graph(), list(kern.signature), kern.size
+        groups = [self.graph.input(g, len(kern.graph.inputs[g])) for g in self.signature]
+        self.outputs = [sum(grp[i % len(grp)] for grp in groups[1:]) + groups[0][i % len(groups[0])]
+                        if len(groups) > 1 else groups[0][i % len(groups[0])] for i in range(self.size)]
+        self.ops = len(groups) - 1
+
+
+def memory_floor(model, kind, dtype):
+    """The `_Moved` kernel of a kind, compiled: its ``lanes(*states, out)``."""
+    import hashlib
+
+    from rne.codegen.compiled import code_version, compile_kernel
+
+    kern = cache.of(model).get(kind, dtype)
+    moved = _Moved(kern)
+    key = hashlib.sha256(repr(("memory floor", kern.signature, [len(kern.graph.inputs[g]) for g in kern.signature],
+                               kern.size, np.dtype(dtype).str, code_version())).encode()).hexdigest()[:32]
+    comp = compile_kernel(moved, key, [True] * len(moved.signature),
+                          [len(kern.graph.inputs[g]) for g in kern.signature], dtype, f"{kind} memory floor")
+    comp.lanes_compile()
+    return comp.lanes
+
+
 def kernel_runs(model, kind, dtype, N, repeat):
     """Time one kernel's scalar and vectorized batch forms, one core and all cores; check that they agree.
 
@@ -170,8 +206,10 @@ def kernel_runs(model, kind, dtype, N, repeat):
     scale = max(float(np.abs(out["scalar"]).max()), 1.0)
     diff = float(np.abs(out["lanes"].astype(float) - out["scalar"]).max()) / scale
     par = {form: np.empty((N, kern.size), dtype) for form in ("scalar", "lanes")}
+    floor, moved = memory_floor(model, kind, dtype), np.empty((N, kern.size), dtype)
     fns = {("scalar", 1): lambda: comp.scalar_rows(*args, out["scalar"]),
            ("lanes", 1): lambda: comp.lanes(*args, out["lanes"]),
+           ("floor", 1): lambda: floor(*args, moved),
            ("scalar", CORES): lambda: over_cores(comp.scalar_rows, (*args, par["scalar"]), 1),
            ("lanes", CORES): lambda: comp.lanes_parallel(*args, par["lanes"])}
     with threads(CORES):
@@ -248,6 +286,11 @@ def main(argv=None):
                     rows.append([name, model.n, public, dname, cores, r["ops"], f"{old:.1f}", f"{new:.1f}",
                                  f"{old / new:.2f}x", f"{r['ops'] / old:.3g}", f"{r['ops'] / new:.3g}",
                                  f"{100 * r['ops'] / old / p:.1f} %", f"{100 * r['ops'] / new / p:.1f} %"])
+                    if cores == 1:
+                        floor = r["ns"]["floor", 1]
+                        rows[-1] += [f"{floor:.1f}", f"{100 * min(1.0, r['ops'] / floor / p):.0f} %"]
+                    else:
+                        rows[-1] += ["", ""]
                     targets[name, kind, dname, cores] = (old, new)
                 print(rows[-1], flush=True)
         write("roofline.md", report(peak, rows, targets, compiles, N, args.quick), args.out)   # model by model
@@ -278,8 +321,14 @@ def report(peak, rows, targets, compiles, N, quick):
              f"{modules.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.  On a "
              "machine shared with other work the all-cores figures are the least reliable: a parallel region waits "
              "for its slowest thread, and one descheduled thread costs the whole region.", "",
+             "`memory floor` is the time of the same loads and stores with no arithmetic (a kernel of the same "
+             "inputs and number of results, each result an input or a sum of one per input array, in the same "
+             "vectorized form: its gathers, transposes and stores; one core), and `ceiling` the share of the peak the "
+             "kernel's operations could reach in that time: a kernel with many results per operation (the mass "
+             "matrix, n^2 results) is held by its stores before its arithmetic.", "",
              table(["model", "n", "kind", "dtype", "cores", "ops/state", "scalar [ns/state]", "lanes [ns/state]",
-                    "speed-up", "scalar GFLOP/s", "lanes GFLOP/s", "scalar % peak", "lanes % peak"], rows), ""]
+                    "speed-up", "scalar GFLOP/s", "lanes GFLOP/s", "scalar % peak", "lanes % peak",
+                    "memory floor [ns/state]", "ceiling % peak"], rows), ""]
     goal = []
 
     def check(label, old, new, need, unit="x"):

@@ -30,12 +30,13 @@ __all__ = ["SINCOS_LIMIT", "SINCOS_LIMIT_F32", "sincos", "intrinsic", "lanes_int
 def _sincos_constants(rounded, shifts, sine, cosine, limit):
     """The constants of `sincos` in one precision: 2/pi, Cody-Waite pieces of pi/2, the polynomials, the limit.
 
-    ``pi/2 = P1 + P2 + P3``.  With ``shifts = (a, b)``, P1 is pi/2 cut to a
-    multiple of ``2**-a`` and P2 the rest cut to a multiple of ``2**-b``: few
+    ``pi/2 = P1 + P2 + P3``, taken off ``x`` by fused multiply-adds (``x - n
+    P`` rounded once).  With ``shifts = (a, b)``, P1 is pi/2 cut to a multiple
+    of ``2**-a`` and P2 the rest cut to a multiple of ``2**-b``: few
     significant bits each, so ``n * P1`` and ``n * P2`` are exact for the
-    ``n`` of ``|x| <= limit``.  With ``shifts`` None the reduction is fused
-    (``x - n P`` rounded once): then each piece is the rest so far rounded,
-    and the first step is exact for any ``n``.  P3 is the rest, rounded
+    ``n`` of ``|x| <= limit`` and the first two steps are those of a plain
+    Cody-Waite reduction.  With ``shifts`` None each piece is the rest so far
+    rounded, and the first step is exact for any ``n``.  P3 is the rest, rounded
     (``rounded``, ``np.float64`` or ``np.float32``: the precision).  ``sine``
     and ``cosine`` are the coefficients of ``r**3, r**5 ...`` and ``r**4, r**6
     ...`` on ``|r| <= pi/4``.
@@ -50,17 +51,19 @@ def _sincos_constants(rounded, shifts, sine, cosine, limit):
         pieces.append(float(rounded(rest)) if shift is None else ldexp(int(rest * 2**shift), -shift))
     pieces.append(float(rounded(half_pi - sum(map(Decimal, pieces)))))
     info = np.finfo(rounded)
-    return dict(inv=float(rounded(1 / half_pi)), pieces=pieces, fused=shifts is None, limit=limit,
+    return dict(inv=float(rounded(1 / half_pi)), pieces=pieces, limit=limit,
                 sine=[float(rounded(c)) for c in sine], cosine=[float(rounded(c)) for c in cosine],
                 magic=1.5 * 2.0**info.nmant, int_bits=info.bits)
 
 
-def _taylor() -> tuple[list[float], list[float]]:
-    """Taylor coefficients of sine through ``r**15`` and of cosine through ``r**16``: on ``|r| <= pi/4`` their
-    truncation errors stay below 7e-17, under half a unit in the last place of a double."""
-    from math import factorial
-
-    return [(-1) ** k / factorial(2 * k + 1) for k in range(1, 8)], [(-1) ** k / factorial(2 * k) for k in range(2, 9)]
+#: Coefficients of ``sin r = r + r**3 P(r**2)`` (``r**3 .. r**13``) and ``cos r = 1 - r**2 / 2 + r**4 Q(r**2)``
+#: (``r**4 .. r**14``) on ``|r| <= pi/4``: Chebyshev fits of degree 5 in ``r**2`` (``mpmath.chebyfit`` at 50
+#: digits, rounded to doubles; ``tests/codegen/test_compiled.py`` fits them again).  Their errors stay below 3e-17
+#: relative to the sine and 1e-18 to the cosine, under a quarter of a unit in the last place of a double.
+SINE_F64 = [-0.16666666666666666, 0.008333333333330948, -0.00019841269836758574, 2.755731610255244e-06,
+            -2.5051131845003624e-08, 1.5918129294866608e-10]
+COSINE_F64 = [0.041666666666666664, -0.0013888888888887398, 2.480158729876569e-05, -2.7557317271729793e-07,
+              2.08761462684032e-09, -1.1382632425521717e-11]
 
 
 #: Beyond this angle [rad] `sincos` calls the C library (n would pass 2**19).
@@ -69,11 +72,11 @@ SINCOS_LIMIT = 5.0e5
 #: The same for float32 lanes (`sincos` on floats): their states beyond it take the scalar kernel.
 SINCOS_LIMIT_F32 = 8192.0
 
-#: By element type (``'double'``, ``'float'``).  Doubles: 33-bit pieces of pi/2, the Taylor series, within a unit
-#: in the last place.  Floats: float pieces of pi/2 in a fused reduction (the reduced angle within a unit in its
-#: last place even next to a zero of the sine or cosine), the minimax polynomials of float precision on |r| <=
-#: pi/4 of Cephes' sinf and cosf; within 2 units in the last place of a float.
-_SINCOS = {"double": _sincos_constants(np.float64, (32, 65), *_taylor(), SINCOS_LIMIT),
+#: By element type (``'double'``, ``'float'``).  Doubles: 33-bit pieces of pi/2, the polynomials of `SINE_F64`
+#: and `COSINE_F64`, within a unit in the last place.  Floats: float pieces of pi/2 (the reduced angle within a
+#: unit in its last place even next to a zero of the sine or cosine), the minimax polynomials of float precision
+#: on |r| <= pi/4 of Cephes' sinf and cosf; within 2 units in the last place of a float.
+_SINCOS = {"double": _sincos_constants(np.float64, (32, 65), SINE_F64, COSINE_F64, SINCOS_LIMIT),
            "float": _sincos_constants(np.float32, None, [-1.6666654611e-1, 8.3321608736e-3, -1.9515295891e-4],
                                       [4.166664568298827e-2, -1.388731625493765e-3, 2.443315711809948e-5],
                                       SINCOS_LIMIT_F32)}
@@ -103,11 +106,12 @@ def sincos(builder, x, fp, far=None):
     rint = _intrinsic(builder.module, "llvm.rint", fp)
     fabs = _intrinsic(builder.module, "llvm.fabs", fp)
     big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(k["limit"]))
-    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(k["inv"]))]))
-    r = x
-    for p in k["pieces"]:                                                   # r = x - n pi/2, piece by piece
-        r = builder.call(_intrinsic(builder.module, "llvm.fma", fp, 3), [n, const(-p), r]) if k["fused"] else \
-            builder.fsub(r, builder.fmul(n, const(p)))
+    n = builder.call(rint, [builder.fmul(x, const(k["inv"]))])
+    if not vector:                                   # (a far lane's n is never used: its state goes scalar)
+        n = builder.select(big, const(0.0), n)
+    r, fma = x, _intrinsic(builder.module, "llvm.fma", fp, 3)
+    for p in k["pieces"]:                            # r = x - n pi/2, piece by piece, each step rounded once
+        r = builder.call(fma, [n, const(-p), r])
     fused = ("contract",) if vector else ()                                 # the lanes' polynomials: fused
     mul, add = (lambda a, b: builder.fmul(a, b, flags=fused)), (lambda a, b: builder.fadd(a, b, flags=fused))
     z = mul(r, r)
@@ -154,7 +158,7 @@ def _intrinsic(module, name, fp, operands=1):
     from llvmlite import ir
 
     if not isinstance(fp, ir.VectorType):
-        return module.declare_intrinsic(name, [fp])
+        return module.declare_intrinsic(name, [fp], ir.FunctionType(fp, [fp] * operands))
     symbol = f"{name}.v{fp.count}{'f64' if fp.element == ir.DoubleType() else 'f32'}"
     try:
         return module.get_global(symbol)
@@ -397,12 +401,14 @@ def lanes_intrinsic(key, ninputs, width):
     """The numba intrinsic ``k(*inputs, OUT, j) -> int64`` of the kernel under ``key``, ``width`` states at once.
 
     The kernel's graph emitted once more, on vectors of ``width`` lanes: state
-    ``j + l`` in lane ``l``.  Inputs are ``(N, size)`` arrays (one row per
-    state, gathered into lanes) or ``(size,)`` arrays and plain numbers
-    shared by the batch (gravity, broadcast to every lane).  The results of
-    states ``j .. j + width - 1`` are written into the C-contiguous rows of
-    ``OUT`` whole: a 256-bit tile of columns at a time, transposed by
-    shuffles (`_transpose`) into a vector per row, one store each.  The
+    ``j + l`` in lane ``l``.  Inputs are C-contiguous ``(N, size)`` arrays
+    (one row per state) or ``(size,)`` arrays and plain numbers shared by
+    the batch (gravity, broadcast to every lane).  A row's inputs are read a
+    256-bit tile of columns at a time, one load per state, and transposed by
+    shuffles (`_transpose`) into a vector per column, at the first use of a
+    column of the tile; the results of states ``j .. j + width - 1`` are
+    written into the C-contiguous rows of ``OUT`` the other way round, a
+    vector per row, one store each.  The
     body is branch-free over the lanes: a vanishing pivot does not stop it,
     it sets its lane's bit of the mask returned (bit ``l``), and a joint
     angle beyond `SINCOS_LIMIT` (`SINCOS_LIMIT_F32` on float32) sets bit
@@ -432,20 +438,26 @@ def lanes_intrinsic(key, ninputs, width):
                 index = [rows[lane], ir.Constant(intp, i)] if kinds[k].ndim == 2 else [ir.Constant(intp, i)]
                 return cgutils.get_item_pointer(context, builder, kinds[k], arrs[k], index)
 
+            size = 8 if element == ir.DoubleType() else 4          # bytes of an element
+            tile = 32 // size                                       # elements of a 256-bit register
+            tiles = {}
+
             def load(k, i):
                 if not isinstance(kinds[k], types.Array) or kinds[k].ndim == 1:
                     x = builder.load(pointer(k, 0, i)) if isinstance(kinds[k], types.Array) else arrs[k]
                     return _broadcast(builder, x, fp)
-                v = ir.Constant(fp, ir.Undefined)
-                for lane in range(width):
-                    v = builder.insert_element(v, builder.load(pointer(k, lane, i)), ir.Constant(ir.IntType(32), lane))
-                return v
+                start = i - i % tile
+                if (k, start) not in tiles:
+                    count = min(tile, len(graph.inputs[sig[k]]) - start)
+                    pointee = ir.VectorType(element, count).as_pointer()
+                    rows_ = [builder.load(builder.bitcast(pointer(k, lane, start), pointee), align=size)
+                             for lane in range(width)]
+                    tiles[k, start] = _transpose(builder, rows_)
+                return tiles[k, start][i - start]
 
             results = {}
             far = []
             ok = _emit_llvm(builder, graph, outputs, sig, load, results.__setitem__, fp, callees, ("contract",), far)
-            size = 8 if element == ir.DoubleType() else 4          # bytes of an element
-            tile = 32 // size                                       # elements of a 256-bit register
             for start in range(0, len(outputs), tile):              # tiles of the results' columns into rows
                 count = min(tile, len(outputs) - start)
                 for lane, row in enumerate(_transpose(builder, [results[i] for i in range(start, start + count)])):

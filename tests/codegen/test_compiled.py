@@ -59,13 +59,36 @@ def test_compiled_is_the_python_float_kernel_but_for_its_sines(arms, rng):
 
 
 def test_the_tiers_sines_and_cosines_are_within_two_ulp():
-    """sincos: one reduction to |r| <= pi/4, Taylor polynomials, the quadrant; the library beyond 5e5 rad."""
+    """sincos: one reduction to |r| <= pi/4, two polynomials, the quadrant; the library beyond 5e5 rad."""
     arm = rne.Model.from_mdh([rne.Link(mass=1.0, com=(1.0, 0, 0))], gravity=(0, -1.0, 0))   # g(q) = cos q
     rne.compile(arm, ["gravity"])
     x = np.concatenate([np.linspace(-7, 7, 4001), rng_angles(), [0.0, -0.0, np.pi / 4, 1e5, 4.9e5, 6e5, 1e12]])
     g = np.array([rne.gravity_torques(arm, [v])[0] for v in x])
     assert cache.of(arm).is_compiled("gravity")
     assert np.all(np.abs(g - np.cos(x)) <= 2 * np.spacing(np.maximum(np.abs(np.cos(x)), 2.0**-53)))
+
+
+def test_the_sine_and_cosine_polynomials_are_fitted_anew_and_within_a_quarter_ulp():
+    """`SINE_F64` / `COSINE_F64` are the Chebyshev fits their comment names, and their errors on |r| <= pi/4,
+    measured at 50 digits with the double coefficients, stay below 3e-17 (sine, relative) and 1e-18 (cosine)."""
+    mp = pytest.importorskip("mpmath")
+    from rne.codegen import llvm
+
+    mp.mp.dps = 50
+    top = (mp.pi / 4) ** 2
+    fits = {"sin": lambda z: (mp.sin(mp.sqrt(z)) - mp.sqrt(z)) / mp.sqrt(z) ** 3 if z else mp.mpf(-1) / 6,
+            "cos": lambda z: (mp.cos(mp.sqrt(z)) - 1 + z / 2) / z**2 if z else mp.mpf(1) / 24}
+    for name, coefficients in (("sin", llvm.SINE_F64), ("cos", llvm.COSINE_F64)):
+        poly = mp.chebyfit(fits[name], [0, top], 6)
+        assert [float(c) for c in reversed(poly)] == coefficients, name
+    worst = {"sin": 0.0, "cos": 0.0}
+    for r in mp.linspace(mp.mpf(2) ** -20, mp.pi / 4, 2001):
+        z = r * r
+        s = r + r**3 * mp.polyval([mp.mpf(c) for c in reversed(llvm.SINE_F64)], z)
+        c = 1 - z / 2 + z**2 * mp.polyval([mp.mpf(c) for c in reversed(llvm.COSINE_F64)], z)
+        worst["sin"] = max(worst["sin"], float(abs(s - mp.sin(r)) / mp.sin(r)))
+        worst["cos"] = max(worst["cos"], float(abs(c - mp.cos(r))))
+    assert worst["sin"] < 3e-17 and worst["cos"] < 1e-18, worst
 
 
 def rng_angles():
