@@ -21,6 +21,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import tracemalloc
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from common import (RESULTS, Pure, best, compiled_model, machine, pin_parallel, 
                     run_with_own_cache, table, threads, tier, us, write)
 
 import rne  # noqa: E402
+from rne.codegen import cache as kernel_cache  # noqa: E402
 from rne.urdf import pinocchio_configuration  # noqa: E402
 
 ARMS = {"ur5": None, "panda (fingers locked)": ("panda", ["panda_finger_joint1", "panda_finger_joint2"]),
@@ -82,7 +84,7 @@ def measure(label, model, pm, N, repeat, algos):
     """Per state [s] of each algorithm: pure, compiled on 1 thread and on all cores, Pinocchio loop and parallel."""
     q, qd, qdd = states(model, N)
     pure = calls(pure_model(model), q, qd, qdd)
-    comp_model, _ = compiled_model(model, [ALGOS[a] for a in algos])
+    comp_model, _ = compiled_model(model, [ALGOS[a] for a in algos], vectorized=True)
     comp = calls(comp_model, q, qd, qdd)
     loops, par, k = pin_calls(pm, q, qd, qdd)
     rows = {}
@@ -149,7 +151,7 @@ def targets(per):
 def size_sweep(sizes, repeat):
     """UR5 rnea and forward dynamics per state against N: pure, compiled (all cores), Pinocchio."""
     model, pm = pinocchio_model("ur5")
-    comp_model, _ = compiled_model(model, ["rnea", "fd"])
+    comp_model, _ = compiled_model(model, ["rnea", "fd"], vectorized=True)
     pmodel = pure_model(model)
     curve = {k: [] for k in ("pure rnea", "compiled rnea", "pin loop rnea", "rneaInParallel(1)",
                              "pure fd", "compiled fd", "pin loop aba", "abaInParallel(1)")}
@@ -200,7 +202,7 @@ def scaling(names, N, repeat):
     for name in names:
         model, pm = pinocchio_model(name)
         q, qd, qdd = states(model, N)
-        comp_model, _ = compiled_model(model, ["rnea", "mass"])
+        comp_model, _ = compiled_model(model, ["rnea", "mass"], vectorized=True)
         pmodel = pure_model(model)
         loops, par, k = pin_calls(pm, q, qd, qdd, k=min(N, 2000))
         fns = [Pure(lambda: rne.rnea(pmodel, q, qd, qdd)), Pure(lambda: rne.mass_matrix(pmodel, q)),
@@ -261,8 +263,10 @@ def float32_table(N, repeat, quick):
         paths = [("pure", pure_model(model), Pure)]
         if tier():
             m = model.replace()
-            rne.compile(m, ["rnea", "mass", "fd"])
-            rne.compile(m, ["rnea", "mass", "fd"], dtype=np.float32)
+            for dtype in (np.float64, np.float32):              # the steady state: the vectorized forms built
+                rne.compile(m, ["rnea", "mass", "fd"], dtype=dtype)
+                for kind in ("rnea", "mass", "fd"):
+                    kernel_cache.of(m).compiled(kind, dtype).lanes_compile()
             paths.append(("compiled", m, lambda f: f))
         for path, m, wrap in paths:
             for algo in ("rnea", "mass_matrix", "forward_dynamics"):
@@ -333,9 +337,14 @@ def main(argv=None):
     N = 200 if quick else 10_000
     repeat = 2 if quick else 15
     sizes = [1, 10, 100] if quick else [1, 10, 100, 1000, 10_000, 100_000]
-    out = ["# Batched dynamics: rne (pure and compiled) against Pinocchio", "", *(f"- {line}" for line in machine()),
+    out = ["# Batched dynamics: rne (pure and compiled) against Pinocchio", "",
+           f"Measured {time.strftime('%Y-%m-%d')}" + (" (a --quick run: reduced sizes)" if quick else "") + ".", "",
+           *(f"- {line}" for line in machine()),
            f"- N = {N} random states per call, float64. rne pure: the generated kernels on NumPy rows "
-           "(`RNE_BACKEND=numpy`); compiled k: the same kernels compiled, on k threads. Pinocchio: "
+           "(`RNE_BACKEND=numpy`); compiled k: the same kernels compiled, their batch form vectorized across "
+           "states (the steady state: the policy compiles that form once a kind's batches have paid for it, "
+           "about 4 s of them), with k threads allowed (the policy runs a vectorized batch over the cores from "
+           "8e6 operations on, so the UR5's 1e4 states stay on one core). Pinocchio: "
            "`rneaInParallel` / `abaInParallel` with k threads, else a Python loop of single calls.", ""]
     per, cols, rows = arm_table(N, repeat, quick)
     goal_rows = targets(per)

@@ -106,17 +106,30 @@ def pure_model(model):
     return model.replace()
 
 
-def compiled_model(model, kinds):
+def compiled_model(model, kinds, vectorized=False):
     """A copy of ``model`` with the compiled kernels of ``kinds`` built (or loaded) now.
 
-    Returns ``(copy, seconds per kind)``; without the tier, the copy and ``{}``.
+    ``vectorized``: their batch forms vectorized across states too, which the
+    policy compiles by itself once a model's batches have paid for them (about
+    4 s of batches of a kind): a benchmark of batches then times the steady
+    state from its first call.  Returns ``(copy, seconds per kind)``; without
+    the tier, the copy and ``{}``.
     """
+    import time
+
     import rne
+    from rne.codegen import cache
 
     copy = model.replace()
     if not tier():
         return copy, {}
-    return copy, {k: v["seconds"] for k, v in rne.compile(copy, kinds).items()}
+    seconds = {k: v["seconds"] for k, v in rne.compile(copy, kinds).items()}
+    if vectorized:
+        for k in kinds:
+            t0 = time.perf_counter()
+            cache.of(copy).compiled(k).lanes_compile()
+            seconds[k] += time.perf_counter() - t0
+    return copy, seconds
 
 
 @contextlib.contextmanager
