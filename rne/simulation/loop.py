@@ -1,15 +1,16 @@
-"""The fixed-step loop: every fixed-step simulation runs this one function.
+"""The fixed-step loop: every fixed-step simulation runs `fixed_span`.
 
 It is written in the subset of Python that numba compiles, on NumPy arrays:
 the pure path runs it as it is (with a step function on Python floats or on
 NumPy rows), and the compiled tier runs the very same function compiled, with
 a compiled step: one compiled call per simulation, which releases the GIL.
 An ensemble of arms runs `fixed_span_each` on a share of the arms per core,
-from a pool of threads: one compiled call per core; with a step vectorized
-across arms (`fixed_span_lanes`), a block of arms per call of the step.  A
-run that is watched (a
-progress display, a wall-time cap) is cut into spans of steps
-(`fixed_span`), one call each, with the same arithmetic and records.
+from a pool of threads: one compiled call per core.  With the step
+vectorized across arms (compiled tier only), a core's share runs
+`fixed_span_lanes` instead: the same loop over blocks of arms, the step
+called once per block.  A run that is watched (a progress display, a
+wall-time cap) is cut into spans of steps, one call each, with the same
+arithmetic and records.
 """
 
 from __future__ import annotations
@@ -185,7 +186,7 @@ def fixed_span_lanes(step, X0, U, h, first, last, steps, stride, T, X, S, status
                 if not live >> lane & 1:
                     continue
                 arm = j + lane
-                total = 0.0
+                total = 0.0                              # element loops: compiled, cheaper than slice copies
                 for c in range(m):
                     total += out[lane, c]
                 if singular >> lane & 1 or not np.isfinite(total):

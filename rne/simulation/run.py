@@ -132,7 +132,7 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
     n = system.n
     m = 2 * n + 2
     pace = pace if pace is not None else Pace(steps, h, Progress("", 1.0, False))
-    stages = 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
+    stages = _stages(method)
     mode = _loop_mode(system, method)
     run = _compiled_run(system, method, mode, steps, stages) if mode is not None else None
     if run is not None:
@@ -174,6 +174,11 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
     if status == BLOWUP:
         raise system.blowup(at * h, None if system.shape == () else np.unravel_index(which, system.shape))
     return T, X, S, x, at * stages, at
+
+
+def _stages(method):
+    """Dynamics evaluations per step of a fixed-step method."""
+    return 1 if method in TAYLOR or method == "implicit_damping" else len(TABLEAUS[method].c)
 
 
 def _loop_mode(system, method):
@@ -309,7 +314,7 @@ def build_lanes(store, method, plan=None):
     plan = plan if plan is not None else step_plan(store, method, CONSTANT)
     if plan.get("lanes") is None:
         what = f"the {method} simulation step vectorized across arms"
-        ops = (1 if method in TAYLOR else len(TABLEAUS[method].c)) * store.get("fd").ops
+        ops = _stages(method) * store.get("fd").ops
         cost = policy.LANES_BASE + policy.LANES_PER_OP * ops + (0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE)
         notice(what, store.label, 0.0 if plan.get("lanes_on_disk") else cost)
         began = time.perf_counter()
