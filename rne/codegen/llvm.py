@@ -106,9 +106,7 @@ def sincos(builder, x, fp, far=None):
     rint = _intrinsic(builder.module, "llvm.rint", fp)
     fabs = _intrinsic(builder.module, "llvm.fabs", fp)
     big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(k["limit"]))
-    n = builder.call(rint, [builder.fmul(x, const(k["inv"]))])
-    if not vector:                                   # (a far lane's n is never used: its state goes scalar)
-        n = builder.select(big, const(0.0), n)
+    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(k["inv"]))]))
     r, fma = x, _intrinsic(builder.module, "llvm.fma", fp, 3)
     for p in k["pieces"]:                            # r = x - n pi/2, piece by piece, each step rounded once
         r = builder.call(fma, [n, const(-p), r])
@@ -403,10 +401,12 @@ def lanes_intrinsic(key, ninputs, width):
     The kernel's graph emitted once more, on vectors of ``width`` lanes: state
     ``j + l`` in lane ``l``.  Inputs are C-contiguous ``(N, size)`` arrays
     (one row per state) or ``(size,)`` arrays and plain numbers shared by
-    the batch (gravity, broadcast to every lane).  A row's inputs are read a
-    256-bit tile of columns at a time, one load per state, and transposed by
-    shuffles (`_transpose`) into a vector per column, at the first use of a
-    column of the tile; the results of states ``j .. j + width - 1`` are
+    the batch (gravity, broadcast to every lane).  A row's double inputs are
+    read a 256-bit tile of columns at a time, one load per state, and
+    transposed by shuffles (`_transpose`) into a vector per column, at the
+    first use of a column of the tile (float inputs, 16 lanes, are gathered
+    value by value: their tiles measured slower); the results of states
+    ``j .. j + width - 1`` are
     written into the C-contiguous rows of ``OUT`` the other way round, a
     vector per row, one store each.  The
     body is branch-free over the lanes: a vanishing pivot does not stop it,
@@ -446,6 +446,12 @@ def lanes_intrinsic(key, ninputs, width):
                 if not isinstance(kinds[k], types.Array) or kinds[k].ndim == 1:
                     x = builder.load(pointer(k, 0, i)) if isinstance(kinds[k], types.Array) else arrs[k]
                     return _broadcast(builder, x, fp)
+                if element != ir.DoubleType():          # floats: 16 lanes, gathered (their tiles measured slower)
+                    v = ir.Constant(fp, ir.Undefined)
+                    for lane in range(width):
+                        v = builder.insert_element(v, builder.load(pointer(k, lane, i)),
+                                                   ir.Constant(ir.IntType(32), lane))
+                    return v
                 start = i - i % tile
                 if (k, start) not in tiles:
                     count = min(tile, len(graph.inputs[sig[k]]) - start)
