@@ -40,8 +40,8 @@ import numpy as np
 
 from . import modules
 from .diskcache import LOCK, CacheWarning, cache_dir, load_module, on_disk, seal
-# the simulations' generated steps and loops reach these two through this module
-from .llvm import intrinsic as intrinsic
+# the simulations' generated steps and loops reach these three through this module
+from .llvm import intrinsic as intrinsic, lanes_intrinsic as lanes_intrinsic
 from .modules import register as register
 
 __all__ = ["available", "loaded", "on_disk", "cache_dir", "Compiled", "compile_kernel", "load_module", "CacheWarning",

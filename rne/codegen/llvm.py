@@ -454,11 +454,13 @@ def lanes_intrinsic(key, ninputs, width):
                     return v
                 start = i - i % tile
                 if (k, start) not in tiles:
+                    if kinds[k].layout != "C":          # a tile is a row's consecutive values
+                        raise TypeError(f"lanes: input {k} must be a C-contiguous array, got {kinds[k]}")
                     count = min(tile, len(graph.inputs[sig[k]]) - start)
                     pointee = ir.VectorType(element, count).as_pointer()
-                    rows_ = [builder.load(builder.bitcast(pointer(k, lane, start), pointee), align=size)
-                             for lane in range(width)]
-                    tiles[k, start] = _transpose(builder, rows_)
+                    states = [builder.load(builder.bitcast(pointer(k, lane, start), pointee), align=size)
+                              for lane in range(width)]
+                    tiles[k, start] = _transpose(builder, states)
                 return tiles[k, start][i - start]
 
             results = {}

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..codegen import compiled as _compiled
 from ..codegen.emit import literal
+from ..codegen.modules import WIDTH
 from . import loop as _loop
 from .steps import CONSTANT, step_source, trace_step
 
@@ -78,7 +79,7 @@ def no_torque(t, q, qd):
 #: beyond the vector sine's range takes the scalar step.
 _STEP_LANES = '''"""rne compiled step {key}, vectorized across arms.  Generated; safe to delete."""
 from numba import njit
-from rne.codegen.llvm import intrinsic, lanes_intrinsic
+from rne.codegen.compiled import intrinsic, lanes_intrinsic
 from {loop} import LANES_SIG
 
 _v = lanes_intrinsic("{graph}", 4, {width})
@@ -290,8 +291,6 @@ def lanes_step_function(store, method):
     numba dispatcher ``lanes(t, h, x, u, out) -> int``
         As `rne.simulation.loop.fixed_span_lanes` calls it.
     """
-    from ..codegen.modules import WIDTH
-
     loop = loop_module()
     step_function(store, method, CONSTANT)           # registers the traced graph the lanes are emitted from
     key = _lanes_key(store, method)
@@ -315,13 +314,8 @@ def lanes_loop():
 def run_lanes(lanes, loop, X0, U, h, steps, stride, n, X, S, T=None, status=None, first=0, last=None):
     """`run_each` with the step vectorized across arms (`lanes_step_function`, `lanes_loop`): the same
     arguments and results."""
-    from ..codegen.modules import WIDTH
-
     W = WIDTH["float64"]
-    if T is None:
-        T = np.empty(record_count(steps, stride))
-    if status is None:
-        status = np.zeros((X0.shape[0], 3), np.int64)
+    T, status = _span_state(T, status, X0.shape[0], steps, stride)
     m = X0.shape[1]
     loop(lanes, X0, U, h, first, steps if last is None else last, steps, stride, T, X, S, status,
          np.empty((W, m)), np.empty((W, n)), np.empty((W, m + 2 * n)))
@@ -391,6 +385,16 @@ def record_count(steps, stride):
     return (steps // stride + 2) if stride else 0
 
 
+def _span_state(T, status, arms, steps, stride):
+    """The record times ``(R,)`` and the ``(arms, 3)`` statuses a span carries on: those of the span before, or
+    new ones for the first (None)."""
+    if T is None:
+        T = np.empty(record_count(steps, stride))
+    if status is None:
+        status = np.zeros((arms, 3), np.int64)
+    return T, status
+
+
 def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S, T=None, status=None, first=0, last=None):
     """Arms ``X0`` ``(k, m)`` one after another in one compiled call (`rne.simulation.loop.fixed_span_each`).
 
@@ -401,10 +405,7 @@ def run_each(step, loop, X0, U, torque, h, steps, stride, n, X, S, T=None, statu
     ``last`` (default ``steps``) give a span of the run: ``T`` and ``status``
     then carry the records and statuses from the span before (None: new).
     """
-    if T is None:
-        T = np.empty(record_count(steps, stride))
-    if status is None:
-        status = np.zeros((X0.shape[0], 3), np.int64)
+    T, status = _span_state(T, status, X0.shape[0], steps, stride)
     loop.fixed_span_each(step, X0, U, torque if torque is not None else loop.no_torque, h, first,
                          steps if last is None else last, steps, stride, T, X, S, np.empty(X0.shape[1] + 2 * n),
                          status)

@@ -299,13 +299,18 @@ def _vectorized(system, plan, method, mode, steps, stages):
         store = system.store
         if "lanes_on_disk" not in plan:
             plan["lanes_on_disk"] = lanes_ready(store, method)
-        ops = stages * store.get("fd").ops
+        ops, extra = _lanes_work(store, method)
         saved = policy.LANES_SAVE * plan["scalar"].expected(system.size * steps * stages)
-        extra = 0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE
         if not policy.lanes_pay(saved - extra, ops, plan["lanes_on_disk"]):
             return None
         build_lanes(store, method, plan)
     return plan["lanes"]
+
+
+def _lanes_work(store, method):
+    """What compiling the step of ``method`` vectorized across arms costs: its operations (the forward dynamics'
+    per stage) and the seconds of compiling the loop over blocks of arms first, if it is not ready yet."""
+    return _stages(method) * store.get("fd").ops, 0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE
 
 
 def build_lanes(store, method, plan=None):
@@ -314,9 +319,9 @@ def build_lanes(store, method, plan=None):
     plan = plan if plan is not None else step_plan(store, method, CONSTANT)
     if plan.get("lanes") is None:
         what = f"the {method} simulation step vectorized across arms"
-        ops = _stages(method) * store.get("fd").ops
-        cost = policy.LANES_BASE + policy.LANES_PER_OP * ops + (0.0 if lanes_loop_ready() else LANES_LOOP_COMPILE)
-        notice(what, store.label, 0.0 if plan.get("lanes_on_disk") else cost)
+        ops, extra = _lanes_work(store, method)
+        notice(what, store.label, 0.0 if plan.get("lanes_on_disk") else
+               policy.LANES_BASE + policy.LANES_PER_OP * ops + extra)
         began = time.perf_counter()
         plan["lanes"] = (lanes_step_function(store, method), lanes_loop())
         report(what, store.label, time.perf_counter() - began)
