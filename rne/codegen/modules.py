@@ -170,23 +170,30 @@ def _first(failed, j):
     return j
 
 
-@njit(cache={cache}, nogil=True, inline="always")
-def _lanes({rows_args}, OUT, j):
-    """States j .. j + W - 1: the bits of the lanes whose pivot vanished (a last, partial block padded)."""
+@njit(cache={cache}, nogil=True)
+def _blocks({rows_args}, OUT):
+    """The whole blocks of W states: the first with a vanishing pivot and its bits (its far states through the
+    scalar kernel first), else (the end of the whole blocks, 0)."""
+    stop = OUT.shape[0] - OUT.shape[0] % W
+    for j in range(0, stop, W):
+        failed = _v({rows_args}, OUT, j)
+        if failed >> W:
+            failed = _far({rows_args}, OUT, j, failed)
+        if failed:
+            return j, failed
+    return stop, 0
+
+
+@njit(cache={cache}, nogil=True)
+def _tail({rows_args}, OUT, j):
+    """The last, partial block from j, through copies padded to W states: its pivot bits."""
     n = OUT.shape[0] - j
-    if n >= W:
-        {lane_args}, Y, at = {rows_args}, OUT, j
-    else:
-{tail_copies}        Y, at = np.empty((W, OUT.shape[1]), OUT.dtype), np.intp(0)
-    failed = _v({lane_args}, Y, at)
-    if n < W:
-        for lane in range(n):
-            for i in range(OUT.shape[1]):
-                OUT[j + lane, i] = Y[lane, i]
-        failed &= ((1 << n) - 1) * ((1 << W) + 1)
-    if failed >> W:
-        failed = _far({rows_args}, OUT, j, failed)
-    return failed
+{tail_copies}    Y = np.empty((W, OUT.shape[1]), OUT.dtype)
+    failed = _blocks({lane_args}, Y)[1]
+    for lane in range(n):
+        for i in range(OUT.shape[1]):
+            OUT[j + lane, i] = Y[lane, i]
+    return failed & ((1 << n) - 1)
 
 
 @njit(cache={cache}, nogil=True)
@@ -206,11 +213,10 @@ def _far({rows_args}, OUT, j, failed):
 
 @njit(cache={cache}, nogil=True)
 def lanes({rows_args}, OUT):
-    for j in range(0, OUT.shape[0], W):
-        failed = _lanes({rows_args}, OUT, j)
-        if failed:
-            return _first(failed, j)
-    return -1
+    j, failed = _blocks({rows_args}, OUT)
+    if not failed and j < OUT.shape[0]:
+        failed = _tail({rows_args}, OUT, j)
+    return _first(failed, j) if failed else -1
 
 
 {entry}'''
@@ -266,10 +272,10 @@ def source(key, dtype, size, per_state, sizes):
                            for n, s in zip(rows_names, per_state) if s),
         rows_each=", ".join(f"{n}[j]" if s else n for n, s in zip(rows_names, per_state)),
         width=WIDTH[ty],
-        tail_copies="".join(f"        {n}_ = np.empty((W, {n}.shape[1]), {n}.dtype)\n        for lane in range(W):\n"
-                            f"            for i in range({n}.shape[1]):\n"
-                            f"                {n}_[lane, i] = {n}[j + min(lane, n - 1), i]\n"
-                            if s else f"        {n}_ = {n}\n" for n, s in zip(rows_names, per_state)),
+        tail_copies="".join(f"    {n}_ = np.empty((W, {n}.shape[1]), {n}.dtype)\n    for lane in range(W):\n"
+                            f"        for i in range({n}.shape[1]):\n"
+                            f"            {n}_[lane, i] = {n}[j + min(lane, n - 1), i]\n"
+                            if s else f"    {n}_ = {n}\n" for n, s in zip(rows_names, per_state)),
         lane_args=", ".join(f"{n}_" for n in rows_names),
         rows_at=", ".join(f"{n}[at]" if s else n for n, s in zip(rows_names, per_state)),
         checks="".join(f"    if {n}.shape[0] != {m}:\n        return False\n    for x in {n}:\n"
