@@ -88,14 +88,19 @@ def sincos(builder, x, fp, far=None):
     Both from one reduction, inline, so the straight-line kernel around it
     keeps its registers (a library call clobbers them all).
 
+    ``n``, the multiple of pi/2 taken off, comes rounded from one fused
+    multiply-add, ``x * 2/pi + 1.5 * 2**52`` (``2**23`` for floats), whose
+    mantissa's low bits are ``n``'s: the quadrant's bits, read as integers
+    (AVX2 converts no double vector to integers), shifted to the sign bit
+    to choose the polynomial and flip the signs.
+
     ``fp`` is ``double`` -- then ``|x| > SINCOS_LIMIT`` (never a joint angle)
     takes ``llvm.sin`` / ``llvm.cos`` -- or a vector of doubles or floats
     (`lanes_intrinsic`), in that precision (`SINCOS_LIMIT_F32` for floats):
-    then the body is branch-free and call-free: the quadrant's bits are read
-    from the float ``n + 1.5 * 2**52`` (``2**23`` for floats; AVX2 converts
-    no double vector to integers) and a far angle's lane is not computed
-    here but flagged: its mask (i1 per lane) is appended to the list ``far``
-    and the caller runs that state through the scalar kernel.
+    then the body is branch-free and call-free, and a far angle's lane is
+    not computed here but flagged: its mask (i1 per lane) is joined to the
+    mask the list ``far`` holds (or put there, the first), and the caller
+    runs that state through the scalar kernel.
     """
     from llvmlite import ir
 
@@ -103,35 +108,33 @@ def sincos(builder, x, fp, far=None):
     k = _SINCOS["double" if (fp.element if vector else fp) == ir.DoubleType() else "float"]
     const = lambda v: _splat(fp, v)                                        # noqa: E731
     ints = ir.VectorType(ir.IntType(k["int_bits"]), fp.count) if vector else ir.IntType(64)
-    rint = _intrinsic(builder.module, "llvm.rint", fp)
-    fabs = _intrinsic(builder.module, "llvm.fabs", fp)
+    bits = lambda v: _splat(ints, v)                                       # noqa: E731
+    fabs, fma = _intrinsic(builder.module, "llvm.fabs", fp), _intrinsic(builder.module, "llvm.fma", fp, 3)
     big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(k["limit"]))
-    n = builder.select(big, const(0.0), builder.call(rint, [builder.fmul(x, const(k["inv"]))]))
-    r, fma = x, _intrinsic(builder.module, "llvm.fma", fp, 3)
+    shifted = builder.call(fma, [x, const(k["inv"]), const(k["magic"])])   # n + 1.5 2**52, rounded once
+    n, r = builder.fsub(shifted, const(k["magic"])), x
     for p in k["pieces"]:                            # r = x - n pi/2, piece by piece, each step rounded once
         r = builder.call(fma, [n, const(-p), r])
-    fused = ("contract",) if vector else ()                                 # the lanes' polynomials: fused
-    mul, add = (lambda a, b: builder.fmul(a, b, flags=fused)), (lambda a, b: builder.fadd(a, b, flags=fused))
-    z = mul(r, r)
+    z = builder.fmul(r, r)
 
     def horner(coefficients):
         acc = const(coefficients[-1])
         for c in reversed(coefficients[:-1]):
-            acc = add(const(c), mul(z, acc))
+            acc = builder.call(fma, [z, acc, const(c)])
         return acc
 
-    s = add(r, mul(mul(r, z), horner(k["sine"])))
-    c = add(builder.fsub(const(1.0), mul(const(0.5), z), flags=fused), mul(mul(z, z), horner(k["cosine"])))
-    if vector:                                       # n's low bits in the mantissa of n + 1.5 2**52 (2**23)
-        q = builder.bitcast(builder.fadd(n, const(k["magic"])), ints)
-    else:
-        q = builder.fptosi(n, ints)
-    odd = builder.icmp_unsigned("!=", builder.and_(q, _splat(ints, 1)), _splat(ints, 0))
-    neg = builder.icmp_unsigned("!=", builder.and_(q, _splat(ints, 2)), _splat(ints, 0))
-    s, c = builder.select(odd, c, s), builder.select(odd, builder.fneg(s), c)
-    s, c = builder.select(neg, builder.fneg(s), s), builder.select(neg, builder.fneg(c), c)
+    s = builder.call(fma, [builder.fmul(r, z), horner(k["sine"]), r])
+    c = horner([1.0, -0.5, *k["cosine"]])
+    q = builder.bitcast(shifted, ints)               # n's low bits: the mantissa's
+    top = ints.element.width - 1 if vector else 63
+    odd, half = builder.shl(q, bits(top)), builder.shl(q, bits(top - 1))   # n's bit 0, and bits 1 0, on top
+    swap = builder.icmp_signed("<", odd, bits(0))
+    s, c = builder.select(swap, c, s), builder.select(swap, s, c)
+    sign = bits(-(1 << top))
+    flip = lambda v, m: builder.bitcast(builder.xor(builder.bitcast(v, ints), builder.and_(m, sign)), fp)  # noqa: E731
+    s, c = flip(s, half), flip(c, builder.xor(half, odd))   # sin: -1 for n = 2, 3 (mod 4); cos: for n = 1, 2
     if vector:
-        far.append(big)
+        far[:] = [builder.or_(far[0], big) if far else big]
         return s, c
     here, far = builder.block, builder.append_basic_block("sincos_far")
     join = builder.append_basic_block("sincos_join")
@@ -195,12 +198,13 @@ def _emit_llvm(builder, graph, outputs, signature, load, store, fp, callees=None
         with stack buffers; on vector lanes each call is emitted in place.
     flags : tuple of str
         Fast-math flags of the additions and multiplications (``'contract'``:
-        LLVM may fuse them, a rounding step less).
+        they may be fused, a rounding step less; then a sum with a product
+        operand is written as a fused multiply-add, `_Lowering.add`).
     far : list, optional
-        Vector ``fp``: receives the masks of the lanes whose angle is beyond
-        `SINCOS_LIMIT` (their results are not computed; see `sincos`).
+        Vector ``fp``: comes to hold the mask of the lanes with an angle
+        beyond `SINCOS_LIMIT` (their results are not computed; see `sincos`).
     """
-    lo = _Lowering(builder, fp, signature, load, callees, flags, far)
+    lo = _Lowering(builder, graph, fp, signature, load, callees, flags, far)
     for k in sorted(live_nodes(graph, outputs)):
         op, args = graph.nodes[k]
         lo.vals[k] = OPS[op].llvm(lo, args)
@@ -215,6 +219,8 @@ class _Lowering:
     Attributes
     ----------
     builder : llvmlite.ir.IRBuilder
+    graph : rne.codegen.trace.Graph
+        The graph being written (`add` looks up its operands' operations).
     fp : llvmlite.ir.Type
         The floating-point type, or a vector of it.
     vector : bool
@@ -229,10 +235,10 @@ class _Lowering:
     The other arguments are `_emit_llvm`'s.
     """
 
-    def __init__(self, builder, fp, signature, load, callees, flags, far):
+    def __init__(self, builder, graph, fp, signature, load, callees, flags, far):
         from llvmlite import ir
 
-        self.builder, self.fp, self.flags, self.vals = builder, fp, flags, {}
+        self.builder, self.graph, self.fp, self.flags, self.vals = builder, graph, fp, flags, {}
         self.vector = isinstance(fp, ir.VectorType)
         self.ok = _splat(ir.VectorType(ir.IntType(1), fp.count) if self.vector else ir.IntType(1), 1)
         self._load, self._group, self._callees, self._far, self._pairs = (
@@ -244,6 +250,25 @@ class _Lowering:
             v = self.vals[a.index]
             return self.builder.fneg(v) if a.sign < 0 else v
         return _splat(self.fp, float(a))
+
+    def add(self, a, b, minus=False):
+        """``a + b`` (``a - b`` where ``minus``).  With ``contract`` among the flags, an operand that is a product
+        (``mul``, ``scale``) is folded into a fused multiply-add, its product computed again in each sum it
+        feeds: LLVM fuses only a product of one use."""
+        builder = self.builder
+        if "contract" in self.flags:
+            for x, y, sx, sy in ((b, a, -1 if minus else 1, 1), (a, b, 1, -1 if minus else 1)):
+                if isinstance(x, Sym) and self.graph.nodes[x.index][0] in ("mul", "scale"):
+                    f, g = (self.ref(v) for v in self.graph.nodes[x.index][1])
+                    c = self.ref(y)
+                    if x.sign * sx < 0:
+                        f = builder.fneg(f)
+                    if sy < 0:
+                        c = builder.fneg(c)
+                    return builder.call(_intrinsic(builder.module, "llvm.fma", self.fp, 3), [f, g, c])
+        if minus:
+            return builder.fsub(self.ref(a), self.ref(b), flags=self.flags)
+        return builder.fadd(self.ref(a), self.ref(b), flags=self.flags)
 
     def const(self, v):
         """The constant ``v`` of type ``fp`` (in every lane)."""

@@ -154,7 +154,18 @@ def _trig(name):
     return lambda lo, args: lo.trig(name, args[0])
 
 
-_ADD, _SUB, _MUL, _DIV = _binary("fadd"), _binary("fsub"), _binary("fmul"), _binary("fdiv", fused=False)
+_MUL, _DIV = _binary("fmul"), _binary("fdiv", fused=False)
+
+
+def _ADD(lo, args):
+    """``x + y``: `rne.codegen.llvm._Lowering.add` (a product operand fused into it where fusing is allowed)."""
+    return lo.add(*args)
+
+
+def _SUB(lo, args):
+    """``x - y``, the same way."""
+    return lo.add(*args, minus=True)
+
 
 #: Every operation of a traced graph, by name.
 OPS = {op.name: op for op in [
