@@ -429,8 +429,8 @@ def lanes_intrinsic(key, ninputs, width):
     the batch (gravity, broadcast to every lane).  A row's double inputs are
     read a 256-bit tile of columns at a time, one load per state, and
     transposed by shuffles (`_transpose`) into a vector per column, at the
-    first use of a column of the tile (float inputs, 16 lanes, are gathered
-    value by value: their tiles measured slower); the results of states
+    first use of a column of the tile (float inputs are gathered value by
+    value: their tiles measured slower); the results of states
     ``j .. j + width - 1`` are
     written into the C-contiguous rows of ``OUT`` the other way round, a
     vector per row, one store each.  The
@@ -471,7 +471,7 @@ def lanes_intrinsic(key, ninputs, width):
                 if not isinstance(kinds[k], types.Array) or kinds[k].ndim == 1:
                     x = builder.load(pointer(k, 0, i)) if isinstance(kinds[k], types.Array) else arrs[k]
                     return _broadcast(builder, x, fp)
-                if element != ir.DoubleType():          # floats: 16 lanes, gathered (their tiles measured slower)
+                if element != ir.DoubleType():          # floats: gathered (their tiles measured slower)
                     v = ir.Constant(fp, ir.Undefined)
                     for lane in range(width):
                         v = builder.insert_element(v, builder.load(pointer(k, lane, i)),

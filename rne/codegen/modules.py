@@ -42,10 +42,11 @@ __all__ = ["WIDTH", "MAX_MODULES", "source", "load", "register", "built", "relea
 #: Graph builders of the kernels being compiled in this process, by digest.
 _GRAPHS = {}
 
-#: States per vector instruction of the `lanes` form, by dtype: a 256-bit register (AVX2) of float64 or
-#: float32 lanes, twice over -- two independent vectors per operation hide the latency of the fused
-#: multiply-adds (measured with ``benchmarks/bench_roofline.py``).
-WIDTH = {"float64": 8, "float32": 16}
+#: States per vector instruction of the `lanes` form, by dtype: two 256-bit registers (AVX2) of float64
+#: lanes -- two independent vectors per operation hide the latency of the fused multiply-adds -- or one of
+#: float32 lanes (two measured 5-15 % slower: their values spill).  Measured with
+#: ``benchmarks/bench_roofline.py``: 4 or 16 float64 lanes, and 16 float32 lanes, were slower.
+WIDTH = {"float64": 8, "float32": 8}
 
 #: The most generated modules the default policy loads into one process (``RNE_MAX_MODULES``).  numba
 #: keeps a module's machine code for the life of the process (about 7 MiB a kernel, also after its model
