@@ -16,8 +16,11 @@ minimum over the rounds.  The operation count is the kernel graph's
 (``+ - * /``, a sine or cosine each); GFLOP/s is operations per state over
 the time per state, and the fraction of peak that over the measured FMA
 peak (a fused multiply-add counted as two operations, so a kernel without
-any FMA can reach at most half of it).  Compile times are measured cold in
-a cache directory of the run's own.
+any FMA can reach at most half of it).  That count prices a joint angle's
+sine and cosine at two operations; the inline pair takes more (`sincos_flops`,
+counted in its LLVM IR), so the vectorized form is also scored with each
+pair at its own flops -- the share of the peak its arithmetic units do.
+Compile times are measured cold in a cache directory of the run's own.
 """
 
 from __future__ import annotations
@@ -42,6 +45,36 @@ KINDS = {"rnea": "rnea", "mass_matrix": "mass", "forward_dynamics": "fd"}
 MODELS = ["planar3", "ur5", "panda", "talos_full"]
 CORES = os.cpu_count() or 1
 DTYPES = (np.float64, np.float32)
+
+
+# ------------------------------------------------------------------ operation counts
+def sincos_flops(dtype=np.float64):
+    """The floating-point operations of one inline sine-and-cosine pair on vector lanes (`rne.codegen.llvm.sincos`),
+    counted in the LLVM IR it emits: an addition, subtraction or multiplication one, a fused multiply-add two."""
+    import re
+
+    from llvmlite import ir
+
+    from rne.codegen import llvm
+
+    element = ir.DoubleType() if dtype == np.float64 else ir.FloatType()
+    fp = ir.VectorType(element, modules.WIDTH[np.dtype(dtype).name])
+    fn = ir.Function(ir.Module(), ir.FunctionType(fp, [fp]), "pair")
+    builder = ir.IRBuilder(fn.append_basic_block())
+    builder.ret(llvm.sincos(builder, fn.args[0], fp, [])[0])             # the IR as written: the cosine's too
+    text = str(fn)
+    return len(re.findall(r"= (?:fadd|fsub|fmul) ", text)) + 2 * len(re.findall(r"call .*@\"?llvm\.fma", text))
+
+
+def angle_pairs(kern):
+    """The sine and cosine operations of a kernel's graph, and its angles (the pairs `rne.codegen.llvm.sincos`
+    writes)."""
+    from rne.codegen.emit import live_nodes
+    from rne.codegen.trace import Sym
+
+    trig = [kern.graph.nodes[k][1][0] for k in live_nodes(kern.graph, kern.outputs)
+            if kern.graph.nodes[k][0] in ("sin", "cos")]
+    return len(trig), len({(a.index, a.sign) if isinstance(a, Sym) else float(a) for a in trig})
 
 
 # ------------------------------------------------------------------ the peak
@@ -216,7 +249,9 @@ def kernel_runs(model, kind, dtype, N, repeat):
         over_cores(comp.scalar_rows, (*args, par["scalar"]), 1), comp.lanes_parallel(*args, par["lanes"])
         diff = max(diff, float(np.abs(par["lanes"].astype(float) - out["lanes"]).max()) / scale)
         times = best(list(fns.values()), number=50, repeat=repeat, budget=0.02)
-    return {"ops": kern.ops, "compile": (scalar_compile, lanes_compile), "diff": diff,
+    trig, pairs = angle_pairs(kern)
+    return {"ops": kern.ops, "flops": kern.ops - trig + pairs * sincos_flops(dtype),
+            "compile": (scalar_compile, lanes_compile), "diff": diff,
             "ns": {key: t / N * 1e9 for key, t in zip(fns, times)}}
 
 
@@ -259,7 +294,7 @@ def main(argv=None):
         return 0
     peak = measure_peak(args.quick)
     names = args.models or (["planar3", "ur5"] if args.quick else MODELS)
-    rows, targets, compiles, worst = [], {}, [], 0.0
+    rows, targets, flops, compiles, worst = [], {}, {}, [], 0.0
     for name in names:
         model = load(name)
         if model is None:
@@ -285,25 +320,27 @@ def main(argv=None):
                     p = peak[dtype, cores]
                     rows.append([name, model.n, public, dname, cores, r["ops"], f"{old:.1f}", f"{new:.1f}",
                                  f"{old / new:.2f}x", f"{r['ops'] / old:.3g}", f"{r['ops'] / new:.3g}",
-                                 f"{100 * r['ops'] / old / p:.1f} %", f"{100 * r['ops'] / new / p:.1f} %"])
+                                 f"{100 * r['ops'] / old / p:.1f} %", f"{100 * r['ops'] / new / p:.1f} %",
+                                 r["flops"], f"{100 * r['flops'] / new / p:.1f} %"])
                     if cores == 1:
                         floor = r["ns"]["floor", 1]
                         rows[-1] += [f"{floor:.1f}", f"{100 * min(1.0, r['ops'] / floor / p):.0f} %"]
                     else:
                         rows[-1] += ["", ""]
                     targets[name, kind, dname, cores] = (old, new)
+                    flops[name, kind, dname] = (r["ops"], r["flops"])
                 print(rows[-1], flush=True)
-        write("roofline.md", report(peak, rows, targets, compiles, N, args.quick), args.out)   # model by model
+        write("roofline.md", report(peak, rows, targets, flops, compiles, N, args.quick), args.out)   # model by model
     if worst >= 1.0:
         raise SystemExit(f"the vectorized and scalar forms disagree beyond rounding ({worst:.2g} x the tolerance)")
-    text = report(peak, rows, targets, compiles, N, args.quick)
+    text = report(peak, rows, targets, flops, compiles, N, args.quick)
     path = write("roofline.md", text, args.out)
     print(text)
     print(f"written: {path}")
     return 0
 
 
-def report(peak, rows, targets, compiles, N, quick):
+def report(peak, rows, targets, flops, compiles, N, quick):
     p64, p32 = peak[np.float64, 1], peak[np.float32, 1]
     lines = ["# Roofline of the compiled batch kernels: scalar and vectorized across states", "",
              f"Measured {time.strftime('%Y-%m-%d')}" + (" (a --check run: reduced sizes)" if quick else "") + ".", "",
@@ -321,14 +358,18 @@ def report(peak, rows, targets, compiles, N, quick):
              f"{modules.WIDTH['float32']} float32 states per block).  Minimum over interleaved rounds.  On a "
              "machine shared with other work the all-cores figures are the least reliable: a parallel region waits "
              "for its slowest thread, and one descheduled thread costs the whole region.", "",
+             "`ops/state` counts a sine or a cosine as one operation; `flops/state` counts each joint angle's "
+             f"inline sine and cosine at the {sincos_flops(np.float64)} floating-point operations the pair takes in "
+             f"float64 ({sincos_flops(np.float32)} in float32), counted in its LLVM IR, and `% peak, by flops` is "
+             "the vectorized form's share of the peak so counted: how busy it keeps the arithmetic units.", "",
              "`memory floor` is the time of the same loads and stores with no arithmetic (a kernel of the same "
              "inputs and number of results, each result an input or a sum of one per input array, in the same "
-             "vectorized form: its gathers, transposes and stores; one core), and `ceiling` the share of the peak the "
-             "kernel's operations could reach in that time: a kernel with many results per operation (the mass "
-             "matrix, n^2 results) is held by its stores before its arithmetic.", "",
+             "vectorized form; LLVM folds the transposes of such copies away, so it is the loads and stores "
+             "alone; one core), and `ceiling` the share of the peak the kernel's operations could reach in that "
+             "time.", "",
              table(["model", "n", "kind", "dtype", "cores", "ops/state", "scalar [ns/state]", "lanes [ns/state]",
                     "speed-up", "scalar GFLOP/s", "lanes GFLOP/s", "scalar % peak", "lanes % peak",
-                    "memory floor [ns/state]", "ceiling % peak"], rows), ""]
+                    "flops/state", "lanes % peak, by flops", "memory floor [ns/state]", "ceiling % peak"], rows), ""]
     goal = []
 
     def check(label, old, new, need, unit="x"):
@@ -347,10 +388,13 @@ def report(peak, rows, targets, compiles, N, quick):
                 old, new = t["ur5", kind, "float64", 1]
                 ops = next(int(r[5]) for r in rows if r[0] == "ur5" and r[2] == {"rnea": "rnea", "mass": "mass_matrix"}[
                     kind] and r[3] == "float64")
-                check(f"UR5 {kind} float64, 1 core: % of FMA peak", old, new, 25.0, unit="%")
-                goal[-1][4] = ">= 25 %"
-                goal[-1][3] = f"{100 * ops / new / p64:.1f} %"
-                goal[-1][5] = "yes" if 100 * ops / new / p64 >= 25 else "no"
+                counted = flops.get(("ur5", kind, "float64"), (ops, ops))[1]
+                for label, count in (("", ops), (f", sine and cosine at their {sincos_flops(np.float64)} flops",
+                                                 counted)):
+                    check(f"UR5 {kind} float64, 1 core: % of FMA peak{label}", old, new, 25.0, unit="%")
+                    goal[-1][4] = ">= 25 %"
+                    goal[-1][3] = f"{100 * count / new / p64:.1f} %"
+                    goal[-1][5] = "yes" if 100 * count / new / p64 >= 25 else "no"
         if ("ur5", "fd", "float64", 1) in t:
             check("UR5 forward_dynamics float64, 1 core: lanes / scalar", *t["ur5", "fd", "float64", 1], 2)
         if ("ur5", "rnea", "float32", 1) in t:
