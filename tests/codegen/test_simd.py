@@ -254,3 +254,46 @@ def test_named_robots_vectorized_equal_the_scalar_batch(name, rng):
             scalar, vector, bad_s, bad_v = both(comp, args, kern.size, dtype)
             assert bad_s == bad_v == -1
             assert np.abs(vector - scalar).max() / np.abs(scalar).max() < tol, (name, kind, dtype)
+
+
+def test_sums_of_products_are_one_fused_multiply_add_each(rng):
+    """On vector lanes every sum with a product operand is a fused multiply-add, its signs right, also where the
+    product is used again (the product is then computed once more for its other use); the code run through
+    LLVM's JIT against NumPy."""
+    import ctypes
+
+    from llvmlite import binding, ir
+
+    from rne.codegen.emit import live_nodes
+    from rne.codegen.trace import Graph
+
+    g = Graph()
+    x, y, z = g.input("q", 3)
+    p = x * y
+    outputs = [p + z, z - p, p - z, -p - z, (-x) * y + z, x * 2.5 + y, 0.5 - p, p, z * 3.0 - p, x * z - y * z]
+    sums = sum(g.nodes[k][0] in ("add", "sub", "offset") for k in live_nodes(g, outputs))
+    lanes, fp = 4, ir.VectorType(ir.DoubleType(), 4)
+    module = ir.Module()
+    ptr = ir.PointerType(fp)
+    fn = ir.Function(module, ir.FunctionType(ir.VoidType(), [ptr, ptr]), "sums")
+    builder = ir.IRBuilder(fn.append_basic_block())
+    at = lambda base, i: builder.gep(base, [ir.Constant(ir.IntType(64), i)])              # noqa: E731
+    llvm._emit_llvm(builder, g, outputs, ["q"], lambda group, i: builder.load(at(fn.args[0], i)),
+                    lambda j, v: builder.store(v, at(fn.args[1], j)), fp, flags=("contract",), far=[])
+    builder.ret_void()
+    text = str(module)
+    assert not re.findall(r"= (?:fadd|fsub) ", text)                     # every sum fused with its product
+    assert len(re.findall(r"call .*@\"?llvm\.fma", text)) == sums == 6   # a sum of two products: one fused
+    binding.initialize_native_target()
+    binding.initialize_native_asmprinter()
+    machine = binding.Target.from_default_triple().create_target_machine()
+    engine = binding.create_mcjit_compiler(binding.parse_assembly(text), machine)
+    engine.finalize_object()
+    run = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(engine.get_function_address("sums"))
+    q = rng.normal(size=(3, lanes))
+    out = np.empty((len(outputs), lanes))
+    run(q.ctypes.data, out.ctypes.data)
+    a, b, c = q
+    want = [a * b + c, c - a * b, a * b - c, -a * b - c, -a * b + c, 2.5 * a + b, 0.5 - a * b, a * b, 3 * c - a * b,
+            a * c - b * c]
+    np.testing.assert_allclose(out, want, rtol=1e-15, atol=1e-15)
