@@ -44,8 +44,8 @@ _GRAPHS = {}
 
 #: States per vector instruction of the `lanes` form, by dtype: two 256-bit registers (AVX2) of float64
 #: lanes -- two independent vectors per operation hide the latency of the fused multiply-adds -- or one of
-#: float32 lanes (two measured 5-15 % slower: their values spill).  Measured with
-#: ``benchmarks/bench_roofline.py``: 4 or 16 float64 lanes, and 16 float32 lanes, were slower.
+#: float32 lanes.  Measured on the UR5's kernels: 16 float64 lanes were 25-60 % slower and 4 no faster
+#: (forward dynamics slower); 16 float32 lanes 5-15 % slower than 8.
 WIDTH = {"float64": 8, "float32": 8}
 
 #: The most generated modules the default policy loads into one process (``RNE_MAX_MODULES``).  numba
