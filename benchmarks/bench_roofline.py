@@ -26,6 +26,7 @@ Compile times are measured cold in a cache directory of the run's own.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import time
@@ -48,6 +49,7 @@ DTYPES = (np.float64, np.float32)
 
 
 # ------------------------------------------------------------------ operation counts
+@functools.cache
 def sincos_flops(dtype=np.float64):
     """The floating-point operations of one inline sine-and-cosine pair on vector lanes (`rne.codegen.llvm.sincos`),
     counted in the LLVM IR it emits: an addition, subtraction or multiplication one, a fused multiply-add two."""
@@ -294,7 +296,7 @@ def main(argv=None):
         return 0
     peak = measure_peak(args.quick)
     names = args.models or (["planar3", "ur5"] if args.quick else MODELS)
-    rows, targets, flops, compiles, worst = [], {}, {}, [], 0.0
+    rows, targets, counts, compiles, worst = [], {}, {}, [], 0.0
     for name in names:
         model = load(name)
         if model is None:
@@ -328,19 +330,19 @@ def main(argv=None):
                     else:
                         rows[-1] += ["", ""]
                     targets[name, kind, dname, cores] = (old, new)
-                    flops[name, kind, dname] = (r["ops"], r["flops"])
+                    counts[name, kind, dname] = (r["ops"], r["flops"])
                 print(rows[-1], flush=True)
-        write("roofline.md", report(peak, rows, targets, flops, compiles, N, args.quick), args.out)   # model by model
+        write("roofline.md", report(peak, rows, targets, counts, compiles, N, args.quick), args.out)   # model by model
     if worst >= 1.0:
         raise SystemExit(f"the vectorized and scalar forms disagree beyond rounding ({worst:.2g} x the tolerance)")
-    text = report(peak, rows, targets, flops, compiles, N, args.quick)
+    text = report(peak, rows, targets, counts, compiles, N, args.quick)
     path = write("roofline.md", text, args.out)
     print(text)
     print(f"written: {path}")
     return 0
 
 
-def report(peak, rows, targets, flops, compiles, N, quick):
+def report(peak, rows, targets, counts, compiles, N, quick):
     p64, p32 = peak[np.float64, 1], peak[np.float32, 1]
     lines = ["# Roofline of the compiled batch kernels: scalar and vectorized across states", "",
              f"Measured {time.strftime('%Y-%m-%d')}" + (" (a --check run: reduced sizes)" if quick else "") + ".", "",
@@ -386,9 +388,7 @@ def report(peak, rows, targets, flops, compiles, N, quick):
         for kind in ("rnea", "mass"):
             if ("ur5", kind, "float64", 1) in t:
                 old, new = t["ur5", kind, "float64", 1]
-                ops = next(int(r[5]) for r in rows if r[0] == "ur5" and r[2] == {"rnea": "rnea", "mass": "mass_matrix"}[
-                    kind] and r[3] == "float64")
-                counted = flops.get(("ur5", kind, "float64"), (ops, ops))[1]
+                ops, counted = counts["ur5", kind, "float64"]
                 for label, count in (("", ops), (f", sine and cosine at their {sincos_flops(np.float64)} flops",
                                                  counted)):
                     check(f"UR5 {kind} float64, 1 core: % of FMA peak{label}", old, new, 25.0, unit="%")

@@ -107,7 +107,7 @@ def sincos(builder, x, fp, far=None):
     vector = isinstance(fp, ir.VectorType)
     k = _SINCOS["double" if (fp.element if vector else fp) == ir.DoubleType() else "float"]
     const = lambda v: _splat(fp, v)                                        # noqa: E731
-    ints = ir.VectorType(ir.IntType(k["int_bits"]), fp.count) if vector else ir.IntType(64)
+    ints = ir.VectorType(ir.IntType(k["int_bits"]), fp.count) if vector else ir.IntType(k["int_bits"])
     bits = lambda v: _splat(ints, v)                                       # noqa: E731
     fabs, fma = _intrinsic(builder.module, "llvm.fabs", fp), _intrinsic(builder.module, "llvm.fma", fp, 3)
     big = builder.fcmp_unordered(">", builder.call(fabs, [x]), const(k["limit"]))
@@ -126,7 +126,7 @@ def sincos(builder, x, fp, far=None):
     s = builder.call(fma, [builder.fmul(r, z), horner(k["sine"]), r])
     c = horner([1.0, -0.5, *k["cosine"]])
     q = builder.bitcast(shifted, ints)               # n's low bits: the mantissa's
-    top = ints.element.width - 1 if vector else 63
+    top = k["int_bits"] - 1
     odd, half = builder.shl(q, bits(top)), builder.shl(q, bits(top - 1))   # n's bit 0, and bits 1 0, on top
     swap = builder.icmp_signed("<", odd, bits(0))
     s, c = builder.select(swap, c, s), builder.select(swap, s, c)
