@@ -71,12 +71,12 @@ def sincos_flops(dtype=np.float64):
 def angle_pairs(kern):
     """The sine and cosine operations of a kernel's graph, and its angles (the pairs `rne.codegen.llvm.sincos`
     writes)."""
+    from rne.codegen import llvm
     from rne.codegen.emit import live_nodes
-    from rne.codegen.trace import Sym
 
     trig = [kern.graph.nodes[k][1][0] for k in live_nodes(kern.graph, kern.outputs)
             if kern.graph.nodes[k][0] in ("sin", "cos")]
-    return len(trig), len({(a.index, a.sign) if isinstance(a, Sym) else float(a) for a in trig})
+    return len(trig), len({llvm.angle(a) for a in trig})
 
 
 # ------------------------------------------------------------------ the peak
@@ -374,12 +374,9 @@ def report(peak, rows, targets, counts, compiles, N, quick):
                     "flops/state", "lanes % peak, by flops", "memory floor [ns/state]", "ceiling % peak"], rows), ""]
     goal = []
 
-    def check(label, old, new, need, unit="x"):
-        value = old / new if unit == "x" else new
-        met = value >= need
-        goal.append([label, f"{old:.1f}" if unit == "x" else "-", f"{new:.1f}" if unit == "x" else "-",
-                     f"{value:.2f}x" if unit == "x" else f"{value:.1f} %", f">= {need}{unit if unit == 'x' else ' %'}",
-                     "yes" if met else "no"])
+    def check(label, old, new, need):
+        goal.append([label, f"{old:.1f}", f"{new:.1f}", f"{old / new:.2f}x", f">= {need}x",
+                     "yes" if old / new >= need else "no"])
 
     t = targets
     if ("ur5", "rnea", "float64", 1) in t:
@@ -387,14 +384,13 @@ def report(peak, rows, targets, counts, compiles, N, quick):
         check("UR5 rnea float64, 1 core: lanes / scalar", old, new, 3)
         for kind in ("rnea", "mass"):
             if ("ur5", kind, "float64", 1) in t:
-                old, new = t["ur5", kind, "float64", 1]
+                new = t["ur5", kind, "float64", 1][1]
                 ops, counted = counts["ur5", kind, "float64"]
                 for label, count in (("", ops), (f", sine and cosine at their {sincos_flops(np.float64)} flops",
                                                  counted)):
-                    check(f"UR5 {kind} float64, 1 core: % of FMA peak{label}", old, new, 25.0, unit="%")
-                    goal[-1][4] = ">= 25 %"
-                    goal[-1][3] = f"{100 * count / new / p64:.1f} %"
-                    goal[-1][5] = "yes" if 100 * count / new / p64 >= 25 else "no"
+                    share = 100 * count / new / p64
+                    goal.append([f"UR5 {kind} float64, 1 core: % of FMA peak{label}", "-", "-", f"{share:.1f} %",
+                                 ">= 25 %", "yes" if share >= 25 else "no"])
         if ("ur5", "fd", "float64", 1) in t:
             check("UR5 forward_dynamics float64, 1 core: lanes / scalar", *t["ur5", "fd", "float64", 1], 2)
         if ("ur5", "rnea", "float32", 1) in t:

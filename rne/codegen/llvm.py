@@ -153,6 +153,12 @@ def sincos(builder, x, fp, far=None):
     return tuple(out)
 
 
+def angle(a):
+    """The key of the angle operand ``a`` (a `rne.codegen.trace.Sym` or a number): operands of one key share one
+    `sincos` pair."""
+    return (a.index, a.sign) if isinstance(a, Sym) else float(a)
+
+
 def _intrinsic(module, name, fp, operands=1):
     """The LLVM intrinsic ``name`` (``'llvm.fabs'`` ...) of ``operands`` operands on ``fp``, a scalar or vector
     type."""
@@ -294,7 +300,7 @@ class _Lowering:
         builder, fp = self.builder, self.fp
         if not (self.vector or isinstance(fp, ir.DoubleType)):
             return builder.call(self.intrinsic(f"llvm.{op}"), [self.ref(a)])
-        key = (a.index, a.sign) if isinstance(a, Sym) else float(a)
+        key = angle(a)
         if key not in self._pairs:                                 # the sine and cosine of an angle: once
             self._pairs[key] = sincos(builder, self.ref(a), fp, self._far)
         return self._pairs[key][op == "cos"]
