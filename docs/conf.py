@@ -320,7 +320,8 @@ def _generate_api() -> list[str]:
         mod = importlib.import_module(module)
         chosen = _public(module, names)
         heading = f"``{module}``: {title}"
-        body = [GENERATED_NOTE, f"{heading}\n{'=' * len(heading)}\n\n", f".. automodule:: {module}\n   :no-members:\n\n"]
+        body = [GENERATED_NOTE, f"{heading}\n{'=' * len(heading)}\n\n",
+                f".. automodule:: {module}\n   :no-members:\n\n"]
         elsewhere = [n for n in chosen if _top_level(getattr(mod, n)) is not None]
         functions = [n for n in chosen if _kind(getattr(mod, n)) != "data" and n not in elsewhere]
         documented = _attribute_docs(module)
