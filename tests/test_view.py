@@ -275,15 +275,21 @@ def test_the_page_draws_the_robot_and_the_slider_moves_it(tmp_path):
             h, w = before.shape
             ys, xs = np.nonzero(before)
             assert 0.2 * w < np.median(xs) < 0.8 * w and 0.1 * h < np.median(ys) < 0.9 * h
-            # take the time slider to its end, as a user does: its handle focused, the End key
+            # take the time slider to its end, as a keyboard user does: its handle focused, the End key.
+            # No mouse click first: on a busy machine the page can take a click on the handle for the
+            # start of a drag that ends after the End key, and the slider goes back to where it was
             handle = driver.find_element(By.CSS_SELECTOR, '[role="slider"]')
-            handle.click()
+            driver.execute_script("arguments[0].focus()", handle)
             handle.send_keys(Keys.END)
             assert _wait_for(lambda: viewer.time > 0.9 or None, timeout=30), viewer.time
             assert np.array_equal(viewer.q, traj.q[-1])
             after = _wait_for(lambda: (lambda m: m if (m ^ before).sum() > 300 else None)(_robot_pixels(driver)))
             if after is None:
                 driver.save_screenshot(str(tmp_path / "after.png"))
-            assert after is not None, f"the picture did not change with the time slider: {tmp_path / 'after.png'}"
+            assert after is not None, (f"the picture did not change with the time slider (the viewer at t = "
+                                       f"{viewer.time} s, the page's slider at {handle.get_attribute('aria-valuenow')}"
+                                       f"): {tmp_path / 'after.png'}")
+            # and both ends still agree, the page's slider at the end too
+            assert viewer.time > 0.9 and float(handle.get_attribute("aria-valuenow")) == pytest.approx(traj.t[-1])
     finally:
         driver.quit()
