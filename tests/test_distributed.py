@@ -61,13 +61,22 @@ def test_a_sub_batch_gives_the_rows_of_the_whole_batch(backend, rng, method, dty
 
 @pytest.mark.slow
 def test_a_sub_batch_of_the_compiled_implicit_step(rng, monkeypatch):
-    """The case the fast tier skips: implicit_damping on its compiled step, sub-batches bit for bit."""
+    """The case the fast tier skips: implicit_damping on its compiled step, sub-batches bit for bit.
+
+    Compiling the step raises none of numba's performance warnings.
+    """
     from rne.codegen import cache, policy
 
     if not cache.TIER:
         pytest.skip("the compiled tier is off")
+    from numba.core.errors import NumbaPerformanceWarning
+
     monkeypatch.setattr(policy, "BACKEND", "numba")
-    _sub_batches(rng, "implicit_damping", np.float64)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", NumbaPerformanceWarning)
+        _sub_batches(rng, "implicit_damping", np.float64)
+    slow = [str(w.message) for w in caught if issubclass(w.category, NumbaPerformanceWarning)]
+    assert not slow, slow
 
 
 def _sub_batches(rng, method, dtype):

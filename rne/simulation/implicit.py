@@ -51,7 +51,8 @@ def implicit_state(x, u, tau, M, rigid, h, viscous, cp, cm, out):
         ``(qd' - qd) / h`` (zero for a stuck joint) and ``tau``.
     """
     n = u.shape[0]
-    q, qd, w = x[:n], x[n:2 * n], x[2 * n:]
+    # contiguous operands for '@' and np.dot (numba types a slice as of any layout and warns of them)
+    u, q, qd, w = np.ascontiguousarray(u), x[:n], np.ascontiguousarray(x[n:2 * n]), x[2 * n:]
     A = M + h * np.diag(viscous)
     r = M @ qd + h * (u - rigid)
     v = stick_slip_one(A, r, h * cp, h * cm, np.sign(qd))
