@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ._checks import Batch, chunked, stack
 from .algorithms.ltdl import solve
-from .engine import reference, singular_error
+from .engine import overflow_error, reference, singular_error
 from .kinematics import tool_jacobians
 from .numbers import ROWS, Singular
 from .model import Model
@@ -108,7 +108,9 @@ def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame =
     ------
     ValueError
         Near a singular configuration (condition number above ``max_cond``),
-        with the condition number and the hint to pass ``damping``.
+        with the condition number and the hint to pass ``damping``; for
+        velocities so large that the terms overflow the dtype, naming the
+        state and the argument.
     """
     b = Batch(model, q=q, qd=qd)
     c = model.constants
@@ -124,13 +126,15 @@ def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame =
         raise ValueError("link must be a moving link (1..n), not the base frame")
     if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
-    J, Jd = tool_jacobians(model, q, qd, link, tool, frame)
-    J, Jd = J[rows], Jd[rows]
-    Jqd = np.einsum("ajN,jN->aN", Jd, qd)
-    # joint-space terms
+    # the velocity terms Jdot qd and V: a qd too large for the dtype is named once Vx is formed, below
+    with np.errstate(over="ignore", invalid="ignore"):
+        J, Jd = tool_jacobians(model, q, qd, link, tool, frame)
+        J, Jd = J[rows], Jd[rows]
+        Jqd = np.einsum("ajN,jN->aN", Jd, qd)
+        V = reference("bias", c, (0.0, 0.0, 0.0), [q, qd], b.dtype)
+    # joint-space mass matrix and gravity
     M = reference("mass", c, None, [q], b.dtype).reshape(n, n, N)
     G = reference("gravity", c, None, [q], b.dtype)
-    V = reference("bias", c, (0.0, 0.0, 0.0), [q, qd], b.dtype)
     Jb = np.moveaxis(J, -1, 0)
     m = len(rows)
     if damping is None:
@@ -158,7 +162,10 @@ def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame =
         A = A + damping**2 * np.eye(m, dtype=b.dtype)
     Mx = np.linalg.inv(A)
     JbarT = Mx @ np.swapaxes(MinvJt, 1, 2)                                    # Jbar^T = Mx J M^-1
-    Vx = np.einsum("Nan,nN->Na", JbarT, V) - np.einsum("Nab,bN->Na", Mx, Jqd)
+    with np.errstate(over="ignore", invalid="ignore"):
+        Vx = np.einsum("Nan,nN->Na", JbarT, V) - np.einsum("Nab,bN->Na", Mx, Jqd)
+    if not np.isfinite(Vx).all():
+        raise overflow_error("cartesian_dynamics", b, ("q", "qd"), Vx.T)
     Gx = np.einsum("Nan,nN->Na", JbarT, G)
     shape = b.shape
     return Mx.reshape(shape + (m, m)), Vx.reshape(shape + (m,)), Gx.reshape(shape + (m,))

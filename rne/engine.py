@@ -87,6 +87,7 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
     shape = spec.shape(model.n)
     try:
         store = cache.of(model) if kernel is not False else None      # kernel=False: straight to the algorithm
+        kern = None
         if store is not None and store.takes_kernel(kernel, kind, b.size, options):
             mode = "arg" if g is not None and g != store.gravity else "model"
             kern = store.get(kind, b.dtype, mode, options)
@@ -98,15 +99,18 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
                 if not np.isfinite(out).all():
                     raise overflow_error(kind, b, arrays, out.T)
                 return out.reshape(b.shape + shape)
-            rows = [b[name] for name in arrays]
-            began = policy.clock()
-            out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
-            store.meter(kind, b.dtype, mode, options).add(policy.clock() - began, b.size * kern.ops)
-        elif kind in ("mass", "fd") and b.size <= LOOP and b.dtype == np.float64 and \
-                cache.of(model).pairs > policy.MAX_PAIRS:
-            out = large(kind, model, g, [b[name] for name in arrays])
-        else:
-            out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype, options)
+        # NumPy's paths: inputs too large for the dtype are named below, without NumPy's warnings first
+        with np.errstate(over="ignore", invalid="ignore"):
+            if kern is not None:
+                rows = [b[name] for name in arrays]
+                began = policy.clock()
+                out = kern.rows(rows + [g] if mode == "arg" else rows, b.size, b.dtype)
+                store.meter(kind, b.dtype, mode, options).add(policy.clock() - began, b.size * kern.ops)
+            elif kind in ("mass", "fd") and b.size <= LOOP and b.dtype == np.float64 and \
+                    cache.of(model).pairs > policy.MAX_PAIRS:
+                out = large(kind, model, g, [b[name] for name in arrays])
+            else:
+                out = reference(kind, model.constants, g, [b[name] for name in arrays], b.dtype, options)
     except Singular as err:
         raise singular_error(model, b["q"][:, err.index or 0], err.index if b.size > 1 else None) from None
     if not np.isfinite(out).all():
@@ -120,18 +124,20 @@ def public_name(kind: str) -> str:
             "gravity": "gravity_torques"}.get(kind.split("_f_")[0], kind)
 
 
-def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any]) -> ValueError:
+def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any],
+                   what: str = "the result") -> ValueError:
     """The error for a result that is not finite although every input is: the inputs overflow the dtype.
 
     Names the batch state (where there are several) and the argument whose
     largest magnitude is largest, the likeliest culprit (velocities enter
-    squared, so ``|qd| > 1e154`` overflows float64).
+    squared, so ``|qd| > 1e154`` overflows float64).  ``out`` has the batch
+    last, shape ``(..., b.size)``; ``what`` names what overflows.
     """
     bad = np.flatnonzero(~np.isfinite(out.reshape(-1, b.size)).all(axis=0))[0]
     sizes = {name: float(np.abs(b[name][..., bad]).max()) if np.size(b[name][..., bad]) else 0.0 for name in arrays}
     culprit = max(sizes, key=sizes.get)
     where = f" at state {int(bad)} of the batch" if b.size > 1 else ""
-    return ValueError(f"{public_name(kind)}: the result overflows "
+    return ValueError(f"{public_name(kind)}: {what} overflows "
                       f"{b.dtype.name}{where}: {culprit} has entries up to {sizes[culprit]:.3g}, too large for "
                       "this model's dynamics (velocities enter squared)")
 

@@ -125,6 +125,20 @@ def test_singular_mass_matrix_is_a_clear_error():
         rne.cartesian_dynamics(massless, [0.1, 0.5], [0, 0], axes="xy", tool=(0.5, 0, 0))
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_velocities_that_overflow_are_named():
+    """qd of 1e160 overflows the velocity terms: a clear error naming the state and qd, no NaN, no NumPy warning."""
+    puma = rne.models.puma560()
+    q = np.tile([0.1, 0.5, -0.4, 0.2, 0.6, 0.1], (3, 1))
+    qd = np.zeros((3, 6))
+    qd[2] = 1e160
+    with pytest.raises(ValueError, match=r"cartesian_dynamics: the result overflows float64 at state 2 of the batch: "
+                                         r"qd has entries up to 1e\+160"):
+        rne.cartesian_dynamics(puma, q, qd)
+    qd[2] = 1e150                                          # large but representable: no error
+    assert all(np.isfinite(x).all() for x in rne.cartesian_dynamics(puma, q, qd))
+
+
 def test_tools_by_name_in_rnea_simulate_and_cartesian_dynamics():
     """tool= takes a frame name wherever a tool is taken; the name means the frame's pose in the last link."""
     from rne.models import robots

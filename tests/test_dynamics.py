@@ -428,8 +428,12 @@ def test_docs_wrench_example():
     assert np.allclose(rne.fkine(env["ceiling"], q)[2, 3], -rne.fkine(arm, q)[2, 3])
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_finite_inputs_that_overflow_are_named(backend):
-    """Velocities of 1e155 or torques of 1e308 overflow float64: a clear error naming the argument, not inf or NaN."""
+    """Velocities of 1e155 or torques of 1e308 overflow float64: a clear error naming the argument, not inf or NaN.
+
+    The error alone: no NumPy RuntimeWarning about the overflow comes before it.
+    """
     arm = rne.models.planar3()
     q = np.array([0.1, 0.2, 0.3])
     tau = np.zeros((5, 3))
