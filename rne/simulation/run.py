@@ -25,6 +25,8 @@ from .events import simulate_events
 from .guards import check_stability, warn_coulomb
 from .implicit import implicit_step
 from ..codegen import cache, policy
+from ..dynamics import bias_torques
+from ..engine import overflow_error, reference
 from ..codegen.compiled import loaded as compiled_loaded, pool
 from ..codegen.policy import PURE_PER_OP, Meter, compile_cost, pays
 from ..numbers import Singular
@@ -85,9 +87,23 @@ def method_name(method: str, options: Iterable[str] | None = None) -> str:
     raise ValueError(f"method must be one of {options} (a str), got {method!r}")
 
 
-def _state(model, q0, qd0, names):
+def _state(model, q0, qd0, names, caller):
+    """The start state: ``q, qd`` shape ``shape + (n,)``, the batch shape and the dtype.
+
+    A start state whose dynamics overflow the dtype is bad input, not a
+    blow-up of the integration (velocities enter squared: a ``qd0`` of 1e160
+    overflows float64): ValueError naming ``caller``, the state and the
+    argument.
+    """
     b = Batch(model, **{names[0]: q0, names[1]: qd0})
-    return b.joints(b[names[0]]).copy(), b.joints(b[names[1]]).copy(), b.shape, b.dtype
+    q, qd = b.joints(b[names[0]]).copy(), b.joints(b[names[1]]).copy()
+    try:
+        bias_torques(model, q, qd)                   # a kernel's speed where one is compiled
+    except ValueError:                               # finite inputs of the right shapes: an overflow
+        with np.errstate(over="ignore", invalid="ignore"):
+            out = reference("bias", model.constants, None, [b[names[0]], b[names[1]]], b.dtype)
+        raise overflow_error(caller, b, names, out, what="the bias torque (C qd + g) at the start state") from None
+    return q, qd, b.shape, b.dtype
 
 
 def _steps(span, dt):
@@ -403,7 +419,7 @@ def update(model: Model, tau: ArrayLike, period: float, theta: ArrayLike, thetad
     check_model(model)
     period, dt = positive("period", period), positive("dt", dt)
     method = method_name(method, METHODS)
-    q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"))
+    q, qd, shape, dtype = _state(model, theta, thetadot, ("theta", "thetadot"), "update")
     system = System(model, tau, shape, dtype, method, "tau")
     steps = _steps(period, dt)
     h = period / steps
@@ -528,7 +544,7 @@ def simulate(model: Model, q0: ArrayLike, qd0: ArrayLike, duration: float, torqu
                                   or max_steps < 1):
         raise ValueError(f"max_steps must be a positive whole number of steps, got {max_steps!r}")
     max_seconds = None if max_seconds is None else positive("max_seconds", max_seconds)
-    q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"))
+    q, qd, shape, dtype = _state(model, q0, qd0, ("q0", "qd0"), "simulate")
     system = System(model, torque, shape, dtype, method, f_tool=f_tool, f_ext=f_ext, tool=tool)
     steps = _steps(duration, dt)
     h = duration / steps

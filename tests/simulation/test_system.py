@@ -145,8 +145,23 @@ def test_torque_rule_for_a_batch():
 def test_a_huge_torque_is_a_blow_up_not_a_singular_arm(backend):
     """A torque of 1e200 overflows the first step's stages: a FloatingPointError, not "the mass matrix is singular"."""
     arm = rne.models.puma560()
-    with pytest.raises(FloatingPointError, match="overflowed at t = 0 s: a torque of up to 1e.200 N m"):
+    with pytest.warns(rne.CoulombWarning), \
+            pytest.raises(FloatingPointError, match="overflowed at t = 0 s: a torque of up to 1e.200 N m"):
         rne.simulate(arm, np.zeros(6), np.zeros(6), 0.01, torque=np.full(6, 1e200), dt=1e-3)
+
+
+@pytest.mark.parametrize("method", ["rk4", "implicit_damping", "RK45", "stick_slip"])
+def test_a_start_velocity_that_overflows_is_bad_input_not_a_blow_up(method):
+    """qd0 of 1e160 overflows C qd before any step: ValueError naming simulate, the arm and qd0, for every kind of
+    method (fixed-step, implicit, adaptive, event-driven); update names thetadot."""
+    arm = rne.models.puma560().replace(coulomb=np.zeros(6))
+    qd0 = np.zeros((3, 6))
+    qd0[1] = 1e160
+    with pytest.raises(ValueError, match=r"simulate: the bias torque \(C qd \+ g\) at the start state overflows "
+                                         r"float64 at state 1 of the batch: qd0 has entries up to 1e\+160"):
+        rne.simulate(arm, np.zeros((3, 6)), qd0, 0.01, method=method)
+    with pytest.raises(ValueError, match=r"update: .* thetadot has entries up to 1e\+160"):
+        rne.update(arm, np.zeros(6), 0.01, np.zeros(6), qd0[1])
 
 
 def test_a_blow_up_in_a_batch_names_the_arm(backend):
