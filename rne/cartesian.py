@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ._checks import Batch, chunked, stack
 from .algorithms.ltdl import solve
-from .engine import overflow_error, reference, singular_error
+from .engine import QUIET, overflow_error, reference, singular_error
 from .kinematics import tool_jacobians
 from .numbers import ROWS, Singular
 from .model import Model
@@ -127,7 +127,7 @@ def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame =
     if damping is not None and not (np.isscalar(damping) and np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite number >= 0, got {damping!r}")
     # the velocity terms Jdot qd and V: a qd too large for the dtype is named once Vx is formed, below
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(**QUIET):
         J, Jd = tool_jacobians(model, q, qd, link, tool, frame)
         J, Jd = J[rows], Jd[rows]
         Jqd = np.einsum("ajN,jN->aN", Jd, qd)
@@ -162,7 +162,7 @@ def cartesian_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, frame: Frame =
         A = A + damping**2 * np.eye(m, dtype=b.dtype)
     Mx = np.linalg.inv(A)
     JbarT = Mx @ np.swapaxes(MinvJt, 1, 2)                                    # Jbar^T = Mx J M^-1
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(**QUIET):
         Vx = np.einsum("Nan,nN->Na", JbarT, V) - np.einsum("Nab,bN->Na", Mx, Jqd)
     if not np.isfinite(Vx).all():
         raise overflow_error("cartesian_dynamics", b, ("q", "qd"), Vx.T)

@@ -364,6 +364,12 @@ def energy(model: Model, q: ArrayLike, qd: ArrayLike) -> tuple[FloatArray, Float
         ``qd^T M qd / 2`` [J], armature included.
     potential : ndarray, shape (...)
         ``-sum_k m_k g . c_k`` [J], zero at the base origin.
+
+    Raises
+    ------
+    ValueError
+        For velocities so large that the energy overflows the dtype, naming
+        the state and the argument.
     """
     b = Batch(model, q=q, qd=qd)
     c = model.constants
@@ -372,6 +378,9 @@ def energy(model: Model, q: ArrayLike, qd: ArrayLike) -> tuple[FloatArray, Float
         X = joint_transforms(c, q, ROWS)
         return stack(_energy(c, X, world_frames(c, X), qd, c.gravity), q.shape[-1], b.dtype)
 
-    kinetic, potential = chunked(run, b["q"], b["qd"])
+    with np.errstate(**engine.QUIET):
+        kinetic, potential = chunked(run, b["q"], b["qd"])
+    if not (np.isfinite(kinetic).all() and np.isfinite(potential).all()):
+        raise engine.overflow_error("energy", b, ("q", "qd"), np.stack([kinetic, potential]))
     return kinetic.reshape(b.shape), potential.reshape(b.shape)
 

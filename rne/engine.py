@@ -99,8 +99,8 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
                 if not np.isfinite(out).all():
                     raise overflow_error(kind, b, arrays, out.T)
                 return out.reshape(b.shape + shape)
-        # NumPy's paths: inputs too large for the dtype are named below, without NumPy's warnings first
-        with np.errstate(over="ignore", invalid="ignore"):
+        # NumPy's paths: inputs too large for the dtype are named below (QUIET)
+        with np.errstate(**QUIET):
             if kern is not None:
                 rows = [b[name] for name in arrays]
                 began = policy.clock()
@@ -120,8 +120,13 @@ def evaluate(kind, model, gravity, kernel, arrays, options=()):
 
 def public_name(kind: str) -> str:
     """The public function a kernel kind belongs to (``'fd_f_ext'`` -> ``'forward_dynamics'``), for messages."""
-    return {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques",
-            "gravity": "gravity_torques"}.get(kind.split("_f_")[0], kind)
+    return {"fd": "forward_dynamics", "mass": "mass_matrix", "bias": "bias_torques", "gravity": "gravity_torques",
+            "fd_derivatives": "forward_dynamics_derivatives"}.get(kind.split("_f_")[0], kind)
+
+
+#: NumPy's floating-point state on the pure paths (``np.errstate(**QUIET)``): finite inputs whose result
+#: overflows are named by `overflow_error`, not warned of by NumPy first.
+QUIET = {"over": "ignore", "invalid": "ignore"}
 
 
 def overflow_error(kind: str, b: Batch, arrays: Iterable[str], out: NDArray[Any],

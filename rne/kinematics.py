@@ -290,6 +290,12 @@ def link_kinematics(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, l
         Angular velocity [rad/s] and acceleration [rad/s^2] of the link.
     v, vd : ndarray, shape (..., 3)
         Linear velocity [m/s] and acceleration [m/s^2] of the point.
+
+    Raises
+    ------
+    ValueError
+        For velocities or accelerations so large that the accelerations
+        overflow the dtype, naming the state and the argument.
     """
     b = Batch(model, q=q, qd=qd, qdd=qdd)
     i, F = model.link_frame(link)
@@ -300,13 +306,16 @@ def link_kinematics(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, l
             raise ValueError(f"point must be 'com', None or a 3-vector, got {point!r}")
         # the centre of mass is stored in the joint frame; move it to the frame
         point = F[:3, :3].T @ (model.com[i] - F[:3, 3])
-    J, Jd = tool_jacobians(model, b["q"], b["qd"], link, point, "tool")
     qd, qdd = b["qd"], b["qdd"]
-    xd = np.einsum("ajN,jN->aN", J, qd)
-    xdd = np.einsum("ajN,jN->aN", J, qdd) + np.einsum("ajN,jN->aN", Jd, qd)
-    # Jd in the moving tool frame is the derivative of components; the true
-    # acceleration written in that frame adds w x v back (w x w = 0 for wd)
-    w, wd = xd[3:], xdd[3:]
-    vd = xdd[:3] + np.cross(w, xd[:3], axis=0)
+    with np.errstate(**engine.QUIET):
+        J, Jd = tool_jacobians(model, b["q"], qd, link, point, "tool")
+        xd = np.einsum("ajN,jN->aN", J, qd)
+        xdd = np.einsum("ajN,jN->aN", J, qdd) + np.einsum("ajN,jN->aN", Jd, qd)
+        # Jd in the moving tool frame is the derivative of components; the true
+        # acceleration written in that frame adds w x v back (w x w = 0 for wd)
+        w, wd = xd[3:], xdd[3:]
+        vd = xdd[:3] + np.cross(w, xd[:3], axis=0)
+    if not (np.isfinite(xdd).all() and np.isfinite(vd).all()):
+        raise engine.overflow_error("link_kinematics", b, ("q", "qd", "qdd"), np.concatenate([xdd, vd]))
     pack = lambda x: x.T.reshape(b.shape + (3,))  # noqa: E731
     return pack(w), pack(wd), pack(xd[:3]), pack(vd)

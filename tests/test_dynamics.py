@@ -445,6 +445,18 @@ def test_finite_inputs_that_overflow_are_named(backend):
             rne.forward_dynamics(arm, np.zeros((5, 3)), np.zeros((5, 3)), tau, kernel=kernel)
         big = rne.forward_dynamics(arm, q, np.zeros(3), np.array([1e200, 0, 0]), kernel=kernel)
         assert np.isfinite(big).all()                   # large but representable: no error
+        with pytest.raises(ValueError, match=r"forward_dynamics_derivatives: the result overflows float64: qd "):
+            rne.forward_dynamics_derivatives(arm, q, [1e160, 0, 0], np.zeros(3), kernel=kernel)
+    # the functions outside the engine's kinds: energy and link kinematics
+    qd = np.zeros((5, 3))
+    qd[3] = 1e160
+    with pytest.raises(ValueError, match=r"energy: the result overflows float64 at state 3 of the batch: qd has"):
+        rne.energy(arm, np.zeros((5, 3)), qd)
+    with pytest.raises(ValueError, match=r"link_kinematics: .* at state 3 of the batch: qd has entries up to 1e\+160"):
+        rne.link_kinematics(arm, np.zeros((5, 3)), qd, np.zeros((5, 3)))
+    qd[3] = 1e100                                       # large but representable: no error
+    assert all(np.isfinite(x).all() for x in rne.energy(arm, np.zeros((5, 3)), qd))
+    assert all(np.isfinite(x).all() for x in rne.link_kinematics(arm, np.zeros((5, 3)), qd, np.zeros((5, 3))))
 
 
 def test_one_state_in_any_layout_takes_the_fast_path(backend, monkeypatch):

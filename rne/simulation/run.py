@@ -26,7 +26,7 @@ from .guards import check_stability, warn_coulomb
 from .implicit import implicit_step
 from ..codegen import cache, policy
 from ..dynamics import bias_torques
-from ..engine import overflow_error, reference
+from ..engine import QUIET, overflow_error, reference
 from ..codegen.compiled import loaded as compiled_loaded, pool
 from ..codegen.policy import PURE_PER_OP, Meter, compile_cost, pays
 from ..numbers import Singular
@@ -100,7 +100,7 @@ def _state(model, q0, qd0, names, caller):
     try:
         bias_torques(model, q, qd)                   # a kernel's speed where one is compiled
     except ValueError:                               # finite inputs of the right shapes: an overflow
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(**QUIET):
             out = reference("bias", model.constants, None, [b[names[0]], b[names[1]]], b.dtype)
         raise overflow_error(caller, b, names, out, what="the bias torque (C qd + g) at the start state") from None
     return q, qd, b.shape, b.dtype
@@ -171,7 +171,7 @@ def _fixed(system, method, q, qd, steps, h, stride, pace=None):
                 return False
 
         records, status, at, work = 0, OK, 0, np.empty((m + 2 * n,) + x.shape[1:], x.dtype)
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(**QUIET):
             for first, last in pace:
                 records, status, at = fixed_span(guarded, x, u, torque, h, first, last, steps, stride, T, X, S,
                                                  work, records)
