@@ -124,8 +124,9 @@ def public_name(kind: str) -> str:
             "fd_derivatives": "forward_dynamics_derivatives"}.get(kind.split("_f_")[0], kind)
 
 
-#: NumPy's floating-point state on the pure paths (``np.errstate(**QUIET)``): finite inputs whose result
-#: overflows are named by `overflow_error`, not warned of by NumPy first.
+#: NumPy's floating-point state on the pure paths and in the integrators (``np.errstate(**QUIET)``): a result
+#: that overflows is reported by rne's own error (`overflow_error`, or a simulation's blow-up), not warned of by
+#: NumPy first.
 QUIET = {"over": "ignore", "invalid": "ignore"}
 
 

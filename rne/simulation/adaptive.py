@@ -11,6 +11,7 @@ import numpy as np
 
 from ..derivatives import forward_dynamics_derivatives
 from ..dynamics import friction_torques
+from ..engine import QUIET
 from .progress import Progress, Watch, limit_error
 from .trajectory import Trajectory
 
@@ -114,7 +115,7 @@ def simulate_adaptive(dyn, q, qd, shape, steps, h, stride, method, rtol, atol, j
     if (progress is not None and progress.enabled) or max_steps is not None or max_seconds is not None:
         watch = options["events"] = Watch(progress or Progress("", 1.0, False), max_steps, max_seconds)
     try:
-        with np.errstate(over="ignore", invalid="ignore"):
+        with np.errstate(**QUIET):
             sol = solve_ivp(rhs, (0.0, steps * h), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, **options)
     finally:
         if progress is not None:
